@@ -1,0 +1,545 @@
+"""Device catalog of EVAR main bodies and selection by the IFU neck-diameter ranges.
+
+The default catalog is ``stent_pymunk/data/devices.toml`` (schema in ``docs/catalog.md``). Its
+numbers come from ``domain-references.md`` section 3; each entry carries the ``source`` and
+the ``confidence`` tag of that note (``V``, ``V-peer``, ``R``, ``D``). They are planning aids,
+not IFU: check every row against the current IFU before any clinical use.
+
+Selection follows report section 5.5.2 (a stent is chosen from the circumference at the
+landing planes and the distance between them) with the clinical rule of IFU sizing tables:
+a device size is indicated when the measured neck diameter falls in its treated range.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from stent_pymunk.errors import InputError
+
+__all__ = [
+    "CONFIDENCE_TAGS",
+    "DEFAULT_CATALOG_PATH",
+    "CONVENTIONS",
+    "OVERSIZING_WINDOW",
+    "Device",
+    "Catalog",
+    "Candidate",
+    "Selection",
+    "load_catalog",
+    "candidates",
+    "oversizing",
+]
+
+#: The packaged default catalog.
+DEFAULT_CATALOG_PATH: Path = Path(__file__).resolve().parent / "data" / "devices.toml"
+#: Status tags of domain-references.md: verified, verified in peer code, recalled, derived.
+CONFIDENCE_TAGS: tuple[str, ...] = ("V", "V-peer", "R", "D")
+#: Where the IFU measures the vessel diameter.
+CONVENTIONS: tuple[str, ...] = ("inner", "outer", "unknown")
+#: Oversizing window considered safe: 10-20 % (van Prehn et al., EJVES 2009, 23 studies,
+#: 8,415 patients; domain-references section 2.1 [V]).
+OVERSIZING_WINDOW: tuple[float, float] = (0.10, 0.20)
+
+_FAMILY_REQUIRED = ("key", "manufacturer", "name", "measurement_convention", "source", "confidence")
+_FAMILY_OPTIONAL = ("min_neck_length_mm", "notes", "size")
+_SIZE_REQUIRED = ("proximal_diameter_mm", "neck_min_mm", "neck_max_mm")
+_SIZE_OPTIONAL = (
+    "lengths_mm",
+    "sheath_fr",
+    "catalogue_code",
+    "source",
+    "confidence",
+    "notes",
+    "min_neck_length_mm",
+)
+
+
+@dataclass(frozen=True)
+class Device:
+    """One size of one device family (a row of an IFU sizing table).
+
+    Attributes
+    ----------
+    family_key : str
+        Short identifier of the family, e.g. ``"endurant-ii"``.
+    manufacturer, family : str
+        Manufacturer and family name.
+    proximal_diameter_mm : float
+        Nominal proximal graft diameter.
+    neck_min_mm, neck_max_mm : float
+        Treated neck (vessel) diameter range of the IFU table, inclusive, whole mm.
+    measurement_convention : str
+        ``"inner"``, ``"outer"`` (wall to wall) or ``"unknown"``.
+    lengths_mm : tuple of float
+        Available main-body lengths (empty if not known).
+    sheath_fr : float or None
+        Introducer sheath size, French, if known and unambiguous.
+    min_neck_length_mm : float or None
+        IFU minimum proximal neck (landing) length, if known.
+    source : str
+        Where the numbers come from.
+    confidence : str
+        One of :data:`CONFIDENCE_TAGS`.
+    notes : str
+        Caveats (conflicts between sources, assumptions).
+    catalogue_code : str or None
+        Manufacturer catalogue code, if known.
+    """
+
+    family_key: str
+    manufacturer: str
+    family: str
+    proximal_diameter_mm: float
+    neck_min_mm: float
+    neck_max_mm: float
+    measurement_convention: str
+    lengths_mm: tuple[float, ...] = ()
+    sheath_fr: float | None = None
+    min_neck_length_mm: float | None = None
+    source: str = ""
+    confidence: str = "R"
+    notes: str = ""
+    catalogue_code: str | None = None
+
+    @property
+    def label(self) -> str:
+        """Human-readable label, e.g. ``"Medtronic Endurant II 28 mm"``."""
+        return f"{self.manufacturer} {self.family} {self.proximal_diameter_mm:g} mm"
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict."""
+        d = asdict(self)
+        d["lengths_mm"] = list(self.lengths_mm)
+        return d
+
+
+@dataclass(frozen=True)
+class Catalog:
+    """A validated device catalog.
+
+    Attributes
+    ----------
+    devices : tuple of Device
+        Every size of every family, in file order.
+    path : str
+        The file it was read from.
+    schema_version : int
+        The file's ``schema_version``.
+    """
+
+    devices: tuple[Device, ...]
+    path: str = ""
+    schema_version: int = 1
+
+    @property
+    def families(self) -> tuple[str, ...]:
+        """Family keys in file order."""
+        return tuple(dict.fromkeys(d.family_key for d in self.devices))
+
+    def family(self, key: str) -> tuple[Device, ...]:
+        """The sizes of one family."""
+        out = tuple(d for d in self.devices if d.family_key == key)
+        if not out:
+            raise InputError(f"family = {key!r}: unknown; known: {', '.join(self.families)}")
+        return out
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _validate_family(i: int, fam, errors: list[str]) -> list[dict]:
+    """Check one ``[[family]]`` table; append messages to ``errors``; return merged sizes."""
+    where = f"family[{i}]"
+    if not isinstance(fam, dict):
+        errors.append(f"{where}: must be a table")
+        return []
+    if isinstance(fam.get("key"), str):
+        where = f"family[{i}] ({fam['key']})"
+    for k in _FAMILY_REQUIRED:
+        if k not in fam:
+            errors.append(f"{where}.{k}: missing (required)")
+    for k in fam:
+        if k not in _FAMILY_REQUIRED + _FAMILY_OPTIONAL:
+            allowed = ", ".join(_FAMILY_REQUIRED + _FAMILY_OPTIONAL)
+            errors.append(f"{where}.{k}: unknown key; allowed {allowed}")
+    for k in ("key", "manufacturer", "name", "source"):
+        if k in fam and not (isinstance(fam[k], str) and fam[k].strip()):
+            errors.append(f"{where}.{k} = {fam[k]!r}: must be a non-empty string")
+    if "notes" in fam and not isinstance(fam["notes"], str):
+        errors.append(f"{where}.notes = {fam['notes']!r}: must be a string")
+    if "measurement_convention" in fam and fam["measurement_convention"] not in CONVENTIONS:
+        errors.append(
+            f"{where}.measurement_convention = {fam['measurement_convention']!r}: "
+            f"must be one of {', '.join(CONVENTIONS)}"
+        )
+    if "confidence" in fam and fam["confidence"] not in CONFIDENCE_TAGS:
+        errors.append(
+            f"{where}.confidence = {fam['confidence']!r}: "
+            f"must be one of {', '.join(CONFIDENCE_TAGS)}"
+        )
+    if "min_neck_length_mm" in fam and not (
+        _is_num(fam["min_neck_length_mm"]) and fam["min_neck_length_mm"] > 0
+    ):
+        errors.append(
+            f"{where}.min_neck_length_mm = {fam['min_neck_length_mm']!r}: must be a number > 0"
+        )
+    sizes = fam.get("size", [])
+    if not isinstance(sizes, list) or not sizes:
+        errors.append(f"{where}.size: must be a non-empty list of [[family.size]] tables")
+        return []
+    merged = []
+    for j, size in enumerate(sizes):
+        sw = f"{where}.size[{j}]"
+        if not isinstance(size, dict):
+            errors.append(f"{sw}: must be a table")
+            continue
+        n_before = len(errors)
+        for k in _SIZE_REQUIRED:
+            if k not in size:
+                errors.append(f"{sw}.{k}: missing (required)")
+        for k in size:
+            if k not in _SIZE_REQUIRED + _SIZE_OPTIONAL:
+                errors.append(
+                    f"{sw}.{k}: unknown key; allowed {', '.join(_SIZE_REQUIRED + _SIZE_OPTIONAL)}"
+                )
+        for k in _SIZE_REQUIRED + ("sheath_fr", "min_neck_length_mm"):
+            if k in size and not (_is_num(size[k]) and size[k] > 0):
+                errors.append(f"{sw}.{k} = {size[k]!r}: must be a number > 0")
+        if (
+            _is_num(size.get("neck_min_mm"))
+            and _is_num(size.get("neck_max_mm"))
+            and size["neck_min_mm"] > size["neck_max_mm"]
+        ):
+            errors.append(
+                f"{sw}.neck_min_mm = {size['neck_min_mm']!r}: must be <= "
+                f"neck_max_mm = {size['neck_max_mm']!r}"
+            )
+        if "lengths_mm" in size:
+            ls = size["lengths_mm"]
+            if not (isinstance(ls, list) and all(_is_num(x) and x > 0 for x in ls)):
+                errors.append(f"{sw}.lengths_mm = {ls!r}: must be a list of numbers > 0")
+        if "confidence" in size and size["confidence"] not in CONFIDENCE_TAGS:
+            errors.append(
+                f"{sw}.confidence = {size['confidence']!r}: "
+                f"must be one of {', '.join(CONFIDENCE_TAGS)}"
+            )
+        for k in ("source", "notes", "catalogue_code"):
+            if k in size and not isinstance(size[k], str):
+                errors.append(f"{sw}.{k} = {size[k]!r}: must be a string")
+        if len(errors) == n_before:
+            merged.append(size)
+    return merged
+
+
+def load_catalog(path: str | Path | None = None) -> Catalog:
+    """Read and validate a device catalog TOML file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        Catalog file; default the packaged ``stent_pymunk/data/devices.toml``.
+
+    Returns
+    -------
+    Catalog
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read or parsed, or any field is bad. Every bad field is listed
+        in one message (``family[i] (key).size[j].field = value: what is allowed``).
+    """
+    if path is None:
+        path = DEFAULT_CATALOG_PATH
+    p = Path(path)
+    where = str(p)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"catalog path = {where!r}: cannot be read ({exc.strerror})") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"catalog {where}: not valid TOML ({exc})") from None
+    errors: list[str] = []
+    for k in doc:
+        if k not in ("schema_version", "family"):
+            errors.append(f"{k}: unknown top-level key; allowed schema_version, family")
+    version = doc.get("schema_version", 1)
+    if version != 1:
+        errors.append(f"schema_version = {version!r}: must be 1")
+    fams = doc.get("family")
+    if not isinstance(fams, list) or not fams:
+        errors.append("family: missing; the catalog needs at least one [[family]] table")
+        fams = []
+    devices: list[Device] = []
+    seen: dict[str, int] = {}
+    for i, fam in enumerate(fams):
+        sizes = _validate_family(i, fam, errors)
+        if not isinstance(fam, dict):
+            continue
+        key = fam.get("key")
+        if isinstance(key, str):
+            if key in seen:
+                errors.append(f"family[{i}].key = {key!r}: duplicate of family[{seen[key]}]")
+            seen.setdefault(key, i)
+        if any(k not in fam for k in _FAMILY_REQUIRED):
+            continue
+        for size in sizes:
+            devices.append(
+                Device(
+                    family_key=fam["key"],
+                    manufacturer=fam["manufacturer"],
+                    family=fam["name"],
+                    proximal_diameter_mm=float(size["proximal_diameter_mm"]),
+                    neck_min_mm=float(size["neck_min_mm"]),
+                    neck_max_mm=float(size["neck_max_mm"]),
+                    measurement_convention=fam["measurement_convention"],
+                    lengths_mm=tuple(float(x) for x in size.get("lengths_mm", ())),
+                    sheath_fr=None if "sheath_fr" not in size else float(size["sheath_fr"]),
+                    min_neck_length_mm=_opt_float(
+                        size.get("min_neck_length_mm", fam.get("min_neck_length_mm"))
+                    ),
+                    source=size.get("source", fam["source"]),
+                    confidence=size.get("confidence", fam["confidence"]),
+                    notes="; ".join(x for x in (fam.get("notes", ""), size.get("notes", "")) if x),
+                    catalogue_code=size.get("catalogue_code"),
+                )
+            )
+    if errors:
+        raise InputError(f"catalog {where}: {len(errors)} bad field(s): " + "; ".join(errors))
+    return Catalog(tuple(devices), where, int(version))
+
+
+def _opt_float(v) -> float | None:
+    return None if v is None else float(v)
+
+
+def oversizing(proximal_diameter_mm: float, neck_diameter_mm: float) -> float:
+    """Relative oversizing ``D_graft / D_neck - 1`` (0.15 = 15 %).
+
+    Same formula as peer tools (``vaschax/EVARSIZING``: 26 mm on 24 mm -> 8.33 %).
+    """
+    if not (_is_num(neck_diameter_mm) and neck_diameter_mm > 0):
+        raise InputError(f"neck_diameter_mm = {neck_diameter_mm!r}: must be a number > 0")
+    return proximal_diameter_mm / neck_diameter_mm - 1.0
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A device indicated for the measured neck.
+
+    Attributes
+    ----------
+    device : Device
+        The indicated size.
+    oversizing : float
+        ``device.proximal_diameter_mm / neck_diameter_mm - 1`` with the measured (unrounded)
+        neck.
+    in_oversizing_window : bool
+        ``oversizing`` within :data:`OVERSIZING_WINDOW` (10-20 %).
+    neck_length_ok : bool or None
+        Landing length >= the IFU minimum neck length; None if either is unknown.
+    lengths_fitting_mm : tuple of float
+        Available lengths <= ``stent_length_mm`` (all lengths if it was not given).
+    """
+
+    device: Device
+    oversizing: float
+    in_oversizing_window: bool
+    neck_length_ok: bool | None = None
+    lengths_fitting_mm: tuple[float, ...] = ()
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict."""
+        return {
+            "device": self.device.to_dict(),
+            "label": self.device.label,
+            "oversizing": self.oversizing,
+            "oversizing_pct": 100.0 * self.oversizing,
+            "in_oversizing_window": self.in_oversizing_window,
+            "neck_length_ok": self.neck_length_ok,
+            "lengths_fitting_mm": list(self.lengths_fitting_mm),
+        }
+
+
+@dataclass(frozen=True)
+class Selection:
+    """Result of :func:`candidates`: the indicated devices and why others are not.
+
+    Attributes
+    ----------
+    neck_diameter_mm : float
+        Measured neck diameter.
+    neck_matched_mm : float
+        The value compared with the IFU bands (rounded to ``neck_resolution_mm``).
+    landing_length_mm, stent_length_mm : float or None
+        The lengths used for filtering, if given.
+    candidates : tuple of Candidate
+        Indicated devices, sorted by |oversizing - 15 %|.
+    reasons : tuple of str
+        When nothing is indicated: why (one overall sentence first); otherwise notes on
+        families that were filtered out.
+    """
+
+    neck_diameter_mm: float
+    neck_matched_mm: float
+    landing_length_mm: float | None
+    stent_length_mm: float | None
+    candidates: tuple[Candidate, ...]
+    reasons: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def indicated(self) -> bool:
+        """True if at least one device is indicated."""
+        return bool(self.candidates)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict."""
+        return {
+            "neck_diameter_mm": self.neck_diameter_mm,
+            "neck_matched_mm": self.neck_matched_mm,
+            "landing_length_mm": self.landing_length_mm,
+            "stent_length_mm": self.stent_length_mm,
+            "indicated": self.indicated,
+            "candidates": [c.to_dict() for c in self.candidates],
+            "reasons": list(self.reasons),
+        }
+
+
+def _round_to(x: float, res: float | None) -> float:
+    if not res:
+        return x
+    return math.floor(x / res + 0.5) * res
+
+
+def candidates(
+    catalog: Catalog,
+    neck_diameter_mm: float,
+    landing_length_mm: float | None = None,
+    *,
+    stent_length_mm: float | None = None,
+    neck_resolution_mm: float | None = 1.0,
+    confidence: Sequence[str] = ("V", "V-peer", "D"),
+    families: Sequence[str] | None = None,
+) -> Selection:
+    """Devices whose IFU neck range contains the measured neck diameter.
+
+    Parameters
+    ----------
+    catalog : Catalog
+        From :func:`load_catalog`.
+    neck_diameter_mm : float
+        Measured neck diameter, mm, in the convention of the device (see
+        ``Device.measurement_convention``; a lumen-surface section gives inner-wall sizes).
+    landing_length_mm : float, optional
+        Length of the proximal landing (seal) zone, mm. Devices whose IFU minimum neck
+        length is larger are not indicated; devices with an unknown minimum are kept with
+        ``neck_length_ok = None``.
+    stent_length_mm : float, optional
+        Distance between the top and bottom stent planes (report section 5.5.2), mm. A device
+        with known lengths is indicated only if one of them is <= this distance.
+    neck_resolution_mm : float or None
+        IFU tables give whole-mm bands (19-20, 21-22, ...); the measured neck is rounded to
+        this resolution before it is compared with them (20.4 -> 20, 20.5 -> 21). None
+        compares the raw value (then 20.5 falls between the bands).
+    confidence : sequence of str
+        Confidence tags accepted; by default recalled ("R") rows are not recommended.
+    families : sequence of str, optional
+        Restrict to these family keys.
+
+    Returns
+    -------
+    Selection
+        Candidates with their oversizing, and reasons when none is indicated.
+
+    Raises
+    ------
+    InputError
+        If a diameter or length is not a positive number, or a tag/family is unknown.
+    """
+    if not (_is_num(neck_diameter_mm) and neck_diameter_mm > 0):
+        raise InputError(f"neck_diameter_mm = {neck_diameter_mm!r}: must be a number > 0")
+    for name, v in (("landing_length_mm", landing_length_mm), ("stent_length_mm", stent_length_mm)):
+        if v is not None and not (_is_num(v) and v > 0):
+            raise InputError(f"{name} = {v!r}: must be a number > 0 (or None)")
+    bad = [c for c in confidence if c not in CONFIDENCE_TAGS]
+    if bad:
+        raise InputError(f"confidence = {bad!r}: each must be one of {', '.join(CONFIDENCE_TAGS)}")
+    pool = catalog.devices
+    if families is not None:
+        unknown = [f for f in families if f not in catalog.families]
+        if unknown:
+            raise InputError(
+                f"families = {unknown!r}: unknown; known: {', '.join(catalog.families)}"
+            )
+        pool = tuple(d for d in pool if d.family_key in families)
+    neck = float(neck_diameter_mm)
+    matched = _round_to(neck, neck_resolution_mm)
+    shown = f"{neck:.1f} mm" + ("" if matched == neck else f" (matched as {matched:g} mm)")
+    reasons: list[str] = []
+
+    excluded_conf = [d for d in pool if d.confidence not in confidence]
+    usable = [d for d in pool if d.confidence in confidence]
+    in_range = [d for d in usable if d.neck_min_mm <= matched <= d.neck_max_mm]
+    out: list[Candidate] = []
+    for d in in_range:
+        ok_len = None
+        if landing_length_mm is not None and d.min_neck_length_mm is not None:
+            ok_len = landing_length_mm >= d.min_neck_length_mm
+            if not ok_len:
+                reasons.append(
+                    f"{d.label}: landing length {landing_length_mm:.1f} mm is below "
+                    f"its IFU minimum neck length {d.min_neck_length_mm:g} mm"
+                )
+                continue
+        fitting = d.lengths_mm
+        if stent_length_mm is not None and d.lengths_mm:
+            fitting = tuple(x for x in d.lengths_mm if x <= stent_length_mm)
+            if not fitting:
+                reasons.append(
+                    f"{d.label}: shortest length {min(d.lengths_mm):g} mm exceeds "
+                    f"the stent length {stent_length_mm:.1f} mm"
+                )
+                continue
+        os_ = oversizing(d.proximal_diameter_mm, neck)
+        lo, hi = OVERSIZING_WINDOW
+        out.append(Candidate(d, os_, lo <= os_ <= hi, ok_len, tuple(fitting)))
+    out.sort(key=lambda c: (abs(c.oversizing - 0.15), c.device.family_key))
+
+    if not out:
+        if not usable:
+            reasons.insert(
+                0, f"no device of the accepted confidence ({', '.join(confidence)}) in the catalog"
+            )
+        elif not in_range:
+            top = max(d.neck_max_mm for d in usable)
+            bottom = min(d.neck_min_mm for d in usable)
+            if matched > top:
+                head = f"neck {shown} is above the largest treated range {top:g} mm of any device"
+            elif matched < bottom:
+                head = (
+                    f"neck {shown} is below the smallest treated range {bottom:g} mm of any device"
+                )
+            else:
+                head = f"neck {shown} falls in no device's treated range"
+            reasons.insert(0, head)
+        else:
+            reasons.insert(
+                0,
+                f"neck {shown} is in the treated range of "
+                f"{len(in_range)} device(s) but the length criteria exclude all",
+            )
+        conf_hits = [d for d in excluded_conf if d.neck_min_mm <= matched <= d.neck_max_mm]
+        if conf_hits:
+            reasons.append(
+                f"{len(conf_hits)} device(s) of excluded confidence "
+                f"({', '.join(sorted({d.confidence for d in conf_hits}))}) would "
+                "match: " + ", ".join(d.label for d in conf_hits)
+            )
+    return Selection(neck, matched, landing_length_mm, stent_length_mm, tuple(out), tuple(reasons))

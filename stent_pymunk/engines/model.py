@@ -1,0 +1,273 @@
+"""Discretised model shared by both engines: rings of particles with their springs.
+
+:func:`build_model` turns a :class:`~stent_pymunk.params.Scene` into two :class:`Ring`
+records (stent and aorta) in engine units (mm, kg, s). This is where the report's
+per-spring values (Table 5.1, at ``n_ref`` nodes) become per-spring values at the
+scene's node counts, so that the ring's material properties do not depend on the mesh
+(``docs/units.md``, "Mesh-independent scaling"):
+
+=========================  ==================  ===========================================
+quantity                   scales as           kept constant
+=========================  ==================  ===========================================
+edge stiffness ``k``        ``N / N_ref``       axial (hoop) rigidity ``EA = k L0``
+edge damping ``b``          ``N / N_ref``       axial viscosity ``b L0``
+angular stiffness           ``N / N_ref``       bending rigidity ``EI = k_ang L0``
+angular damping             ``N / N_ref``       bending viscosity
+node mass                   ``N_ref / N``       ring mass
+tissue ``k`` and ``b``      ``N_ref / N``       support per unit wall length
+=========================  ==================  ===========================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import geometry as geo
+from ..errors import InputError
+from ..params import Scene, range_flags
+
+__all__ = ["Ring", "Model", "build_model", "stent_rest_shape", "aorta_shape", "stability_dt"]
+
+
+@dataclass
+class Ring:
+    """A closed ring of particles, engine units (mm, kg, s).
+
+    Edge ``i`` joins node ``i`` to node ``i+1`` (mod n); angular spring ``i`` acts on the
+    node triple ``(i-1, i, i+1)`` with its reaction on the middle node (report 4.1.2).
+    All arrays have length ``n`` (``(n, 2)`` for coordinates, mm, world frame).
+    """
+
+    name: str
+    init_xy: np.ndarray
+    rest_xy: np.ndarray
+    mass: np.ndarray
+    rest_length: np.ndarray
+    k_edge: np.ndarray
+    b_edge: np.ndarray
+    rest_turn: np.ndarray
+    k_ang: np.ndarray
+    b_ang: np.ndarray
+    k_tissue: np.ndarray
+    b_tissue: np.ndarray
+    anchor_xy: np.ndarray
+    rigid: bool = False
+
+    @property
+    def n(self) -> int:
+        """Number of nodes."""
+        return len(self.init_xy)
+
+    @property
+    def rest_circumference(self) -> float:
+        """Sum of the rest lengths, mm."""
+        return float(self.rest_length.sum())
+
+
+@dataclass
+class Model:
+    """Everything an engine needs to run a scene."""
+
+    stent: Ring
+    aorta: Ring
+    restitution: float
+    response: str
+    dt: float
+    t_max: float
+    settle_speed: float
+    settle_hold: float
+    record_every: float | None
+    iterations: int
+    dt_limit: float
+    bar_inertia: str = "point_masses"
+    flags: list[str] = field(default_factory=list)
+
+
+def aorta_shape(scene: Scene) -> np.ndarray:
+    """The aorta wall of a scene as an ``(n, 2)`` counter-clockwise array, mm."""
+    a = scene.aorta
+    if a.shape == "points":
+        path = Path(a.points_file)
+        if not path.is_absolute() and scene.base_dir:
+            path = Path(scene.base_dir) / path
+        xy = geo.read_points(path)
+        if a.resample:
+            xy = geo.validate_polygon(geo.resample_closed(xy, a.n_nodes), "aorta points")
+        return xy
+    kw: dict = {}
+    if a.shape == "ellipse":
+        kw["axis_ratio"] = a.axis_ratio
+    elif a.shape == "egg":
+        kw["asymmetry"] = a.asymmetry
+    elif a.shape == "rectangle":
+        kw["aspect"] = a.aspect
+    elif a.shape == "blob":
+        kw.update(height_mm=a.blob_height_mm, width_mm=a.blob_width_mm, angle_deg=a.blob_angle_deg)
+    return geo.make(a.shape, a.circumference_mm, a.n_nodes, **kw)
+
+
+def stent_rest_shape(scene: Scene) -> np.ndarray:
+    """The stent's rest (fully expanded) ring, centred at its centre, ``(n, 2)`` mm."""
+    s = scene.stent
+    kw = {"aspect": scene.aorta.aspect} if s.shape == "rectangle" else {}
+    p = geo.make(s.shape, s.circumference_mm, s.n_nodes, **kw)
+    p = p - geo.centroid(p)
+    th = math.radians(s.angle_deg)
+    rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    return p @ rot.T + np.asarray(s.center_mm)
+
+
+def stability_dt(ring: Ring, factor: float = 1.0) -> np.ndarray:
+    """Largest stable time step per node from the report's eq. (4.8), s.
+
+    Eq. (4.8) gives ``K_max ~ M / (pi^2 dt^2)``. The stiffness seen by node ``i`` is that of
+    its worst (zig-zag) mode: ``K = 4 k_edge + 16 k_ang / L^2 + k_tissue`` (the factors are
+    the eigenvalue bounds of the ring's stiffness matrix), with ``L`` the shortest edge at
+    the node in the initial or rest shape. The damping counterpart ``b_eff dt / m <= 1``
+    (explicit damping, ``b_eff = 4 b_edge + 16 b_ang / L^2 + b_tissue``) is applied too.
+    Returns ``inf`` where a node has no stiffness and no damping.
+    """
+    L_init = geo.edge_lengths(ring.init_xy)
+    L = np.minimum(np.minimum(L_init, np.roll(L_init, 1)), ring.rest_length)
+    L = np.minimum(L, np.roll(ring.rest_length, 1))
+    k_e = np.maximum(ring.k_edge, np.roll(ring.k_edge, 1))
+    b_e = np.maximum(ring.b_edge, np.roll(ring.b_edge, 1))
+    K = 4 * k_e + 16 * ring.k_ang / L**2 + ring.k_tissue
+    B = 4 * b_e + 16 * ring.b_ang / L**2 + ring.b_tissue
+    with np.errstate(divide="ignore"):
+        dt_k = np.where(K > 0, np.sqrt(ring.mass / (math.pi**2 * np.maximum(K, 1e-300))), np.inf)
+        dt_b = np.where(B > 0, ring.mass / np.maximum(B, 1e-300), np.inf)
+    return factor * np.minimum(dt_k, dt_b)
+
+
+def _ring(
+    name: str,
+    init_xy: np.ndarray,
+    rest_xy: np.ndarray,
+    *,
+    n_ref: int,
+    m: float,
+    k: float,
+    b: float,
+    ka: float,
+    ba: float,
+    kt: float,
+    bt: float,
+    rigid: bool = False,
+) -> Ring:
+    n = len(init_xy)
+    s = n / n_ref  # mesh scaling factor, see the module docstring
+    ones = np.ones(n)
+    return Ring(
+        name=name,
+        init_xy=np.array(init_xy, dtype=float),
+        rest_xy=np.array(rest_xy, dtype=float),
+        mass=ones * m / s,
+        rest_length=geo.edge_lengths(rest_xy),
+        k_edge=ones * k * s,
+        b_edge=ones * b * s,
+        rest_turn=geo.turning_angles(rest_xy),
+        k_ang=ones * ka * s,
+        b_ang=ones * ba * s,
+        k_tissue=ones * kt / s,
+        b_tissue=ones * bt / s,
+        anchor_xy=np.array(init_xy, dtype=float),
+        rigid=rigid,
+    )
+
+
+#: Quality presets: fraction of the eq. (4.8) step used, and solver iterations (pymunk).
+QUALITY = {"fast": 0.9, "balanced": 0.5, "accurate": 0.15}
+
+
+def build_model(scene: Scene) -> Model:
+    """Discretise a scene into the stent and aorta rings (report 4.1.3, initial model).
+
+    The aorta starts at rest in its given shape; the stent starts crimped on the catheter:
+    its rest shape scaled down to ``crimped_diameter_mm`` around its centre, so that only
+    its linear springs are loaded (the turning angles of a scaled polygon are unchanged).
+
+    Raises
+    ------
+    InputError
+        If the crimped stent is not inside the aorta, or the time step is above the
+        eq. (4.8) bound while ``stability_check = 'refuse'``.
+    """
+    p = scene.params
+    wall = aorta_shape(scene)
+    rest = stent_rest_shape(scene)
+    c = np.asarray(scene.stent.center_mm)
+    scale = scene.stent.crimped_diameter_mm * math.pi / geo.perimeter(rest)
+    crimped = c + (rest - c) * scale
+    inside = geo.points_inside(crimped, wall)
+    if not np.all(inside):
+        i = int(np.argmin(inside))
+        raise InputError(
+            f"stent: placed outside the aorta (crimped node {i} at "
+            f"{crimped[i].round(2).tolist()} mm is not inside the wall); move center_mm inside"
+        )
+    kt, bt = p.tissue_k_b
+    stent = _ring(
+        "stent",
+        crimped,
+        rest,
+        n_ref=p.n_ref_stent,
+        m=p.m_particle_stent_kg,
+        k=p.k_linear_stent_N_per_m,
+        b=p.b_linear_stent_Ns_per_m,
+        ka=p.k_angular_stent_mNmm_per_rad,
+        ba=p.b_angular_stent_mNmm_s_per_rad,
+        kt=0.0,
+        bt=0.0,
+    )
+    aorta = _ring(
+        "aorta",
+        wall,
+        wall,
+        n_ref=p.n_ref_aorta,
+        m=p.m_particle_aorta_kg,
+        k=p.k_linear_aorta_N_per_m,
+        b=p.b_linear_aorta_Ns_per_m,
+        ka=p.k_angular_aorta_mNmm_per_rad,
+        ba=p.b_angular_aorta_mNmm_s_per_rad,
+        kt=kt,
+        bt=bt,
+        rigid=scene.aorta.rigid,
+    )
+    sim = scene.simulation
+    rings = [stent] if aorta.rigid else [stent, aorta]
+    dt_limit = float(min(stability_dt(r).min() for r in rings))
+    flags = range_flags(p)
+    if sim.dt_s is None:
+        dt = min(QUALITY[sim.quality] * dt_limit, 0.05)
+    else:
+        dt = float(sim.dt_s)
+        if dt > dt_limit:
+            msg = (
+                f"dt_s = {dt:g}: above the stability bound {dt_limit:.3g} s of report eq. (4.8) "
+                "for these stiffnesses, masses and node counts"
+            )
+            if sim.stability_check == "refuse":
+                raise InputError(msg + "; lower dt_s, or set stability_check = 'force' to try")
+            flags.append(msg + " (forced by stability_check = 'force')")
+    if not math.isfinite(dt_limit):
+        dt_limit = float("inf")
+    return Model(
+        stent=stent,
+        aorta=aorta,
+        restitution=float(p.restitution),
+        response=sim.collision_response,
+        dt=dt,
+        t_max=float(sim.t_max_s),
+        settle_speed=float(sim.settle_speed_mm_per_s),
+        settle_hold=float(sim.settle_hold_s),
+        record_every=sim.record_every_s,
+        iterations=int(sim.iterations),
+        dt_limit=dt_limit,
+        bar_inertia=p.bar_inertia,
+        flags=flags,
+    )

@@ -1,0 +1,412 @@
+"""The report's chapter 4 particle model, literally, in numpy (the reference engine).
+
+* Linear spring-damper on every edge, ``F = k (l - l0) + b dv`` along the edge (4.1.1, 4.1).
+* Angular spring-damper on every node triple, forces ``F0 = k dtheta / |r0|^2 x r0`` and
+  ``F2 = -k dtheta / |r2|^2 x r2`` on the outer nodes and the reaction ``-(F0 + F2)`` on
+  the middle node (4.1.2, 4.2-4.3); the damper uses ``b dtheta/dt`` the same way.
+* Tissue springs tie aorta nodes to their initial places (5.1.3).
+* Euler integration, ``x += v dt + a dt^2 / 2``, ``v += a dt`` (4.6-4.7), after a check of
+  the stability bound (4.8) in :func:`~stent_pymunk.engines.model.build_model`.
+* Collision detection by signed distance and the ``R`` test (4.9-4.11), stent nodes
+  against aorta edges and aorta nodes against stent edges.
+* Three collision responses: simple (4.4.1), rigid with restitution (4.4.2, 4.12-4.17) and
+  non-rigid with projection (4.4.3).
+
+Where the report is silent or its algorithm needs a completion, this module says so in
+the docstring of the function concerned (``docs/engines.md`` collects them).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..errors import SimulationUnstable
+from ..geometry import points_inside
+from .base import RawRun, SettleMonitor
+from .model import Model, Ring
+
+__all__ = ["ReferenceEngine", "ParticleSystem", "euler_step", "find_contacts"]
+
+
+def _perp(v: np.ndarray) -> np.ndarray:
+    """Rotate 2D vectors by +90 degrees (z x v)."""
+    return np.stack([-v[..., 1], v[..., 0]], axis=-1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def euler_step(
+    x: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One step of the report's Euler scheme, eq. (4.6)-(4.7).
+
+    ``x_{t+1} = x_t + v_t dt + a dt^2 / 2`` and ``v_{t+1} = v_t + a dt``; first order in
+    ``dt`` (the velocity update is forward Euler).
+    """
+    return x + v * dt + 0.5 * a * dt * dt, v + a * dt
+
+
+class ParticleSystem:
+    """Both rings in one set of arrays: node ``g`` of ring ``r`` is row ``offset[r] + i``.
+
+    Parameters
+    ----------
+    rings : list of Ring
+        The rings; a ``rigid`` ring gets zero inverse mass (its nodes never move).
+    """
+
+    def __init__(self, rings: list[Ring]):
+        self.rings = rings
+        sizes = [r.n for r in rings]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+        self.slices = [slice(o, o + n) for o, n in zip(self.offsets, sizes, strict=True)]
+        self.x0 = np.concatenate([r.init_xy for r in rings])
+        self.mass = np.concatenate([r.mass for r in rings])
+        self.inv_mass = np.concatenate([np.zeros(r.n) if r.rigid else 1.0 / r.mass for r in rings])
+        idx = [np.arange(n) + o for n, o in zip(sizes, self.offsets, strict=True)]
+        self.e_a = np.concatenate(idx)
+        self.e_b = np.concatenate([np.roll(i, -1) for i in idx])
+        self.prev = np.concatenate([np.roll(i, 1) for i in idx])
+        self.k_e = np.concatenate([r.k_edge for r in rings])
+        self.b_e = np.concatenate([r.b_edge for r in rings])
+        self.L0 = np.concatenate([r.rest_length for r in rings])
+        self.k_a = np.concatenate([r.k_ang for r in rings])
+        self.b_a = np.concatenate([r.b_ang for r in rings])
+        self.turn0 = np.concatenate([r.rest_turn for r in rings])
+        self.k_t = np.concatenate([r.k_tissue for r in rings])
+        self.b_t = np.concatenate([r.b_tissue for r in rings])
+        self.anchor = np.concatenate([r.anchor_xy for r in rings])
+        # Model only what the scene needs: skip angular or tissue terms that are all zero.
+        self.has_ang = bool(np.any(self.k_a) or np.any(self.b_a))
+        self.has_tissue = bool(np.any(self.k_t) or np.any(self.b_t))
+
+    # -- forces -------------------------------------------------------------------------
+    def turning(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Turning angles at every node and the incoming/outgoing edge vectors."""
+        e_out = x[self.e_b] - x
+        e_in = x - x[self.prev]
+        th = np.arctan2(_cross(e_in, e_out), np.sum(e_in * e_out, axis=1))
+        return th, e_in, e_out
+
+    def forces(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Net force on every node, ``(n, 2)``, mN (engine units).
+
+        The angular term follows 4.1.2: with the moment ``M = k dtheta + b dtheta/dt``,
+        the outer nodes get ``M / |r|`` perpendicular to their arm ``r`` (that is
+        ``M / |r|^2 (z x r)``) and the middle node the opposite of their sum; these are
+        the exact gradients of ``k dtheta^2 / 2`` with ``theta`` the turning angle.
+        """
+        f = np.zeros_like(x)
+        d = x[self.e_b] - x[self.e_a]
+        length = np.hypot(d[:, 0], d[:, 1])
+        u = d / np.maximum(length, 1e-300)[:, None]
+        dv = v[self.e_b] - v[self.e_a]
+        mag = self.k_e * (length - self.L0) + self.b_e * np.sum(dv * u, axis=1)
+        fe = mag[:, None] * u
+        np.add.at(f, self.e_a, fe)
+        np.add.at(f, self.e_b, -fe)
+        if self.has_ang:
+            th, e_in, e_out = self.turning(x)
+            dth = np.angle(np.exp(1j * (th - self.turn0)))
+            g_next = _perp(e_out) / np.sum(e_out * e_out, axis=1)[:, None]
+            g_prev = _perp(e_in) / np.sum(e_in * e_in, axis=1)[:, None]
+            # d theta / dt from the node velocities (chain rule on the same gradients)
+            vn, vp = v[self.e_b], v[self.prev]
+            thdot = np.sum(g_next * (vn - v), axis=1) + np.sum(g_prev * (vp - v), axis=1)
+            m = self.k_a * dth + self.b_a * thdot
+            f_next = -m[:, None] * g_next
+            f_prev = -m[:, None] * g_prev
+            np.add.at(f, self.e_b, f_next)
+            np.add.at(f, self.prev, f_prev)
+            f -= f_next + f_prev  # reaction on the middle node, eq. (4.2)
+        if self.has_tissue:
+            f -= self.k_t[:, None] * (x - self.anchor) + self.b_t[:, None] * v
+        return f
+
+    def energy(self, x: np.ndarray, v: np.ndarray) -> float:
+        """Kinetic plus elastic energy, mN mm (= micro-joule)."""
+        mobile = self.inv_mass > 0
+        ke = 0.5 * float(np.sum(self.mass[mobile] * np.sum(v[mobile] ** 2, axis=1)))
+        d = x[self.e_b] - x[self.e_a]
+        pe = 0.5 * float(np.sum(self.k_e * (np.hypot(d[:, 0], d[:, 1]) - self.L0) ** 2))
+        if self.has_ang:
+            th, _, _ = self.turning(x)
+            pe += 0.5 * float(np.sum(self.k_a * np.angle(np.exp(1j * (th - self.turn0))) ** 2))
+        if self.has_tissue:
+            pe += 0.5 * float(np.sum(self.k_t * np.sum((x - self.anchor) ** 2, axis=1)))
+        return ke + pe
+
+
+def find_contacts(
+    x: np.ndarray, nodes: np.ndarray, ring: np.ndarray, inside_is_correct: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Penetrating nodes of one ring through another ring's edges (report 4.3).
+
+    For each candidate node ``Q`` and each edge ``M1 M2`` the report's signed distance
+    (4.9-4.10) and ``R`` (4.11) are computed. Completion: a node has penetrated when it is on
+    the wrong side of the other ring as a whole (even-odd test), which avoids counting far
+    edges of a non-convex wall whose lines the node happens to be below; its contact edge
+    is the nearest one, with ``R`` clamped to ``[0, 1]``, so that a node pushing through a
+    wall *vertex* (where ``R`` of both edges is outside ``(0, 1)``) is caught too.
+
+    Parameters
+    ----------
+    x : (n, 2) array
+        All node positions, mm.
+    nodes : (m,) int array
+        Rows of the nodes to test.
+    ring : (k,) int array
+        Rows of the other ring's nodes, in ring order (counter-clockwise).
+    inside_is_correct : bool
+        True if the nodes belong inside the ring (stent nodes in the aorta).
+
+    Returns
+    -------
+    tuple of arrays
+        ``(q, ia, ib, R, n, depth)`` per contact: node row, edge end rows, clamped ``R``,
+        unit normal pointing to where the node belongs, penetration depth (mm).
+    """
+    poly = x[ring]
+    q = x[nodes]
+    inside = points_inside(q, poly)
+    bad = ~inside if inside_is_correct else inside
+    if not np.any(bad):
+        empty = np.zeros(0, dtype=int)
+        return empty, empty, empty, np.zeros(0), np.zeros((0, 2)), np.zeros(0)
+    qb = q[bad]
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    d = b - a
+    dd = np.sum(d * d, axis=1)
+    rel = qb[:, None, :] - a[None, :, :]
+    R = np.sum(rel * d[None], axis=2) / dd[None]  # eq. (4.11)
+    Rc = np.clip(R, 0.0, 1.0)
+    closest = a[None] + Rc[..., None] * d[None]
+    dist = np.hypot(*(qb[:, None, :] - closest).transpose(2, 0, 1))
+    k = np.argmin(dist, axis=1)
+    rows = np.arange(len(qb))
+    Rk = Rc[rows, k]
+    face = (R[rows, k] > 0) & (R[rows, k] < 1)
+    # Edge normal (4.9): left of a counter-clockwise ring points inside.
+    n_edge = _perp(d[k]) / np.sqrt(dd[k])[:, None]
+    if not inside_is_correct:
+        n_edge = -n_edge
+    to_surface = closest[rows, k] - qb
+    depth = dist[rows, k]
+    n_vertex = to_surface / np.maximum(depth, 1e-300)[:, None]
+    use_vertex = (~face) & (depth > 1e-12)
+    n = np.where(use_vertex[:, None], n_vertex, n_edge)
+    ia = ring[k]
+    ib = ring[(k + 1) % len(ring)]
+    return nodes[bad], ia, ib, Rk, n, depth
+
+
+class ReferenceEngine:
+    """Numpy engine: the report's chapter 4 model, vectorised (see module docstring)."""
+
+    name = "reference"
+
+    def run(self, model: Model, *, progress=None) -> RawRun:
+        """Run the model until it settles or reaches ``model.t_max``.
+
+        Raises
+        ------
+        SimulationUnstable
+            On NaN or inf, on energy growth (the total energy may only fall: the model has
+            no energy source), or when a node moves more than half an edge in one step,
+            past which detection by signed distance cannot work (report 4.3: ``d << l``).
+        """
+        t_start = time.perf_counter()
+        sys = ParticleSystem([model.stent, model.aorta])
+        x = sys.x0.copy()
+        v = np.zeros_like(x)
+        dt = model.dt
+        ns = model.stent.n
+        stent_rows = np.arange(ns)
+        aorta_rows = np.arange(ns, ns + model.aorta.n)
+        inv_m = sys.inv_mass[:, None]
+        e = model.restitution
+        band = 0.5 * min(float(np.min(np.hypot(*(x[sys.e_b] - x[sys.e_a]).T))), float(sys.L0.min()))
+        e0 = sys.energy(x, v)
+        e_allowed = 1.5 * e0 + 1e-9
+        n_max = int(math.ceil(model.t_max / dt))
+        monitor = SettleMonitor(model.settle_speed, model.settle_hold, dt)
+        monitor.update(0, x)
+        rec_every = None
+        if model.record_every:
+            rec_every = max(1, int(round(model.record_every / dt)))
+        frames = []
+        if rec_every:
+            frames.append((x[:ns].copy(), x[ns:].copy()))
+        status = "time_limit"
+        impulse_sum = np.zeros(len(x))
+        impulse_steps = 0
+        contacts_prev = None
+        step = 0
+        e_max = e0
+        for step in range(1, n_max + 1):
+            f = sys.forces(x, v)
+            if model.response == "nonrigid" and contacts_prev is not None:
+                f = _transfer_forces(f, contacts_prev)
+            a = f * inv_m
+            x_new, v_new = euler_step(x, v, a, dt)
+            jn = np.zeros(len(x))
+            contacts = []
+            for nodes, ring, inside_ok in (
+                (stent_rows, aorta_rows, True),
+                (aorta_rows, stent_rows, False),
+            ):
+                c = find_contacts(x_new, nodes, ring, inside_ok)
+                if len(c[0]):
+                    _respond(
+                        model.response,
+                        e,
+                        x_new,
+                        v_new,
+                        sys.mass,
+                        sys.inv_mass,
+                        c,
+                        jn,
+                        model.bar_inertia,
+                    )
+                    contacts.append(c)
+            contacts_prev = contacts if contacts else None
+            disp = float(np.max(np.abs(x_new - x)))
+            x, v = x_new, v_new
+            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
+                raise SimulationUnstable(
+                    f"reference engine: NaN or inf at step {step} (t = {step * dt:.4g} s); "
+                    f"dt_s = {dt:g} against the eq. (4.8) bound {model.dt_limit:.3g} s"
+                )
+            if disp > band:
+                raise SimulationUnstable(
+                    f"reference engine: a node moved {disp:.3g} mm in one step at t = "
+                    f"{step * dt:.4g} s, more than half an edge ({band:.3g} mm); collision "
+                    f"detection cannot follow (report 4.3, d << l). Lower dt_s (now {dt:g})"
+                )
+            if step % 25 == 0:
+                en = sys.energy(x, v)
+                e_max = max(e_max, en)
+                if en > e_allowed:
+                    raise SimulationUnstable(
+                        f"reference engine: energy grew from {e0:.4g} to {en:.4g} mN mm by "
+                        f"t = {step * dt:.4g} s (the model has no energy source); dt_s = {dt:g}"
+                    )
+            impulse_sum += jn
+            impulse_steps += 1
+            settled = monitor.update(step, x)
+            if rec_every and step % rec_every == 0:
+                frames.append((x[:ns].copy(), x[ns:].copy()))
+            if progress is not None and step % 1000 == 0:
+                progress(step * dt, model.t_max)
+            if settled:
+                status = "settled"
+                break
+            if monitor.window_start:
+                impulse_sum[:] = 0
+                impulse_steps = 0
+        if rec_every and (not frames or step % rec_every):
+            frames.append((x[:ns].copy(), x[ns:].copy()))
+        steps_done = step
+        force = (
+            impulse_sum[ns:] / max(impulse_steps * dt, 1e-300)
+            if impulse_steps
+            else (np.zeros(model.aorta.n))
+        )
+        return RawRun(
+            status=status,
+            steps=steps_done,
+            sim_time_s=steps_done * dt,
+            dt_s=dt,
+            stent_xy=x[:ns].copy(),
+            aorta_xy=x[ns:].copy(),
+            contact_force_mN=force,
+            frames=frames,
+            diagnostics={
+                "energy_initial_mNmm": e0,
+                "energy_final_mNmm": sys.energy(x, v),
+                "energy_max_mNmm": e_max,
+                "wall_time_loop_s": time.perf_counter() - t_start,
+                "settle_speed_last_window_mm_per_s": monitor.last_speed,
+            },
+        )
+
+
+def _respond(kind, e, x, v, mass, inv_mass, contact, jn_acc, bar_inertia) -> None:
+    """Apply one collision response to all contacts of one ring pair, in place.
+
+    ``simple`` (4.4.1): the node's velocity and that of the nearest bar node change sign.
+    ``rigid`` (4.4.2): the impulse ``j`` of eq. (4.17) on the node and on the bar, a rigid
+    body of mass ``M_cm = m1 + m2`` and inertia ``I_cm`` (see the comment at its line),
+    so that the normal relative velocity at the contact point obeys eq. (4.16). The report
+    assumes the bar does not rotate before the impact; we use its actual angular velocity
+    (the report's case is ``omega = 0``). ``nonrigid`` (4.4.3): the same impulse with
+    ``e = 0`` (the node stays on the bar) and, in the next force evaluation, the node's
+    push is handed to the bar (:func:`_transfer_forces`).
+
+    In every response the penetrating node is projected back onto the bar (the report's
+    "the particle will bounce and will get another position", 5.3); velocities are only
+    changed for approaching contacts (eq. 4.12 < 0). Contacts are applied together
+    (Jacobi), with the velocities before any of them.
+    """
+    q, ia, ib, R, n, depth = contact
+    xa, xb = x[ia], x[ib]
+    Q = xa + R[:, None] * (xb - xa)
+    x[q] = Q + 1e-9 * n
+    if kind == "simple":
+        v0 = v[q]
+        near = np.where(R < 0.5, ia, ib)
+        approaching = np.sum((v0 - v[near]) * n, axis=1) < 0
+        v[q[approaching]] = -v0[approaching]
+        v[near[approaching]] = -v[near[approaching]]
+        return
+    eps = 0.0 if kind == "nonrigid" else e
+    ma, mb = mass[ia], mass[ib]
+    rigid_bar = (inv_mass[ia] == 0) & (inv_mass[ib] == 0)
+    M = ma + mb
+    cm = (ma[:, None] * xa + mb[:, None] * xb) / M[:, None]
+    va, vb = v[ia], v[ib]
+    v_cm = (ma[:, None] * va + mb[:, None] * vb) / M[:, None]
+    dx = xb - xa
+    L2 = np.sum(dx * dx, axis=1)
+    omega = _cross(dx, vb - va) / L2
+    # Table 5.1 gives the bar inertia 1/12 m L^2 (a uniform rod). The bar's mass sits in
+    # its two end particles, whose inertia about the centre of mass is m1 m2 / M L^2
+    # (M L^2 / 4 for equal masses); using 1/12 there makes the velocity changes of eq.
+    # (4.13) inconsistent with the particles' real inertia and injects energy at every
+    # off-centre impact (measured: energy growth of 50 % in the round scene). The rod
+    # value is kept for ``bar_inertia = 'rod'``.
+    I_cm = (ma * mb / M) * L2 if bar_inertia == "point_masses" else M * L2 / 12.0
+    r = Q - cm
+    v_bar = v_cm + omega[:, None] * _perp(r)
+    v_rel_n = np.sum((v[q] - v_bar) * n, axis=1)  # eq. (4.12)
+    rxn = _cross(r, n)
+    inv_M = np.where(rigid_bar, 0.0, 1.0 / M)
+    inv_I = np.where(rigid_bar, 0.0, 1.0 / I_cm)
+    denom = inv_mass[q] + inv_M + rxn**2 * inv_I  # eq. (4.17), n . n = 1
+    j = np.where(v_rel_n < 0, -(1.0 + eps) * v_rel_n / denom, 0.0)
+    np.add.at(v, q, (j * inv_mass[q])[:, None] * n)
+    dv_cm = -(j * inv_M)[:, None] * n  # eq. (4.14)
+    d_omega = -rxn * j * inv_I  # eq. (4.15)
+    np.add.at(v, ia, dv_cm + d_omega[:, None] * _perp(xa - cm))  # eq. (4.13)
+    np.add.at(v, ib, dv_cm + d_omega[:, None] * _perp(xb - cm))
+    # Normal impulse felt by each node, for the contact-force read-out (mN s).
+    np.add.at(jn_acc, ia, j * (1 - R))
+    np.add.at(jn_acc, ib, j * R)
+    np.add.at(jn_acc, q, j)
+
+
+def _transfer_forces(f, contacts) -> np.ndarray:
+    """Non-rigid response (4.4.3): the force a resting node pushes into a bar acts on the bar."""
+    for q, ia, ib, R, n, _depth in contacts:
+        push = np.sum(f[q] * n, axis=1)
+        into = np.minimum(push, 0.0)[:, None] * n
+        f[q] -= into
+        np.add.at(f, ia, (1 - R)[:, None] * into)
+        np.add.at(f, ib, R[:, None] * into)
+    return f

@@ -1,0 +1,227 @@
+"""Closed cross-section polygons in millimetres: validation, orientation, resampling.
+
+Every source of a cross-section (analytic shapes, points files, slices of 3D meshes) ends
+here, as an ``(n, 2)`` float array in mm, counter-clockwise, last point not repeated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError
+
+__all__ = [
+    "validate_polygon",
+    "signed_area",
+    "perimeter",
+    "centroid",
+    "orient_ccw",
+    "resample_closed",
+    "edge_lengths",
+    "turning_angles",
+    "points_inside",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def signed_area(xy: ArrayLike) -> float:
+    """Signed area (shoelace formula), mm^2; positive for a counter-clockwise ring."""
+    p = np.asarray(xy, dtype=float)
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def edge_lengths(xy: ArrayLike) -> FloatArray:
+    """Lengths of the edges ``i -> i+1`` of a closed ring, shape ``(n,)``."""
+    p = np.asarray(xy, dtype=float)
+    return np.hypot(*(np.roll(p, -1, axis=0) - p).T)
+
+
+def perimeter(xy: ArrayLike) -> float:
+    """Perimeter of a closed ring (same length unit as ``xy``)."""
+    return float(edge_lengths(xy).sum())
+
+
+def centroid(xy: ArrayLike) -> FloatArray:
+    """Area centroid of a closed simple ring, shape ``(2,)``."""
+    p = np.asarray(xy, dtype=float)
+    x, y = p[:, 0], p[:, 1]
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    a = 0.5 * cross.sum()
+    if abs(a) < 1e-300:
+        return p.mean(axis=0)
+    cx = np.sum((x + np.roll(x, -1)) * cross) / (6.0 * a)
+    cy = np.sum((y + np.roll(y, -1)) * cross) / (6.0 * a)
+    return np.array([cx, cy])
+
+
+def orient_ccw(xy: ArrayLike) -> FloatArray:
+    """Return the ring counter-clockwise (reversed if it was clockwise), first point kept."""
+    p = np.asarray(xy, dtype=float)
+    if signed_area(p) < 0:
+        p = np.concatenate([p[:1], p[:0:-1]])
+    return p
+
+
+def turning_angles(xy: ArrayLike) -> FloatArray:
+    """Signed turning angle at every node of a closed ring, rad, shape ``(n,)``.
+
+    The angle at node ``i`` turns edge ``i-1 -> i`` into edge ``i -> i+1``;
+    positive to the left. A counter-clockwise regular n-gon has ``2 pi / n`` everywhere.
+    """
+    p = np.asarray(xy, dtype=float)
+    e_out = np.roll(p, -1, axis=0) - p
+    e_in = p - np.roll(p, 1, axis=0)
+    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+    dot = np.sum(e_in * e_out, axis=1)
+    return np.arctan2(cross, dot)
+
+
+def _first_self_intersection(p: FloatArray) -> tuple[int, int] | None:
+    """Indices of the first pair of non-adjacent edges that intersect, or None."""
+    n = len(p)
+    a = p
+    b = np.roll(p, -1, axis=0)
+    d = b - a
+    for i in range(n):
+        # Segments j > i+1, excluding the edge that shares node i when i == 0.
+        j = np.arange(i + 2, n if i > 0 else n - 1)
+        if len(j) == 0:
+            continue
+        r = d[i]
+        s = d[j]
+        qp = a[j] - a[i]
+        denom = r[0] * s[:, 1] - r[1] * s[:, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
+            u = (qp[:, 0] * r[1] - qp[:, 1] * r[0]) / denom
+        hit = (np.abs(denom) > 1e-15) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+        if np.any(hit):
+            return i, int(j[np.argmax(hit)])
+    return None
+
+
+def validate_polygon(xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3) -> FloatArray:
+    """Check a closed cross-section and return it as a counter-clockwise float array.
+
+    Parameters
+    ----------
+    xy : array_like
+        ``(n, 2)`` node coordinates, mm. A repeated closing point is dropped.
+    name : str
+        Name of the field, used in error messages.
+    min_nodes : int
+        Fewest nodes allowed.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 2)`` float array, mm, counter-clockwise.
+
+    Raises
+    ------
+    InputError
+        If the input is not finite, has too few nodes, repeats a node, has no area,
+        or crosses itself (the message names the two edges and where they cross).
+    """
+    try:
+        p = np.array(xy, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: cannot read coordinates as numbers ({exc})") from None
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise InputError(f"{name}: expected an (n, 2) array of x_mm, y_mm; got shape {p.shape}")
+    if len(p) >= 2 and np.allclose(p[0], p[-1]):
+        p = p[:-1]
+    if not np.all(np.isfinite(p)):
+        bad = int(np.argwhere(~np.isfinite(p))[0, 0])
+        raise InputError(f"{name}: node {bad} is not finite ({p[bad].tolist()}); all must be")
+    if len(p) < min_nodes:
+        raise InputError(f"{name}: {len(p)} nodes; at least {min_nodes} are needed")
+    lengths = edge_lengths(p)
+    scale = max(float(np.ptp(p, axis=0).max()), 1e-300)
+    if np.any(lengths <= 1e-9 * scale):
+        i = int(np.argmin(lengths))
+        raise InputError(
+            f"{name}: nodes {i} and {(i + 1) % len(p)} coincide at {p[i].round(6).tolist()}; "
+            "consecutive nodes must differ"
+        )
+    if abs(signed_area(p)) <= 1e-9 * scale**2 and _first_self_intersection(p) is None:
+        raise InputError(f"{name}: the polygon has no area (its nodes are collinear)")
+    hit = _first_self_intersection(p)
+    if hit is not None:
+        i, j = hit
+        raise InputError(
+            f"{name}: self-intersecting; edge {i}-{(i + 1) % len(p)} crosses edge "
+            f"{j}-{(j + 1) % len(p)} near {p[i].round(3).tolist()}"
+        )
+    return orient_ccw(p)
+
+
+def resample_closed(xy: ArrayLike, n: int, *, keep: ArrayLike | None = None) -> FloatArray:
+    """Resample a closed ring to ``n`` nodes equally spaced by arc length.
+
+    Parameters
+    ----------
+    xy : array_like
+        ``(m, 2)`` closed ring, mm.
+    n : int
+        Number of nodes wanted (>= 3).
+    keep : array_like of int, optional
+        Indices of vertices (corners) that must stay nodes; the remaining nodes are
+        spread over the pieces between them in proportion to their length.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 2)`` ring starting at ``xy[0]`` (or at the first kept vertex).
+    """
+    p = np.asarray(xy, dtype=float)
+    if n < 3:
+        raise InputError(f"n_nodes = {n}: at least 3 are needed")
+    seg = edge_lengths(p)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    total = s[-1]
+    closed = np.vstack([p, p[:1]])
+
+    def at(t: FloatArray) -> FloatArray:
+        t = np.mod(t, total)
+        x = np.interp(t, s, closed[:, 0])
+        y = np.interp(t, s, closed[:, 1])
+        return np.column_stack([x, y])
+
+    if keep is None or len(keep) == 0:
+        return at(np.arange(n) * total / n)
+    k = np.sort(np.asarray(keep, dtype=int))
+    if n < len(k):
+        raise InputError(f"n_nodes = {n}: a shape with {len(k)} corners needs at least {len(k)}")
+    starts = s[k]
+    ends = np.append(starts[1:], starts[0] + total)
+    pieces = ends - starts
+    # Largest-remainder split of the free nodes over the pieces, deterministic.
+    share = pieces / total * n
+    count = np.maximum(1, np.floor(share).astype(int))
+    while count.sum() > n:
+        count[np.argmax(count - share)] -= 1
+    while count.sum() < n:
+        count[np.argmax(share - count)] += 1
+    ts = np.concatenate(
+        [a + np.arange(c) * (b - a) / c for a, b, c in zip(starts, ends, count, strict=True)]
+    )
+    return at(ts)
+
+
+def points_inside(points: ArrayLike, ring: ArrayLike) -> NDArray[np.bool_]:
+    """Even-odd point-in-polygon test, vectorised; shape ``(m,)`` booleans."""
+    q = np.asarray(points, dtype=float)
+    a = np.asarray(ring, dtype=float)
+    b = np.roll(a, -1, axis=0)
+    qx = q[:, 0:1]
+    qy = q[:, 1:2]
+    ay, by = a[:, 1], b[:, 1]
+    cond = (ay > qy) != (by > qy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xint = a[:, 0] + (qy - ay) * (b[:, 0] - a[:, 0]) / (by - ay)
+    crossing = cond & (qx < xint)
+    return (np.count_nonzero(crossing, axis=1) % 2) == 1

@@ -1,0 +1,318 @@
+"""Validated, frozen parameter records: Table 5.1 of the report, the rings and the run.
+
+Names carry their units. The engine unit system is (mm, kg, s): see ``units.py`` and
+``docs/units.md``. Values are the report's **per spring, at the report's node counts**
+(``n_ref_stent = 10``, ``n_ref_aorta = 20``); ``engines.model.build_model`` rescales them
+when a scene uses other node counts so that the ring's physics stays the same.
+
+Values outside the report's tuned ranges are allowed and listed by :func:`range_flags`;
+physically meaningless values (negative, NaN, inf, zero mass) raise :class:`InputError`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+from .errors import InputError
+
+__all__ = [
+    "TISSUE_PRESETS",
+    "REPORT_RANGES",
+    "COLLISION_RESPONSES",
+    "ModelParams",
+    "AortaSpec",
+    "StentSpec",
+    "SimSettings",
+    "Scene",
+    "range_flags",
+]
+
+#: Surrounding tissue of report section 5.1.3 / Table 5.1: (k N/m, b Ns/m) per aorta node.
+TISSUE_PRESETS: dict[str, tuple[float, float]] = {
+    "soft": (0.0, 0.02),
+    "hard": (1.0, 1.0),
+    "none": (0.0, 0.0),
+}
+
+#: Tuned ranges of Table 5.1 (inclusive), in the record's own units.
+REPORT_RANGES: dict[str, tuple[float, float]] = {
+    "k_linear_stent_N_per_m": (0.0, 0.1),
+    "b_linear_stent_Ns_per_m": (0.0, 0.1),
+    "k_angular_stent_mNmm_per_rad": (0.0, 100.0),
+    "b_angular_stent_mNmm_s_per_rad": (0.0, 10.0),
+    "k_linear_aorta_N_per_m": (0.0, 0.2),
+    "b_linear_aorta_Ns_per_m": (0.0, 0.1),
+    "k_angular_aorta_mNmm_per_rad": (0.0, 100.0),
+    "b_angular_aorta_mNmm_s_per_rad": (0.0, 10.0),
+    "m_particle_stent_kg": (0.1, 0.1),
+    "m_particle_aorta_kg": (0.1, 0.1),
+    "restitution": (0.0, 1.0),
+}
+
+COLLISION_RESPONSES = ("simple", "rigid", "nonrigid")
+
+
+def _check_number(errors: list[str], name: str, value, *, positive=False, allow_zero=True):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        errors.append(f"{name} = {value!r}: must be a number")
+        return
+    if not math.isfinite(value):
+        errors.append(f"{name} = {value!r}: must be finite")
+    elif positive and value <= 0:
+        errors.append(f"{name} = {value!r}: must be > 0")
+    elif not allow_zero and value == 0:
+        errors.append(f"{name} = {value!r}: must not be 0")
+    elif value < 0:
+        errors.append(f"{name} = {value!r}: must be >= 0")
+
+
+def _raise(errors: list[str], where: str) -> None:
+    if errors:
+        raise InputError(f"{where}: " + "; ".join(errors))
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """The tunable parameters of the report's Table 5.1 (section 5.2), per spring.
+
+    Defaults are the report's tuning as described in section 5.4 ("high angular and low
+    linear stiffness stent, low angular and high linear stiffness for the aorta"), within
+    Table 5.1's ranges; the precise numbers are this project's choice (``docs/units.md``).
+    Bar inertia is not a parameter: it is ``1/12 m L^2`` of the bar (Table 5.1), computed.
+    """
+
+    k_linear_stent_N_per_m: float = 0.1
+    b_linear_stent_Ns_per_m: float = 0.1
+    k_angular_stent_mNmm_per_rad: float = 100.0
+    b_angular_stent_mNmm_s_per_rad: float = 5.0
+    k_linear_aorta_N_per_m: float = 0.2
+    b_linear_aorta_Ns_per_m: float = 0.1
+    k_angular_aorta_mNmm_per_rad: float = 0.3
+    b_angular_aorta_mNmm_s_per_rad: float = 0.3
+    tissue: str = "soft"
+    k_tissue_N_per_m: float | None = None
+    b_tissue_Ns_per_m: float | None = None
+    m_particle_stent_kg: float = 0.1
+    m_particle_aorta_kg: float = 0.1
+    restitution: float = 0.9
+    bar_inertia: str = "point_masses"
+    n_ref_stent: int = 10
+    n_ref_aorta: int = 20
+
+    def __post_init__(self) -> None:
+        errors: list[str] = []
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "bar_inertia":
+                if v not in ("point_masses", "rod"):
+                    errors.append(f"bar_inertia = {v!r}: must be 'point_masses' or 'rod'")
+            elif f.name == "tissue":
+                if v not in (*TISSUE_PRESETS, "custom"):
+                    errors.append(f"tissue = {v!r}: must be one of {[*TISSUE_PRESETS, 'custom']}")
+            elif f.name in ("n_ref_stent", "n_ref_aorta"):
+                if isinstance(v, bool) or not isinstance(v, int) or v < 3:
+                    errors.append(f"{f.name} = {v!r}: must be an integer >= 3")
+            elif f.name in ("k_tissue_N_per_m", "b_tissue_Ns_per_m"):
+                if v is not None:
+                    _check_number(errors, f.name, v)
+            elif f.name.startswith("m_"):
+                _check_number(errors, f.name, v, positive=True)
+            else:
+                _check_number(errors, f.name, v)
+        if isinstance(self.restitution, (int, float)) and self.restitution > 1:
+            errors.append(f"restitution = {self.restitution!r}: must be in [0, 1]")
+        if self.tissue == "custom" and (
+            self.k_tissue_N_per_m is None or self.b_tissue_Ns_per_m is None
+        ):
+            errors.append("tissue = 'custom' needs k_tissue_N_per_m and b_tissue_Ns_per_m")
+        _raise(errors, "params")
+
+    @property
+    def tissue_k_b(self) -> tuple[float, float]:
+        """Tissue stiffness (N/m) and damping (Ns/m) per aorta node at ``n_ref_aorta``."""
+        k0, b0 = TISSUE_PRESETS.get(self.tissue, (0.0, 0.0))
+        k = k0 if self.k_tissue_N_per_m is None else float(self.k_tissue_N_per_m)
+        b = b0 if self.b_tissue_Ns_per_m is None else float(self.b_tissue_Ns_per_m)
+        return k, b
+
+    def to_dict(self) -> dict:
+        """Plain dict (JSON/TOML-safe), ``None`` entries dropped."""
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+@dataclass(frozen=True)
+class AortaSpec:
+    """The aorta wall's cross-section (mm) and its discretisation."""
+
+    shape: str = "round"
+    circumference_mm: float = 96.0
+    n_nodes: int = 40
+    axis_ratio: float = 0.8
+    asymmetry: float = 0.25
+    aspect: float = 1.5
+    blob_height_mm: float = 5.0
+    blob_width_mm: float = 14.0
+    blob_angle_deg: float = 90.0
+    points_file: str | None = None
+    resample: bool = True
+    rigid: bool = False
+
+    def __post_init__(self) -> None:
+        errors: list[str] = []
+        shapes = ("round", "ellipse", "egg", "blob", "triangle", "rectangle", "points")
+        if self.shape not in shapes:
+            errors.append(f"shape = {self.shape!r}: must be one of {list(shapes)}")
+        if self.shape == "points" and not self.points_file:
+            errors.append("shape = 'points' needs points_file (CSV x_mm,y_mm or JSON)")
+        _check_number(errors, "circumference_mm", self.circumference_mm, positive=True)
+        _check_int(errors, "n_nodes", self.n_nodes)
+        for name in ("axis_ratio", "aspect", "blob_width_mm"):
+            _check_number(errors, name, getattr(self, name), positive=True)
+        _check_number(errors, "asymmetry", self.asymmetry)
+        _check_number(errors, "blob_height_mm", self.blob_height_mm)
+        if (
+            isinstance(self.blob_angle_deg, bool)
+            or not isinstance(self.blob_angle_deg, (int, float))
+            or not math.isfinite(self.blob_angle_deg)
+        ):
+            errors.append(f"blob_angle_deg = {self.blob_angle_deg!r}: must be a finite number")
+        _raise(errors, "aorta")
+
+    def to_dict(self) -> dict:
+        """Plain dict, ``None`` entries dropped."""
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+def _check_int(errors: list[str], name: str, v, minimum: int = 3) -> None:
+    if isinstance(v, bool) or not isinstance(v, int):
+        errors.append(f"{name} = {v!r}: must be an integer")
+    elif v < minimum:
+        errors.append(f"{name} = {v}: at least {minimum} nodes are needed")
+
+
+@dataclass(frozen=True)
+class StentSpec:
+    """The stent ring: rest (fully expanded) circumference and shape, crimped start."""
+
+    circumference_mm: float = 100.0
+    n_nodes: int = 10
+    shape: str = "round"
+    crimped_diameter_mm: float = 6.0
+    center_mm: tuple[float, float] = (0.0, 0.0)
+    angle_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        errors: list[str] = []
+        if self.shape not in ("round", "triangle", "rectangle"):
+            errors.append(
+                f"shape = {self.shape!r}: must be one of ['round', 'triangle', 'rectangle']"
+            )
+        _check_number(errors, "circumference_mm", self.circumference_mm, positive=True)
+        _check_int(errors, "n_nodes", self.n_nodes)
+        _check_number(errors, "crimped_diameter_mm", self.crimped_diameter_mm, positive=True)
+        c = self.center_mm
+        if not (isinstance(c, (list, tuple)) and len(c) == 2) or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in c
+        ):
+            errors.append(f"center_mm = {c!r}: must be two finite numbers [x, y]")
+        else:
+            object.__setattr__(self, "center_mm", (float(c[0]), float(c[1])))
+        if (
+            isinstance(self.angle_deg, bool)
+            or not isinstance(self.angle_deg, (int, float))
+            or not math.isfinite(self.angle_deg)
+        ):
+            errors.append(f"angle_deg = {self.angle_deg!r}: must be a finite number")
+        if not errors and self.crimped_diameter_mm * math.pi >= self.circumference_mm:
+            errors.append(
+                f"crimped_diameter_mm = {self.crimped_diameter_mm}: the crimped stent must be "
+                f"smaller than its rest diameter {self.circumference_mm / math.pi:.2f} mm"
+            )
+        _raise(errors, "stent")
+
+    def to_dict(self) -> dict:
+        """Plain dict."""
+        d = asdict(self)
+        d["center_mm"] = list(self.center_mm)
+        return d
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Integration and stopping settings of a run."""
+
+    engine: str = "reference"
+    collision_response: str = "rigid"
+    dt_s: float | None = None
+    t_max_s: float = 120.0
+    settle_speed_mm_per_s: float = 0.02
+    settle_hold_s: float = 2.0
+    stability_check: str = "refuse"
+    record_every_s: float | None = None
+    quality: str = "balanced"
+    iterations: int = 10
+
+    def __post_init__(self) -> None:
+        errors: list[str] = []
+        if self.engine not in ("reference", "pymunk"):
+            errors.append(f"engine = {self.engine!r}: must be 'reference' or 'pymunk'")
+        if self.collision_response not in COLLISION_RESPONSES:
+            errors.append(
+                f"collision_response = {self.collision_response!r}: must be one of "
+                f"{list(COLLISION_RESPONSES)}"
+            )
+        if self.dt_s is not None:
+            _check_number(errors, "dt_s", self.dt_s, positive=True)
+        _check_number(errors, "t_max_s", self.t_max_s, positive=True)
+        _check_number(errors, "settle_speed_mm_per_s", self.settle_speed_mm_per_s, positive=True)
+        _check_number(errors, "settle_hold_s", self.settle_hold_s)
+        if self.record_every_s is not None:
+            _check_number(errors, "record_every_s", self.record_every_s, positive=True)
+        if self.stability_check not in ("refuse", "force"):
+            errors.append(
+                f"stability_check = {self.stability_check!r}: must be 'refuse' or 'force'"
+            )
+        if self.quality not in ("fast", "balanced", "accurate"):
+            errors.append(f"quality = {self.quality!r}: must be 'fast', 'balanced' or 'accurate'")
+        _check_int(errors, "iterations", self.iterations, minimum=1)
+        _raise(errors, "simulation")
+
+    def to_dict(self) -> dict:
+        """Plain dict, ``None`` entries dropped."""
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A complete scene: aorta, stent, Table 5.1 parameters and run settings."""
+
+    name: str = "scene"
+    description: str = ""
+    aorta: AortaSpec = field(default_factory=AortaSpec)
+    stent: StentSpec = field(default_factory=StentSpec)
+    params: ModelParams = field(default_factory=ModelParams)
+    simulation: SimSettings = field(default_factory=SimSettings)
+    base_dir: str | None = None  # folder that relative points files are read from
+
+    def to_dict(self) -> dict:
+        """Plain nested dict that :func:`stent_pymunk.scenario.scene_from_dict` reads back."""
+        d = {
+            "name": self.name,
+            "description": self.description,
+            "aorta": self.aorta.to_dict(),
+            "stent": self.stent.to_dict(),
+            "params": self.params.to_dict(),
+            "simulation": self.simulation.to_dict(),
+        }
+        return d
+
+
+def range_flags(params: ModelParams) -> list[str]:
+    """Messages for values outside the report's tuned ranges (Table 5.1); allowed but flagged."""
+    out = []
+    for name, (lo, hi) in REPORT_RANGES.items():
+        v = getattr(params, name)
+        if not lo <= v <= hi:
+            out.append(f"{name} = {v} is outside the report's tuned range [{lo}, {hi}]")
+    return out

@@ -1,0 +1,547 @@
+"""Pictures of a stent/aorta cross-section: final pose, several stents side by side, expansion GIF.
+
+matplotlib is imported inside the functions only, so ``import stent_pymunk`` stays light and the
+physics never depends on it. Figures are built with :class:`matplotlib.figure.Figure` on an explicit
+Agg canvas, never through ``pyplot``: nothing is registered in pyplot's global figure list, the
+backend chosen by the user is left alone, and file output is always rendered by Agg.
+
+Conventions (``docs/sealing.md``, "Pictures"): millimetre axes with equal aspect; aorta wall in
+dark red, stent ring in blue with its nodes marked, initial poses dashed and light, leaks shaded
+red with the widest point marked; the verdict and the key numbers in the title.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from stent_pymunk.errors import InputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from stent_pymunk.sealing import SealResult
+
+__all__ = ["plot_final", "plot_poses_side_by_side", "write_animation", "seal_summary"]
+
+WALL_COLOR = "#8b1a1a"
+STENT_COLOR = "#1f5fbf"
+GAP_COLOR = "#e8423f"
+INITIAL_ALPHA = 0.45
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+
+
+def _ring(xy: Any, name: str) -> np.ndarray:
+    """Validate (n, 2) ring coordinates, mm; drop a repeated last point."""
+    a = np.asarray(xy, dtype=float)
+    if a.ndim != 2 or a.shape[1] != 2 or len(a) < 3:
+        raise InputError(f"{name} has shape {a.shape}: must be (n_nodes >= 3, 2), mm")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name} contains NaN or inf: all coordinates must be finite")
+    if np.array_equal(a[0], a[-1]):
+        a = a[:-1]
+    return a
+
+
+def _closed(a: np.ndarray) -> np.ndarray:
+    return np.vstack([a, a[:1]])
+
+
+def _new_figure(figsize: tuple[float, float], dpi: float) -> Figure:
+    """A Figure on its own Agg canvas, outside pyplot's global state."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not (len(figsize) == 2 and all(math.isfinite(v) and v > 0 for v in figsize)):
+        raise InputError(f"figsize = {figsize!r}: must be two positive numbers (inches)")
+    if not (math.isfinite(dpi) and dpi > 0):
+        raise InputError(f"dpi = {dpi!r}: must be > 0")
+    fig = Figure(figsize=figsize, dpi=dpi)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _output_path(path: str | Path, default_name: str) -> Path:
+    """``path``, or ``path / default_name`` when ``path`` is a directory or has no suffix."""
+    p = Path(path)
+    if p.is_dir() or not p.suffix:
+        p = p / default_name
+    p.parent.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def seal_summary(seal: SealResult | None, *, short: bool = False) -> str:
+    """One or two lines with the verdict and the key numbers of a :class:`SealResult`.
+
+    Parameters
+    ----------
+    seal : SealResult or None
+        Result of :func:`stent_pymunk.sealing.analyse_seal`; None gives an empty string.
+    short : bool
+        Fewer words, for small panels.
+
+    Returns
+    -------
+    str
+        E.g. ``"NOT SEALED: 1 gap, 17.2 mm², widest 3.7 mm | apposition 91 %"``.
+    """
+    if seal is None:
+        return ""
+    verdict = "SEALED" if seal.sealed else "NOT SEALED"
+    if seal.stent_self_intersects:
+        verdict += " (stent crosses itself)"
+    elif seal.infolded:
+        verdict += " (infolded)"
+    gaps = (
+        f"{seal.n_gaps} gap{'s' if seal.n_gaps != 1 else ''}, {seal.gap_area_mm2:.1f} mm², "
+        f"widest {seal.max_gap_mm:.1f} mm"
+    )
+    appo = f"apposition {100.0 * seal.apposition:.0f} %"
+    if short:
+        return f"{verdict}\n{gaps}; {appo}"
+    return f"{verdict}: {gaps} | {appo}"
+
+
+def _gap_path(rings: Sequence[np.ndarray]):
+    """A matplotlib Path of one polygon with holes (holes drawn with even-odd filling)."""
+    from matplotlib.path import Path as MplPath
+
+    verts, codes = [], []
+    for ring in rings:
+        r = np.asarray(ring, dtype=float)
+        if len(r) < 3:
+            continue
+        verts.append(_closed(r))
+        codes.append(np.r_[MplPath.MOVETO, np.full(len(r) - 1, MplPath.LINETO), MplPath.CLOSEPOLY])
+    return MplPath(np.vstack(verts), np.concatenate(codes).astype(np.uint8))
+
+
+def _draw_final(
+    ax: Axes,
+    wall_xy: np.ndarray,
+    stent_xy: np.ndarray,
+    *,
+    seal: SealResult | None = None,
+    wall_initial_xy: np.ndarray | None = None,
+    stent_initial_xy: np.ndarray | None = None,
+    legend: bool = True,
+) -> dict[str, Any]:
+    """Draw one pose on ``ax`` and return its artists (used by the tests).
+
+    Returns
+    -------
+    dict
+        ``wall``, ``stent`` (closed Line2D: first point repeated at the end), ``stent_nodes``
+        (Line2D of the nodes, not closed), ``wall_initial``, ``stent_initial`` (Line2D or None),
+        ``gaps`` (list of PathPatch, one per gap polygon part), ``widest`` (list of Line2D
+        markers at each gap's widest wall point).
+    """
+    from matplotlib.patches import PathPatch
+
+    wall = _ring(wall_xy, "wall_xy")
+    stent = _ring(stent_xy, "stent_xy")
+    out: dict[str, Any] = {"wall_initial": None, "stent_initial": None, "gaps": [], "widest": []}
+    if wall_initial_xy is not None:
+        w0 = _closed(_ring(wall_initial_xy, "wall_initial_xy"))
+        (out["wall_initial"],) = ax.plot(
+            w0[:, 0],
+            w0[:, 1],
+            "--",
+            color=WALL_COLOR,
+            alpha=INITIAL_ALPHA,
+            lw=1.0,
+            label="wall, initial",
+        )
+    if stent_initial_xy is not None:
+        s0 = _closed(_ring(stent_initial_xy, "stent_initial_xy"))
+        (out["stent_initial"],) = ax.plot(
+            s0[:, 0],
+            s0[:, 1],
+            "--",
+            color=STENT_COLOR,
+            alpha=INITIAL_ALPHA,
+            lw=1.0,
+            label="stent, initial",
+        )
+    if seal is not None:
+        for i, gap in enumerate(seal.gaps):
+            for rings in gap.polygons:
+                patch = PathPatch(
+                    _gap_path(rings),
+                    facecolor=GAP_COLOR,
+                    edgecolor="none",
+                    alpha=0.55,
+                    label="gap (leak)" if not out["gaps"] else None,
+                    zorder=1,
+                )
+                ax.add_patch(patch)
+                out["gaps"].append(patch)
+            (mark,) = ax.plot(
+                [gap.widest_point_mm[0]],
+                [gap.widest_point_mm[1]],
+                "x",
+                color=GAP_COLOR,
+                ms=7,
+                mew=2,
+                zorder=4,
+                label="widest gap" if i == 0 else None,
+            )
+            out["widest"].append(mark)
+    w = _closed(wall)
+    s = _closed(stent)
+    (out["wall"],) = ax.plot(w[:, 0], w[:, 1], "-", color=WALL_COLOR, lw=2.0, label="aorta wall")
+    (out["stent"],) = ax.plot(s[:, 0], s[:, 1], "-", color=STENT_COLOR, lw=1.6, label="stent")
+    (out["stent_nodes"],) = ax.plot(
+        stent[:, 0], stent[:, 1], "o", color=STENT_COLOR, ms=4, label="stent nodes", zorder=3
+    )
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.grid(True, lw=0.3, alpha=0.5)
+    if legend:
+        ax.legend(loc="best", fontsize="x-small", framealpha=0.8)
+    return out
+
+
+def _info_text(info: str | Mapping[str, Any] | None) -> str:
+    if info is None:
+        return ""
+    if isinstance(info, str):
+        return info
+    lines = []
+    for k, v in info.items():
+        lines.append(f"{k}: {v:.3g}" if isinstance(v, float) else f"{k}: {v}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# public functions
+# --------------------------------------------------------------------------------------------
+
+
+def _render_final(
+    wall_xy: np.ndarray,
+    stent_xy: np.ndarray,
+    *,
+    seal: SealResult | None = None,
+    wall_initial_xy: np.ndarray | None = None,
+    stent_initial_xy: np.ndarray | None = None,
+    title: str | None = None,
+    info: str | Mapping[str, Any] | None = None,
+    dpi: float = 100,
+    figsize: tuple[float, float] = (6, 6),
+) -> tuple[Figure, dict[str, Any]]:
+    """Build the final-pose figure; returns ``(figure, artists)`` (see :func:`_draw_final`)."""
+    fig = _new_figure(figsize, dpi)
+    ax = fig.add_subplot(1, 1, 1)
+    artists = _draw_final(
+        ax,
+        wall_xy,
+        stent_xy,
+        seal=seal,
+        wall_initial_xy=wall_initial_xy,
+        stent_initial_xy=stent_initial_xy,
+    )
+    heading = "\n".join(t for t in (title, seal_summary(seal)) if t)
+    if heading:
+        artists["title"] = ax.set_title(heading, fontsize="small")
+    text = _info_text(info)
+    if text:
+        artists["info"] = ax.text(
+            0.02,
+            0.02,
+            text,
+            transform=ax.transAxes,
+            fontsize="x-small",
+            va="bottom",
+            ha="left",
+            bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.8},
+        )
+    fig.tight_layout()
+    return fig, artists
+
+
+def plot_final(
+    path: str | Path,
+    wall_xy: np.ndarray,
+    stent_xy: np.ndarray,
+    *,
+    seal: SealResult | None = None,
+    wall_initial_xy: np.ndarray | None = None,
+    stent_initial_xy: np.ndarray | None = None,
+    title: str | None = None,
+    info: str | Mapping[str, Any] | None = None,
+    dpi: float = 100,
+    figsize: tuple[float, float] = (6, 6),
+) -> Path:
+    """Write a PNG of the final pose (report figure 5.3, right).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; a directory (or a name without suffix) gets ``final.png`` inside it.
+    wall_xy, stent_xy : (n, 2) arrays, mm
+        Final aorta wall and stent ring, closed polygons without a repeated last point.
+    seal : SealResult, optional
+        Shades its gaps, marks the widest points and puts the verdict, gap area, widest gap
+        and apposition in the title.
+    wall_initial_xy, stent_initial_xy : (n, 2) arrays, mm, optional
+        Initial poses, drawn dashed.
+    title : str, optional
+        First title line (e.g. the stent and the scene).
+    info : str or mapping, optional
+        Extra lines in a box at the lower left (``key: value`` for a mapping).
+    dpi : float
+        Resolution; the PNG is ``figsize * dpi`` pixels.
+    figsize : (float, float)
+        Figure size, inches.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    out = _output_path(path, "final.png")
+    fig, _ = _render_final(
+        wall_xy,
+        stent_xy,
+        seal=seal,
+        wall_initial_xy=wall_initial_xy,
+        stent_initial_xy=stent_initial_xy,
+        title=title,
+        info=info,
+        dpi=dpi,
+        figsize=figsize,
+    )
+    fig.savefig(out, dpi=dpi)
+    fig.clear()
+    return out
+
+
+def _render_side_by_side(
+    cases: Sequence[Mapping[str, Any]],
+    *,
+    title: str | None = None,
+    ncols: int | None = None,
+    panel_size: tuple[float, float] = (4.0, 4.0),
+    dpi: float = 100,
+) -> tuple[Figure, list[dict[str, Any]]]:
+    """Build the side-by-side figure; returns ``(figure, artists per case)``."""
+    if isinstance(cases, Mapping) or not isinstance(cases, Sequence) or len(cases) == 0:
+        raise InputError("cases: must be a non-empty list of dicts with wall_xy and stent_xy")
+    for i, case in enumerate(cases):
+        missing = [k for k in ("wall_xy", "stent_xy") if k not in case]
+        if missing:
+            raise InputError(f"cases[{i}] lacks {', '.join(missing)}: wall_xy and stent_xy needed")
+    n = len(cases)
+    ncols = min(n, 4) if ncols is None else int(ncols)
+    if ncols < 1:
+        raise InputError(f"ncols = {ncols}: must be >= 1")
+    nrows = math.ceil(n / ncols)
+    fig = _new_figure((panel_size[0] * ncols, panel_size[1] * nrows), dpi)
+    axes = fig.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False).ravel()
+    all_artists = []
+    for i, (ax, case) in enumerate(zip(axes, cases, strict=False)):
+        art = _draw_final(
+            ax,
+            case["wall_xy"],
+            case["stent_xy"],
+            seal=case.get("seal"),
+            wall_initial_xy=case.get("wall_initial_xy"),
+            stent_initial_xy=case.get("stent_initial_xy"),
+            legend=i == 0,
+        )
+        heading = "\n".join(
+            t for t in (case.get("label"), seal_summary(case.get("seal"), short=True)) if t
+        )
+        if heading:
+            art["title"] = ax.set_title(heading, fontsize="small")
+        all_artists.append(art)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig, all_artists
+
+
+def plot_poses_side_by_side(
+    path: str | Path,
+    cases: Sequence[Mapping[str, Any]],
+    *,
+    title: str | None = None,
+    ncols: int | None = None,
+    panel_size: tuple[float, float] = (4.0, 4.0),
+    dpi: float = 100,
+) -> Path:
+    """Write a PNG comparing several stents in one aorta (report figures 5.3 against 5.4).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; a directory (or a name without suffix) gets ``poses.png`` inside it.
+    cases : list of dict
+        One panel per dict: ``wall_xy`` and ``stent_xy`` ((n, 2) arrays, mm) are required;
+        ``seal`` (SealResult), ``label`` (str), ``wall_initial_xy`` and ``stent_initial_xy``
+        are optional. All panels share the axis limits, so the sizes compare at a glance.
+    title : str, optional
+        Figure title.
+    ncols : int, optional
+        Panels per row; default ``min(len(cases), 4)``.
+    panel_size : (float, float)
+        Size of one panel, inches; the PNG is ``(panel_w * ncols, panel_h * nrows) * dpi``.
+    dpi : float
+        Resolution.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    out = _output_path(path, "poses.png")
+    fig, _ = _render_side_by_side(cases, title=title, ncols=ncols, panel_size=panel_size, dpi=dpi)
+    fig.savefig(out, dpi=dpi)
+    fig.clear()
+    return out
+
+
+def _frame_indices(n_frames: int, fps: float, max_seconds: float) -> np.ndarray:
+    """Indices of the frames kept: all if they fit in ``max_seconds``, else evenly subsampled.
+
+    The first and the last frame are always kept.
+    """
+    keep = max(1, int(math.floor(fps * max_seconds + 1e-9)))
+    if n_frames <= keep:
+        return np.arange(n_frames)
+    if keep == 1:
+        return np.array([n_frames - 1])
+    # spacing (n - 1) / (keep - 1) >= 1, so rounding gives distinct indices
+    return np.rint(np.linspace(0, n_frames - 1, keep)).astype(int)
+
+
+def write_animation(
+    path: str | Path,
+    frames: Sequence[tuple[np.ndarray, np.ndarray]],
+    *,
+    fps: float = 15,
+    max_seconds: float = 4.0,
+    hold_last_seconds: float = 1.0,
+    seal: SealResult | None = None,
+    title: str | None = None,
+    dpi: float = 80,
+    figsize: tuple[float, float] = (5, 5),
+) -> Path:
+    """Write a looping GIF of the expansion (chapter 6: "a complete movie of the expansion").
+
+    At most ``floor(fps * max_seconds)`` frames are kept (evenly subsampled, first and last
+    always kept), so a run of thousands of steps plays in a few seconds; the last frame is held
+    ``hold_last_seconds`` longer. Every frame carries its step counter, so no two frames are
+    identical (Pillow would merge them).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; a directory (or a name without suffix) gets ``expansion.gif`` inside it.
+    frames : list of (wall_xy, stent_xy)
+        Poses in time order, (n, 2) arrays, mm.
+    fps : float
+        Frames per second, > 0.
+    max_seconds : float
+        Longest playing time before the hold, s, > 0. Default 4 s at 15 fps: 60 frames.
+    hold_last_seconds : float
+        Extra display time of the last frame, s, >= 0.
+    seal : SealResult, optional
+        Seal of the last frame: its gaps are shaded and its summary shown on the last frame.
+    title : str, optional
+        Title line shown on every frame.
+    dpi : float
+        Resolution; the GIF is ``figsize * dpi`` pixels.
+    figsize : (float, float)
+        Figure size, inches.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    from matplotlib.patches import PathPatch
+    from PIL import Image
+
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputError(f"fps = {fps!r}: must be > 0")
+    if not (math.isfinite(max_seconds) and max_seconds > 0):
+        raise InputError(f"max_seconds = {max_seconds!r}: must be > 0")
+    if not (math.isfinite(hold_last_seconds) and hold_last_seconds >= 0):
+        raise InputError(f"hold_last_seconds = {hold_last_seconds!r}: must be >= 0")
+    if len(frames) == 0:
+        raise InputError("frames is empty: need at least one (wall_xy, stent_xy) pose")
+    idx = _frame_indices(len(frames), fps, max_seconds)
+    poses = []
+    for i in idx:
+        try:
+            wall_xy, stent_xy = frames[i]
+        except (TypeError, ValueError):
+            raise InputError(f"frames[{i}]: must be a (wall_xy, stent_xy) pair") from None
+        poses.append((_ring(wall_xy, f"frames[{i}][0]"), _ring(stent_xy, f"frames[{i}][1]")))
+    allxy = np.vstack([np.vstack(p) for p in poses])
+    lo, hi = allxy.min(axis=0), allxy.max(axis=0)
+    centre, half = 0.5 * (lo + hi), 0.5 * float((hi - lo).max()) * 1.08 + 1e-9
+
+    out = _output_path(path, "expansion.gif")
+    fig = _new_figure(figsize, dpi)
+    ax = fig.add_subplot(1, 1, 1)
+    (wall_line,) = ax.plot([], [], "-", color=WALL_COLOR, lw=2.0, label="aorta wall")
+    (stent_line,) = ax.plot([], [], "-", color=STENT_COLOR, lw=1.6, label="stent")
+    (node_line,) = ax.plot([], [], "o", color=STENT_COLOR, ms=3)
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.legend(loc="lower right", fontsize="x-small")
+    # Lay out once with the tallest heading (the last frame's) so the axes never move.
+    final_heading = "\n".join(t for t in (title, seal_summary(seal, short=True)) if t)
+    n_lines = final_heading.count("\n") + 1
+    running_heading = (title or "") + "\n" * (n_lines - 1)
+    heading = ax.set_title(final_heading, fontsize="small")
+    counter = ax.text(0.02, 0.02, "", transform=ax.transAxes, fontsize="x-small")
+    fig.tight_layout()
+    heading.set_text(running_heading)
+
+    images = []
+    for k, ((wall, stent), i) in enumerate(zip(poses, idx, strict=True)):
+        last = k == len(poses) - 1
+        w, s = _closed(wall), _closed(stent)
+        wall_line.set_data(w[:, 0], w[:, 1])
+        stent_line.set_data(s[:, 0], s[:, 1])
+        node_line.set_data(stent[:, 0], stent[:, 1])
+        counter.set_text(f"step {i + 1}/{len(frames)}")
+        if last and seal is not None:
+            for gap in seal.gaps:
+                for rings in gap.polygons:
+                    ax.add_patch(
+                        PathPatch(_gap_path(rings), facecolor=GAP_COLOR, ec="none", alpha=0.55)
+                    )
+            heading.set_text(final_heading)
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
+    fig.clear()
+
+    frame_ms = 1000.0 / fps
+    durations = [int(round(frame_ms))] * len(images)
+    durations[-1] = int(round(frame_ms + 1000.0 * hold_last_seconds))
+    images[0].save(
+        out, save_all=True, append_images=images[1:], duration=durations, loop=0, optimize=False
+    )
+    return out

@@ -1,0 +1,817 @@
+"""Seal analysis of a final stent/aorta pose: gaps, apposition, infolding and a risk score.
+
+Section 5.4 of the report asks whether a stent "seals" the aorta once expanded (figures 5.3 and
+5.4: a 100 mm stent in a 96 mm aorta with an inward blob leaves a gap, a bigger stent does not).
+Chapter 6 (last paragraphs) proposes "a value for 'goodness' of fit", a risk factor per stent that
+combines the static and the dynamic solution. This module answers both on a 2D cross-section:
+
+* :func:`analyse_seal` turns a final wall polygon and a final stent ring into a :class:`SealResult`
+  (gaps beyond a discretisation-aware tolerance, apposition, infolding);
+* :func:`seal_tolerance_mm` exposes the tolerance rule (chord sagitta + contact tolerance);
+* :func:`risk_score` turns a :class:`SealResult` and the oversizing into a :class:`RiskScore`
+  in [0, 1], 0 = best.
+
+All coordinates are (n, 2) numpy arrays in millimetres, world frame, closed polygons given without
+repeating the first point. The definitions and the numbers are in ``docs/sealing.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+
+from stent_pymunk.errors import InputError
+
+__all__ = [
+    "DEFAULT_CONTACT_TOL_MM",
+    "INFOLD_DEPTH_FRACTION",
+    "Gap",
+    "SealResult",
+    "RiskScore",
+    "analyse_seal",
+    "seal_tolerance_mm",
+    "chord_sagitta_mm",
+    "oversize_penalty",
+    "risk_score",
+]
+
+# Contact tolerance: a wall point closer than this to the stent's fabric counts as apposed.
+# 0.5 mm is half the <= 1 mm radial-error target of domain-references.md section 1.2 and below
+# the radius scatter of CT neck measurements (paired SD 1.18 mm in diameter, i.e. ~0.6 mm in
+# radius; section 2.4): a narrower channel cannot be told from a seal on the scan anyway.
+DEFAULT_CONTACT_TOL_MM = 0.5
+
+# A stent is "infolded" when some part of its ring lies deeper than this fraction of its
+# equivalent radius (perimeter / 2 pi) inside its own convex hull. 0.25 * 15.3 mm = 3.8 mm: deeper
+# than the "focal bulge > 3 mm" of the Dillavou hostile-neck criterion (domain-references.md
+# section 2.2), so a ring that merely follows a 3 mm bulge of the wall is not called infolded.
+INFOLD_DEPTH_FRACTION = 0.25
+
+# Wall densification step (mm) for distances and apposition; capped at perimeter / 400 so that
+# small vessels are sampled as finely as large ones.
+_WALL_STEP_MM = 0.25
+
+# Scales of the risk score (docs/sealing.md, "Risk score"). Judgements [D], not literature values.
+_RISK_GAP_AREA_MM2 = 10.0  # ~ a 1 mm channel along a tenth of a 96 mm circumference
+_RISK_GAP_WIDTH_MM = 2.0  # "the difference between observers regularly exceeded 2 mm" (sec. 2.4)
+_RISK_INFOLD = 0.9
+_RISK_STATIC_MISFIT = 0.5
+_OVERSIZE_LOW = 0.10  # 10-20 % window: van Prehn 2009, Sher 2017 (domain-references.md 2.1)
+_OVERSIZE_HIGH = 0.20
+_OVERSIZE_SEVERE = 0.30  # > 30 %: infolding, migration 14 % vs 0.9 % (Sternbergh 2004)
+
+
+# --------------------------------------------------------------------------------------------
+# input handling
+# --------------------------------------------------------------------------------------------
+
+
+def _as_ring(xy: Any, name: str) -> np.ndarray:
+    """Validate a closed polygon given as (n, 2) coordinates; drop a repeated last point."""
+    try:
+        a = np.array(xy, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: cannot be read as a float array ({exc})") from None
+    if a.ndim != 2 or a.shape[1] != 2:
+        raise InputError(f"{name} has shape {a.shape}: must be (n_nodes, 2), mm")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name} contains NaN or inf: all coordinates must be finite")
+    if len(a) >= 2 and np.array_equal(a[0], a[-1]):
+        a = a[:-1]
+    if len(a) < 3:
+        raise InputError(f"{name} has {len(a)} distinct nodes: a closed polygon needs >= 3")
+    return a
+
+
+def _polygonal(geom: shapely.Geometry) -> shapely.Geometry:
+    """Keep the polygonal part of a geometry (make_valid may add lines or points).
+
+    The parts of an overlay result or of make_valid do not overlap, so they are collected into a
+    MultiPolygon directly (a union of ~100 chord slivers would cost milliseconds).
+    """
+    if isinstance(geom, shapely.Polygon | shapely.MultiPolygon):
+        return geom
+    polys = [
+        p
+        for g in shapely.get_parts(geom)
+        for p in shapely.get_parts(g)
+        if isinstance(p, shapely.Polygon) and not p.is_empty
+    ]
+    if not polys:
+        return shapely.Polygon()
+    return polys[0] if len(polys) == 1 else shapely.MultiPolygon(polys)
+
+
+def _valid_polygon(ring: np.ndarray) -> tuple[shapely.Geometry, bool]:
+    """Polygon of a ring, repaired if the ring crosses itself; returns (polygon, is_simple)."""
+    simple = bool(shapely.LinearRing(ring).is_simple)
+    poly = shapely.Polygon(ring)
+    if simple and poly.is_valid:
+        return poly, True
+    return _polygonal(shapely.make_valid(poly)), simple
+
+
+def _iter_polygons(geom: shapely.Geometry) -> list[shapely.Polygon]:
+    return [g for g in shapely.get_parts(geom) if isinstance(g, shapely.Polygon) and not g.is_empty]
+
+
+# --------------------------------------------------------------------------------------------
+# tolerance
+# --------------------------------------------------------------------------------------------
+
+
+def chord_sagitta_mm(radius_mm: float, n_nodes: int) -> float:
+    r"""Sagitta of one chord of a regular ``n_nodes``-gon inscribed in a circle.
+
+    .. math:: s = R \left(1 - \cos\frac{\pi}{N_s}\right)
+
+    This is how far the straight edge between two stent nodes that touch a round wall lies inside
+    the wall at mid-chord. The graft fabric spans that chord, so it is not a leak.
+
+    Parameters
+    ----------
+    radius_mm : float
+        Circle radius, mm, >= 0.
+    n_nodes : int
+        Number of polygon nodes, >= 3.
+
+    Returns
+    -------
+    float
+        Sagitta, mm.
+
+    Examples
+    --------
+    >>> round(chord_sagitta_mm(15.3, 10), 3)
+    0.749
+    """
+    if not (math.isfinite(radius_mm) and radius_mm >= 0):
+        raise InputError(f"radius_mm = {radius_mm!r}: must be finite and >= 0")
+    if int(n_nodes) != n_nodes or n_nodes < 3:
+        raise InputError(f"n_stent_nodes = {n_nodes!r}: must be an integer >= 3")
+    return float(radius_mm * (1.0 - math.cos(math.pi / int(n_nodes))))
+
+
+def _equivalent_radius_mm(lumen: shapely.Geometry) -> float:
+    """Radius of the circle with the lumen's area, mm."""
+    return math.sqrt(max(lumen.area, 0.0) / math.pi)
+
+
+def _contact_tol(contact_tol_mm: float | None) -> float:
+    if contact_tol_mm is None:
+        return DEFAULT_CONTACT_TOL_MM
+    c = float(contact_tol_mm)
+    if not (math.isfinite(c) and c > 0):
+        raise InputError(f"contact_tol_mm = {contact_tol_mm!r}: must be finite and > 0")
+    return c
+
+
+def seal_tolerance_mm(
+    wall_xy: np.ndarray, n_stent_nodes: int, *, contact_tol_mm: float | None = None
+) -> float:
+    """Widest wall-to-stent-polygon distance that is not a leak, for a round lumen.
+
+    The rule is ``s + c``: the chord sagitta ``s = R_eq (1 - cos(pi / N_s))`` of a stent of
+    ``N_s`` nodes touching a circle of the lumen's area-equivalent radius ``R_eq``, plus the
+    contact tolerance ``c``. :func:`analyse_seal` applies the same rule point by point (the
+    allowance is ``c`` at a node and ``s + c`` at mid-chord, see ``docs/sealing.md``); this
+    function returns its mid-chord value.
+
+    Parameters
+    ----------
+    wall_xy : (n_wall, 2) array, mm
+        Aorta wall, closed polygon without a repeated last point.
+    n_stent_nodes : int
+        Number of stent nodes ``N_s`` (>= 3).
+    contact_tol_mm : float, optional
+        Contact tolerance ``c``, mm; default :data:`DEFAULT_CONTACT_TOL_MM`.
+
+    Returns
+    -------
+    float
+        Tolerance, mm.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    >>> wall = 15.3 * np.c_[np.cos(t), np.sin(t)]
+    >>> round(seal_tolerance_mm(wall, 10), 2)
+    1.25
+    """
+    wall = _as_ring(wall_xy, "wall_xy")
+    lumen, _ = _valid_polygon(wall)
+    return chord_sagitta_mm(_equivalent_radius_mm(lumen), n_stent_nodes) + _contact_tol(
+        contact_tol_mm
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# records
+# --------------------------------------------------------------------------------------------
+
+
+def _f(x: float | None) -> float | None:
+    """Plain float for JSON, None for undefined (never NaN or inf)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+@dataclass(frozen=True)
+class Gap:
+    """One leak: a connected region between wall and stent wider than the tolerance.
+
+    Attributes
+    ----------
+    area_mm2 : float
+        Area of the gap region (up to the stent polygon), mm^2.
+    max_gap_mm : float
+        Largest distance from a wall point of the gap to the stent polygon, mm.
+    max_excess_mm : float
+        Largest distance beyond the fabric allowance (see ``docs/sealing.md``), mm.
+    centroid_mm : tuple of float
+        Centroid of the gap region, mm.
+    angle_deg : float or None
+        Direction of the centroid seen from the lumen centroid, degrees counter-clockwise from +x,
+        in [0, 360); None when the gap encircles the stent (the direction is undefined).
+    widest_point_mm : tuple of float
+        Wall point where ``max_gap_mm`` is reached, mm.
+    widest_angle_deg : float
+        Direction of ``widest_point_mm`` seen from the lumen centroid, degrees.
+    angular_extent_deg : float
+        Angle subtended at the lumen centroid by the gap's wall points, degrees (360 = all round).
+    encircles_stent : bool
+        True when the gap goes all the way round the stent.
+    polygons : tuple
+        For drawing: one ``(exterior, *holes)`` tuple of (n, 2) arrays per polygon part. Not part
+        of :meth:`to_dict` unless asked for.
+    """
+
+    area_mm2: float
+    max_gap_mm: float
+    max_excess_mm: float
+    centroid_mm: tuple[float, float]
+    angle_deg: float | None
+    widest_point_mm: tuple[float, float]
+    widest_angle_deg: float
+    angular_extent_deg: float
+    encircles_stent: bool
+    polygons: tuple[tuple[np.ndarray, ...], ...] = field(default=(), repr=False, compare=False)
+
+    def to_dict(self, *, include_polygons: bool = False) -> dict[str, Any]:
+        """JSON-safe dict; polygons as nested lists of [x, y] when ``include_polygons``."""
+        d: dict[str, Any] = {
+            "area_mm2": _f(self.area_mm2),
+            "max_gap_mm": _f(self.max_gap_mm),
+            "max_excess_mm": _f(self.max_excess_mm),
+            "centroid_mm": [_f(v) for v in self.centroid_mm],
+            "angle_deg": _f(self.angle_deg),
+            "widest_point_mm": [_f(v) for v in self.widest_point_mm],
+            "widest_angle_deg": _f(self.widest_angle_deg),
+            "angular_extent_deg": _f(self.angular_extent_deg),
+            "encircles_stent": bool(self.encircles_stent),
+        }
+        if include_polygons:
+            d["polygons_mm"] = [[ring.tolist() for ring in poly] for poly in self.polygons]
+        return d
+
+
+@dataclass(frozen=True)
+class SealResult:
+    """Seal verdict and measurements of one final pose (see ``docs/sealing.md``).
+
+    Attributes
+    ----------
+    sealed : bool
+        True when no gap is wider than the tolerance and the stent ring does not cross itself.
+    rule : str
+        Which rule gave the verdict: ``"stent_self_intersects"``, ``"gap_exceeds_tolerance"`` or
+        ``"no_gap_beyond_tolerance"``.
+    n_gaps, gap_area_mm2, max_gap_mm, max_excess_mm
+        Number of leaks, their total area (mm^2), the widest wall-to-stent distance over them and
+        the widest distance beyond the fabric allowance (mm); zeros when sealed.
+    gaps : tuple of Gap
+        The leaks, largest area first.
+    apposition : float
+        Fraction of the wall perimeter within the contact tolerance of the stent's fabric, [0, 1].
+    infolded : bool
+        The ring crosses itself, or part of it lies deeper than ``INFOLD_DEPTH_FRACTION`` of its
+        equivalent radius inside its convex hull (the report's crescent).
+    stent_self_intersects, wall_self_intersects : bool
+        Whether the rings cross themselves (crossing rings are repaired with ``make_valid``).
+    concavity_depth_mm : float
+        Deepest point of the stent ring inside its convex hull, mm.
+    reflex_turn_deg : float
+        Total turning of the ring against its orientation (0 for a convex ring), degrees.
+    stent_area_fraction : float
+        Stent polygon area / lumen area.
+    lumen_area_mm2, stent_area_mm2, uncovered_area_mm2 : float
+        Lumen area, stent polygon area, lumen area not covered by the stent polygon (includes the
+        chord slivers that are not leaks), mm^2.
+    max_wall_distance_mm : float
+        Largest distance of any wall point outside the stent to the stent polygon, mm (includes
+        chord sagittas).
+    contact_tol_mm, chord_sagitta_mm, seal_tol_mm, wall_radius_eq_mm, stent_radius_eq_mm : float
+        Tolerance derivation: ``seal_tol_mm = chord_sagitta_mm + contact_tol_mm`` with
+        ``chord_sagitta_mm = wall_radius_eq_mm * (1 - cos(pi / n_stent_nodes))``.
+    n_stent_nodes, n_wall_nodes : int
+        Sizes of the inputs.
+    lumen_centroid_mm : tuple of float
+        Centre used for gap angles, mm.
+    """
+
+    sealed: bool
+    rule: str
+    n_gaps: int
+    gap_area_mm2: float
+    max_gap_mm: float
+    max_excess_mm: float
+    gaps: tuple[Gap, ...]
+    apposition: float
+    infolded: bool
+    stent_self_intersects: bool
+    wall_self_intersects: bool
+    concavity_depth_mm: float
+    reflex_turn_deg: float
+    stent_area_fraction: float
+    lumen_area_mm2: float
+    stent_area_mm2: float
+    uncovered_area_mm2: float
+    max_wall_distance_mm: float
+    contact_tol_mm: float
+    chord_sagitta_mm: float
+    seal_tol_mm: float
+    wall_radius_eq_mm: float
+    stent_radius_eq_mm: float
+    n_stent_nodes: int
+    n_wall_nodes: int
+    lumen_centroid_mm: tuple[float, float]
+
+    def to_dict(self, *, include_polygons: bool = False) -> dict[str, Any]:
+        """JSON-safe dict (plain Python types, None instead of NaN/inf).
+
+        Parameters
+        ----------
+        include_polygons : bool
+            Add each gap's polygon coordinates as ``gaps[i]["polygons_mm"]``.
+        """
+        return {
+            "sealed": bool(self.sealed),
+            "rule": self.rule,
+            "n_gaps": int(self.n_gaps),
+            "gap_area_mm2": _f(self.gap_area_mm2),
+            "max_gap_mm": _f(self.max_gap_mm),
+            "max_excess_mm": _f(self.max_excess_mm),
+            "gaps": [g.to_dict(include_polygons=include_polygons) for g in self.gaps],
+            "apposition": _f(self.apposition),
+            "infolded": bool(self.infolded),
+            "stent_self_intersects": bool(self.stent_self_intersects),
+            "wall_self_intersects": bool(self.wall_self_intersects),
+            "concavity_depth_mm": _f(self.concavity_depth_mm),
+            "reflex_turn_deg": _f(self.reflex_turn_deg),
+            "stent_area_fraction": _f(self.stent_area_fraction),
+            "lumen_area_mm2": _f(self.lumen_area_mm2),
+            "stent_area_mm2": _f(self.stent_area_mm2),
+            "uncovered_area_mm2": _f(self.uncovered_area_mm2),
+            "max_wall_distance_mm": _f(self.max_wall_distance_mm),
+            "contact_tol_mm": _f(self.contact_tol_mm),
+            "chord_sagitta_mm": _f(self.chord_sagitta_mm),
+            "seal_tol_mm": _f(self.seal_tol_mm),
+            "wall_radius_eq_mm": _f(self.wall_radius_eq_mm),
+            "stent_radius_eq_mm": _f(self.stent_radius_eq_mm),
+            "n_stent_nodes": int(self.n_stent_nodes),
+            "n_wall_nodes": int(self.n_wall_nodes),
+            "lumen_centroid_mm": [_f(v) for v in self.lumen_centroid_mm],
+        }
+
+
+# --------------------------------------------------------------------------------------------
+# geometry helpers (numpy)
+# --------------------------------------------------------------------------------------------
+
+
+def _nearest_on_ring(points: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Distance of each point to a closed polyline, with the nearest edge and its parameter.
+
+    Returns ``(distance (m,), edge index (m,), t in [0, 1] (m,), edge length (m,))``.
+    """
+    a = ring
+    b = np.roll(ring, -1, axis=0)
+    ab = b - a  # (n, 2)
+    len2 = np.einsum("ij,ij->i", ab, ab)
+    ap = points[:, None, :] - a[None, :, :]  # (m, n, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.einsum("mnk,nk->mn", ap, ab) / len2[None, :]
+    t = np.where(len2[None, :] > 0, np.clip(t, 0.0, 1.0), 0.0)
+    diff = ap - t[..., None] * ab[None, :, :]
+    d2 = np.einsum("mnk,mnk->mn", diff, diff)
+    idx = np.argmin(d2, axis=1)
+    rows = np.arange(len(points))
+    return np.sqrt(d2[rows, idx]), idx, t[rows, idx], np.sqrt(len2[idx])
+
+
+def _fabric_allowance(t: np.ndarray, chord: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Bulge of a circular arc of ``radius`` spanning ``chord`` at parameter ``t``, mm.
+
+    Zero at the nodes (t = 0, 1), the chord sagitta at mid-chord.
+    """
+    r = np.maximum(radius, 0.5 * chord)
+    half = 0.5 * chord
+    x = (t - 0.5) * chord
+    return np.sqrt(np.maximum(r * r - x * x, 0.0)) - np.sqrt(np.maximum(r * r - half * half, 0.0))
+
+
+def _edge_arc_radius(ring: np.ndarray, r_eq: float) -> np.ndarray:
+    """Radius of the fabric arc over each edge ``i -> i+1`` of a ring, mm.
+
+    The local radius of curvature of the ring (mean curvature of the circumcircles through the
+    two end nodes and their neighbours; convex nodes only, concave or straight ones count as
+    curvature 0), clipped to ``[0.5 r_eq, r_eq]``. On a circle this is the circle's radius; on a
+    0.6-ratio ellipse it follows the tighter ends, where a single ``r_eq`` would understate the
+    chord sagitta. The lower clip stops a crumpled ring from claiming a large allowance.
+    """
+    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+    a = np.linalg.norm(ring - prev, axis=1)
+    b = np.linalg.norm(nxt - ring, axis=1)
+    c = np.linalg.norm(nxt - prev, axis=1)
+    e_in, e_out = ring - prev, nxt - ring
+    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+    orientation = 1.0 if np.sum(cross) >= 0 else -1.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        curvature = np.where(a * b * c > 0, 2.0 * orientation * cross / (a * b * c), 0.0)
+    curvature = np.maximum(curvature, 0.0)
+    k_edge = 0.5 * (curvature + np.roll(curvature, -1))
+    with np.errstate(divide="ignore"):
+        radius = np.where(k_edge > 0, 1.0 / np.maximum(k_edge, 1e-300), np.inf)
+    return np.clip(radius, 0.5 * r_eq, r_eq)
+
+
+def _turning(ring: np.ndarray) -> np.ndarray:
+    """Signed turning angle at each node, rad (positive = left turn)."""
+    e_out = np.roll(ring, -1, axis=0) - ring
+    e_in = ring - np.roll(ring, 1, axis=0)
+    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+    dot = np.einsum("ij,ij->i", e_in, e_out)
+    return np.arctan2(cross, dot)
+
+
+def _angle_deg(v: np.ndarray) -> np.ndarray:
+    return np.degrees(np.arctan2(v[..., 1], v[..., 0])) % 360.0
+
+
+def _angular_extent_deg(angles_deg: np.ndarray) -> float:
+    """Smallest arc (degrees) that covers all given directions."""
+    if len(angles_deg) == 0:
+        return 0.0
+    a = np.sort(angles_deg % 360.0)
+    steps = np.diff(np.r_[a, a[0] + 360.0])
+    return float(360.0 - steps.max())
+
+
+def _rings_of(geom: shapely.Geometry) -> tuple[tuple[np.ndarray, ...], ...]:
+    out = []
+    for p in _iter_polygons(geom):
+        rings = [np.asarray(p.exterior.coords)[:-1]]
+        rings += [np.asarray(h.coords)[:-1] for h in p.interiors]
+        out.append(tuple(rings))
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------------------------
+# analysis
+# --------------------------------------------------------------------------------------------
+
+
+def analyse_seal(
+    wall_xy: np.ndarray,
+    stent_xy: np.ndarray,
+    *,
+    contact_tol_mm: float | None = None,
+    infold_depth_fraction: float = INFOLD_DEPTH_FRACTION,
+) -> SealResult:
+    """Find the leaks between a final aorta wall and a final stent ring.
+
+    The uncovered lumen (lumen minus stent polygon) is split into regions by removing a band of
+    width ``c`` (the contact tolerance) round the stent, so that regions touching only through a
+    near-contact are separate. A region is a **leak** when one of its wall points lies farther
+    from the stent than the fabric allowance plus ``c``: the allowance is the bulge of a circular
+    arc over the nearest stent edge, zero at a node and the chord sagitta at mid-chord (the graft
+    fabric spans the chord). The arc radius is the ring's local radius of curvature clipped to
+    ``[R_eq / 2, R_eq]``, so on a circle the mid-chord allowance is ``R_eq (1 - cos(pi / N_s))``
+    and a ring of nodes on a round wall reads sealed for any ``N_s`` and any rotation.
+
+    Parameters
+    ----------
+    wall_xy : (n_wall, 2) array, mm
+        Final aorta wall (the lumen boundary), closed polygon without a repeated last point.
+    stent_xy : (n_stent, 2) array, mm
+        Final stent ring, closed polygon without a repeated last point.
+    contact_tol_mm : float, optional
+        Contact tolerance ``c``, mm, > 0; default :data:`DEFAULT_CONTACT_TOL_MM` (0.5 mm).
+    infold_depth_fraction : float
+        Concavity depth, as a fraction of the stent's equivalent radius, above which the ring is
+        infolded; default :data:`INFOLD_DEPTH_FRACTION`.
+
+    Returns
+    -------
+    SealResult
+        Verdict, gaps, apposition, infolding and the tolerance numbers.
+
+    Raises
+    ------
+    InputError
+        Bad shapes, non-finite coordinates, fewer than 3 nodes, a degenerate wall or a bad
+        tolerance.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 2 * np.pi, 10, endpoint=False) + 0.1
+    >>> s = np.linspace(0, 2 * np.pi, 120, endpoint=False)
+    >>> res = analyse_seal(15.3 * np.c_[np.cos(s), np.sin(s)], 15.3 * np.c_[np.cos(t), np.sin(t)])
+    >>> res.sealed, res.rule, res.n_gaps
+    (True, 'no_gap_beyond_tolerance', 0)
+    """
+    wall = _as_ring(wall_xy, "wall_xy")
+    stent = _as_ring(stent_xy, "stent_xy")
+    c = _contact_tol(contact_tol_mm)
+    if not (math.isfinite(infold_depth_fraction) and infold_depth_fraction > 0):
+        raise InputError(
+            f"infold_depth_fraction = {infold_depth_fraction!r}: must be finite and > 0"
+        )
+
+    lumen, wall_simple = _valid_polygon(wall)
+    if lumen.is_empty or lumen.area <= 0:
+        raise InputError("wall_xy encloses no area: the wall polygon is degenerate")
+    stent_poly, stent_simple = _valid_polygon(stent)
+
+    r_wall = _equivalent_radius_mm(lumen)
+    sagitta = chord_sagitta_mm(r_wall, len(stent))
+    centre = np.asarray(lumen.centroid.coords[0])
+
+    # --- distances of the (densified) wall to the stent polygon and the fabric allowance
+    wall_ring = shapely.LinearRing(wall)
+    step = min(_WALL_STEP_MM, wall_ring.length / 400.0)
+    wpts = np.asarray(shapely.segmentize(wall_ring, step).coords)[:-1]
+    seg = np.linalg.norm(np.roll(wpts, -1, axis=0) - wpts, axis=1)
+    weight = 0.5 * (seg + np.roll(seg, 1))
+    dist, edge, t, chord = _nearest_on_ring(wpts, stent)
+    inside = shapely.contains_xy(stent_poly, wpts[:, 0], wpts[:, 1]) if stent_poly.area else None
+    if inside is not None:
+        dist = np.where(inside, 0.0, dist)
+    excess = dist - _fabric_allowance(t, chord, _edge_arc_radius(stent, r_wall)[edge])
+    apposed = excess <= c
+    apposition = float(weight[apposed].sum() / weight.sum())
+    is_leak_pt = excess > c
+
+    # --- gap regions
+    uncovered = _polygonal(lumen.difference(stent_poly)) if stent_poly.area else lumen
+    gaps: list[Gap] = []
+    if np.any(is_leak_pt):
+        core = _polygonal(lumen.difference(stent_poly.buffer(c, quad_segs=8)))
+        pts = shapely.points(wpts)
+        leak_pts = pts[is_leak_pt]
+        for comp in _iter_polygons(core):
+            # wall points lie on the region boundary; dwithin absorbs the overlay's round-off
+            if not np.any(shapely.dwithin(comp, leak_pts, 1e-6)):
+                continue
+            member = shapely.dwithin(comp, pts, 1e-6)
+            region = _polygonal(comp.buffer(c, quad_segs=8).intersection(uncovered))
+            if region.is_empty:
+                region = comp
+            idx = np.flatnonzero(member)
+            k = idx[np.argmax(dist[idx])]
+            wide = wpts[k]
+            angles = _angle_deg(wpts[idx] - centre)
+            extent = _angular_extent_deg(angles)
+            # A gap encircles the stent when the stent sits in one of its holes.
+            encircles = (
+                any(
+                    shapely.Polygon(h).contains(stent_poly.representative_point())
+                    for p in _iter_polygons(region)
+                    for h in p.interiors
+                )
+                or extent >= 359.0
+            )
+            cen = np.asarray(region.centroid.coords[0])
+            gaps.append(
+                Gap(
+                    area_mm2=float(region.area),
+                    max_gap_mm=float(dist[k]),
+                    max_excess_mm=float(excess[idx].max()),
+                    centroid_mm=(float(cen[0]), float(cen[1])),
+                    angle_deg=None if encircles else float(_angle_deg(cen - centre)),
+                    widest_point_mm=(float(wide[0]), float(wide[1])),
+                    widest_angle_deg=float(_angle_deg(wide - centre)),
+                    angular_extent_deg=360.0 if encircles else extent,
+                    encircles_stent=bool(encircles),
+                    polygons=_rings_of(region),
+                )
+            )
+        gaps.sort(key=lambda g: -g.area_mm2)
+
+    # --- infolding: self-intersection, or a reflex part deep inside the convex hull
+    stent_ring = shapely.LinearRing(stent)
+    r_stent = stent_ring.length / (2.0 * math.pi)
+    hull = shapely.convex_hull(shapely.MultiPoint(stent))
+    if isinstance(hull, shapely.Polygon) and hull.area > 0:
+        spts = shapely.points(np.asarray(shapely.segmentize(stent_ring, 0.5).coords))
+        depth = float(np.max(shapely.distance(hull.exterior, spts)))
+    else:
+        depth = 0.0
+    turn = _turning(stent)
+    orientation = 1.0 if turn.sum() >= 0 else -1.0
+    reflex = float(np.degrees(np.abs(turn[np.sign(turn) == -orientation]).sum()))
+    infolded = (not stent_simple) or depth > infold_depth_fraction * r_stent
+
+    if not stent_simple:
+        sealed, rule = False, "stent_self_intersects"
+    elif gaps:
+        sealed, rule = False, "gap_exceeds_tolerance"
+    else:
+        sealed, rule = True, "no_gap_beyond_tolerance"
+
+    outside = dist[~inside] if inside is not None else dist
+    return SealResult(
+        sealed=sealed,
+        rule=rule,
+        n_gaps=len(gaps),
+        gap_area_mm2=float(sum(g.area_mm2 for g in gaps)),
+        max_gap_mm=float(max((g.max_gap_mm for g in gaps), default=0.0)),
+        max_excess_mm=float(max((g.max_excess_mm for g in gaps), default=0.0)),
+        gaps=tuple(gaps),
+        apposition=apposition,
+        infolded=bool(infolded),
+        stent_self_intersects=not stent_simple,
+        wall_self_intersects=not wall_simple,
+        concavity_depth_mm=depth,
+        reflex_turn_deg=reflex,
+        stent_area_fraction=float(stent_poly.area / lumen.area),
+        lumen_area_mm2=float(lumen.area),
+        stent_area_mm2=float(stent_poly.area),
+        uncovered_area_mm2=float(uncovered.area),
+        max_wall_distance_mm=float(outside.max()) if len(outside) else 0.0,
+        contact_tol_mm=c,
+        chord_sagitta_mm=sagitta,
+        seal_tol_mm=sagitta + c,
+        wall_radius_eq_mm=r_wall,
+        stent_radius_eq_mm=r_stent,
+        n_stent_nodes=len(stent),
+        n_wall_nodes=len(wall),
+        lumen_centroid_mm=(float(centre[0]), float(centre[1])),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# risk score
+# --------------------------------------------------------------------------------------------
+
+
+def oversize_penalty(oversize_fraction: float) -> float:
+    r"""Penalty in [0, 1] for oversizing outside the clinical 10-20 % window.
+
+    With :math:`x` the oversize fraction ((D_stent - D_vessel) / D_vessel),
+
+    .. math::
+
+        p(x) = \begin{cases}
+            \min\left(1, u^2\right), & u = (0.10 - x) / 0.10, \quad x < 0.10 \\
+            0, & 0.10 \le x \le 0.20 \\
+            \min\left(1, \tfrac12 v^2 + \tfrac32 \max(0, v - 1)^2\right),
+                & v = (x - 0.20) / 0.10, \quad x > 0.20
+        \end{cases}
+
+    so 5 % gives 0.25, 0 % or less gives 1; 25 % gives 0.125, 30 % gives 0.5 and the slope
+    doubles beyond 30 % (infolding / migration, Sternbergh 2004), reaching 1 at about 34.5 %.
+
+    Parameters
+    ----------
+    oversize_fraction : float
+        Oversizing as a fraction (0.15 = 15 %).
+
+    Returns
+    -------
+    float
+        Penalty, non-increasing below 10 %, zero in the window, non-decreasing above 20 %.
+
+    Examples
+    --------
+    >>> [round(oversize_penalty(x), 3) for x in (0.0, 0.05, 0.15, 0.25, 0.30)]
+    [1.0, 0.25, 0.0, 0.125, 0.5]
+    """
+    x = float(oversize_fraction)
+    if not math.isfinite(x):
+        raise InputError(f"oversize_fraction = {oversize_fraction!r}: must be finite")
+    if x < _OVERSIZE_LOW:
+        u = (_OVERSIZE_LOW - x) / _OVERSIZE_LOW
+        return min(1.0, u * u)
+    if x <= _OVERSIZE_HIGH:
+        return 0.0
+    v = (x - _OVERSIZE_HIGH) / (_OVERSIZE_SEVERE - _OVERSIZE_HIGH)
+    return min(1.0, 0.5 * v * v + 1.5 * max(0.0, v - 1.0) ** 2)
+
+
+@dataclass(frozen=True)
+class RiskScore:
+    """Goodness-of-fit risk of one stent in one aorta (chapter 6 of the report), 0 = best.
+
+    ``value = 1 - (1 - seal_component)(1 - oversize_component)(1 - static_component)
+    (1 - infold_component)``: each component is a risk in [0, 1] and they combine like
+    independent failure probabilities, so the value is in [0, 1] and never decreases when a
+    component grows. See ``docs/sealing.md`` for the components.
+    """
+
+    value: float
+    seal_component: float
+    oversize_component: float
+    static_component: float
+    infold_component: float
+    dominant: str
+    sealed: bool
+    gap_area_mm2: float
+    max_gap_mm: float
+    infolded: bool
+    oversize_fraction: float | None
+    static_fits: bool | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return {
+            "value": _f(self.value),
+            "seal_component": _f(self.seal_component),
+            "oversize_component": _f(self.oversize_component),
+            "static_component": _f(self.static_component),
+            "infold_component": _f(self.infold_component),
+            "dominant": self.dominant,
+            "sealed": bool(self.sealed),
+            "gap_area_mm2": _f(self.gap_area_mm2),
+            "max_gap_mm": _f(self.max_gap_mm),
+            "infolded": bool(self.infolded),
+            "oversize_fraction": _f(self.oversize_fraction),
+            "static_fits": None if self.static_fits is None else bool(self.static_fits),
+        }
+
+
+def risk_score(
+    seal: SealResult, oversize_fraction: float | None, *, static_fits: bool | None = None
+) -> RiskScore:
+    r"""Combine the dynamic seal, the oversizing and the static criterion into one risk in [0, 1].
+
+    Components (each in [0, 1]):
+
+    * seal: :math:`1 - \exp(-(A / 10\,\mathrm{mm^2} + w / 2\,\mathrm{mm}))`, with :math:`A` the
+      total leak area and :math:`w` the widest leak (both 0 when sealed);
+    * oversize: :func:`oversize_penalty` (0 in the 10-20 % window);
+    * static: 0.5 when the static criterion (chapters 2-3) says the stent does not fit, else 0;
+    * infold: 0.9 when the ring is infolded, 1.0 when it crosses itself.
+
+    Parameters
+    ----------
+    seal : SealResult
+        Result of :func:`analyse_seal` on the final pose.
+    oversize_fraction : float or None
+        (D_stent - D_vessel) / D_vessel; None skips the oversize component.
+    static_fits : bool, optional
+        Verdict of the static criterion; None skips the static component.
+
+    Returns
+    -------
+    RiskScore
+        The value and its components.
+    """
+    if not isinstance(seal, SealResult):
+        raise InputError(f"seal = {type(seal).__name__}: must be a SealResult from analyse_seal")
+    if static_fits is not None and not isinstance(static_fits, bool | np.bool_):
+        raise InputError(f"static_fits = {static_fits!r}: must be True, False or None")
+    area = max(0.0, seal.gap_area_mm2)
+    width = max(0.0, seal.max_gap_mm)
+    p_seal = 1.0 - math.exp(-(area / _RISK_GAP_AREA_MM2 + width / _RISK_GAP_WIDTH_MM))
+    p_os = 0.0 if oversize_fraction is None else oversize_penalty(oversize_fraction)
+    p_static = _RISK_STATIC_MISFIT if static_fits is False else 0.0
+    if seal.stent_self_intersects:
+        p_infold = 1.0
+    elif seal.infolded:
+        p_infold = _RISK_INFOLD
+    else:
+        p_infold = 0.0
+    comps = {"seal": p_seal, "oversize": p_os, "static": p_static, "infold": p_infold}
+    value = 1.0 - math.prod(1.0 - p for p in comps.values())
+    dominant = max(comps, key=comps.get) if max(comps.values()) > 0 else "none"
+    return RiskScore(
+        value=min(1.0, max(0.0, value)),
+        seal_component=p_seal,
+        oversize_component=p_os,
+        static_component=p_static,
+        infold_component=p_infold,
+        dominant=dominant,
+        sealed=seal.sealed,
+        gap_area_mm2=area,
+        max_gap_mm=width,
+        infolded=seal.infolded,
+        oversize_fraction=None if oversize_fraction is None else float(oversize_fraction),
+        static_fits=None if static_fits is None else bool(static_fits),
+    )

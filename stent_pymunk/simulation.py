@@ -1,0 +1,262 @@
+"""Run a scene with an engine and package the outcome as a versioned result record.
+
+``result.json`` (schema ``stent_pymunk.result``, version 1; ``docs/result-schema.md``)
+holds the final poses, how the run ended, the contact read-out, the sealing analysis,
+the static criteria and the risk score, the flags, and the full scene that was run, so
+that ``stent-pymunk run result.json`` reproduces it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import geometry as geo
+from .engines.base import RawRun, get_engine
+from .engines.model import Model, build_model
+from .errors import InputError, SimulationUnstable
+from .params import Scene
+
+__all__ = ["SCHEMA", "SCHEMA_VERSION", "SimulationResult", "simulate", "write_outputs"]
+
+SCHEMA = "stent_pymunk.result"
+SCHEMA_VERSION = 1
+
+
+def _versions() -> dict[str, str]:
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for pkg in ("stent_pymunk", "numpy", "pymunk", "shapely"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def _xy(a: np.ndarray) -> list[list[float]]:
+    return [[float(x), float(y)] for x, y in np.asarray(a, dtype=float)]
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Outcome of one run; :meth:`to_dict` is the ``result.json`` record."""
+
+    scene: Scene
+    engine: str
+    model: Model
+    raw: RawRun
+    wall_time_s: float
+    seal: Any = None
+    risk: Any = None
+    static: Any = None
+    flags: tuple[str, ...] = ()
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def stent_xy(self) -> np.ndarray:
+        """Final stent ring, ``(n_stent, 2)``, mm."""
+        return self.raw.stent_xy
+
+    @property
+    def aorta_xy(self) -> np.ndarray:
+        """Final aorta wall, ``(n_aorta, 2)``, mm."""
+        return self.raw.aorta_xy
+
+    def contact_section(self) -> dict:
+        """Contact force per wall node (mN per slice) and line pressure (mN/mm = N/m).
+
+        The line pressure is the force divided by the wall length the node stands for (half
+        of each neighbouring edge); divided by a slice height it is a pressure
+        (``docs/units.md``).
+        """
+        f = np.asarray(self.raw.contact_force_mN, dtype=float)
+        wall = self.raw.aorta_xy
+        L = geo.edge_lengths(wall)
+        trib = 0.5 * (L + np.roll(L, 1))
+        q = f / trib
+        return {
+            "force_mN_per_node": [float(v) for v in f],
+            "line_pressure_N_per_m_per_node": [float(v) for v in q],
+            "total_force_mN": float(f.sum()),
+            "mean_line_pressure_N_per_m": float(f.sum() / L.sum()),
+        }
+
+    def to_dict(self) -> dict:
+        """The ``result.json`` record (JSON-safe; never NaN)."""
+        d = {
+            "schema": SCHEMA,
+            "schema_version": SCHEMA_VERSION,
+            "engine": self.engine,
+            "status": self.raw.status,
+            "steps": int(self.raw.steps),
+            "dt_s": float(self.raw.dt_s),
+            "sim_time_s": float(self.raw.sim_time_s),
+            "wall_time_s": float(self.wall_time_s),
+            "stent": _xy(self.raw.stent_xy),
+            "aorta": _xy(self.raw.aorta_xy),
+            "stent_initial": _xy(self.model.stent.init_xy),
+            "aorta_initial": _xy(self.model.aorta.init_xy),
+            "stent_rest_circumference_mm": self.model.stent.rest_circumference,
+            "contact": self.contact_section(),
+            "flags": list(self.flags),
+            "scene": self.scene.to_dict(),
+            "versions": _versions(),
+        }
+        if self.seal is not None:
+            d["seal"] = self.seal.to_dict()
+        if self.risk is not None:
+            d["risk"] = self.risk.to_dict()
+        if self.static is not None:
+            d["static"] = self.static.to_dict()
+        d["diagnostics"] = {k: float(v) for k, v in self.raw.diagnostics.items()}
+        d.update(self.extra)
+        return d
+
+
+def _static_section(scene: Scene, model: Model):
+    try:
+        from .criteria import static_criteria
+    except ImportError:  # pragma: no cover - criteria module is part of the package
+        return None
+    wall = model.aorta.init_xy
+    return static_criteria(
+        aorta_circumference_mm=geo.perimeter(wall),
+        aorta_area_mm2=abs(geo.signed_area(wall)),
+        stent_circumference_mm=scene.stent.circumference_mm,
+    )
+
+
+def simulate(
+    scene: Scene, *, engine: str | None = None, record: bool = False, progress=None
+) -> SimulationResult:
+    """Build the scene's model, run it, and analyse the final pose.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene to run.
+    engine : str, optional
+        'reference' or 'pymunk'; default: the scene's ``simulation.engine``.
+    record : bool
+        Keep frames of the expansion (for an animation); costs memory, not physics.
+    progress : callable, optional
+        Called as ``progress(t_s, t_max_s)`` now and then.
+
+    Raises
+    ------
+    InputError
+        Bad scene (before anything runs).
+    SimulationUnstable
+        The run blew up; nothing is returned.
+    """
+    name = engine or scene.simulation.engine
+    eng = get_engine(name)
+    model = build_model(scene)
+    if record and not model.record_every:
+        model.record_every = max(model.dt, min(model.t_max, 120.0) / 300.0)
+    t0 = time.perf_counter()
+    raw = eng.run(model, progress=progress)
+    wall = time.perf_counter() - t0
+    for arr, what in ((raw.stent_xy, "stent"), (raw.aorta_xy, "aorta")):
+        if not np.all(np.isfinite(arr)):
+            raise SimulationUnstable(f"{name} engine: non-finite {what} coordinates at the end")
+    flags = list(model.flags)
+    if raw.status != "settled":
+        flags.append(
+            f"not settled within t_max_s = {model.t_max:g} s (max node speed stayed above "
+            f"{model.settle_speed:g} mm/s)"
+        )
+    seal = risk = None
+    try:
+        from .sealing import analyse_seal, risk_score
+    except ImportError:  # pragma: no cover
+        analyse_seal = None
+    static = _static_section(scene, model)
+    if analyse_seal is not None:
+        seal = analyse_seal(raw.aorta_xy, raw.stent_xy)
+        wall0 = model.aorta.init_xy
+        d_aorta = geo.perimeter(wall0) / math.pi
+        oversize = scene.stent.circumference_mm / math.pi / d_aorta - 1.0
+        static_fits = None
+        if static is not None:
+            static_fits = getattr(static, "all_fit", None)
+        risk = risk_score(seal, oversize, static_fits=static_fits)
+    return SimulationResult(
+        scene=scene,
+        engine=name,
+        model=model,
+        raw=raw,
+        wall_time_s=wall,
+        seal=seal,
+        risk=risk,
+        static=static,
+        flags=tuple(flags),
+    )
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_outputs(
+    result: SimulationResult, out_dir: str | Path, *, picture: bool = True, gif: bool = False
+) -> dict[str, Path]:
+    """Write ``result.json`` (and ``final.png``, ``expansion.gif``) into ``out_dir``.
+
+    Files are written to temporary names and renamed, so a failure leaves earlier results
+    untouched. The JSON is written with ``allow_nan=False``: a NaN can never be saved.
+    """
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {str(out_dir)!r}: cannot create the folder ({exc})") from None
+    record = result.to_dict()
+    try:
+        text = json.dumps(record, indent=1, allow_nan=False)
+    except ValueError as exc:
+        raise SimulationUnstable(f"result holds a non-finite number ({exc}); not written") from None
+    paths: dict[str, Path] = {}
+    staged: list[tuple[Path, bytes]] = [(out / "result.json", text.encode())]
+    if picture or gif:
+        from . import render
+
+        with tempfile.TemporaryDirectory(dir=out) as tmp:
+            if picture:
+                png = render.plot_final(
+                    Path(tmp) / "final.png",
+                    result.aorta_xy,
+                    result.stent_xy,
+                    seal=result.seal,
+                    wall_initial_xy=result.model.aorta.init_xy,
+                    stent_initial_xy=result.model.stent.init_xy,
+                    title=f"{result.scene.name}: {result.scene.stent.circumference_mm:g} mm "
+                    f"stent, {result.engine} engine, {result.raw.status}",
+                )
+                staged.append((out / "final.png", Path(png).read_bytes()))
+            if gif and result.raw.frames:
+                g = render.write_animation(Path(tmp) / "expansion.gif", result.raw.frames)
+                staged.append((out / "expansion.gif", Path(g).read_bytes()))
+    for path, data in staged:
+        _atomic_write(path, data)
+        paths[path.stem if path.suffix != ".json" else "result"] = path
+    return paths

@@ -1,0 +1,24 @@
+"""Shared test settings: headless plotting, paths, tolerances in one place."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+REPO = Path(__file__).resolve().parent.parent
+SHARED_DATA = REPO.parent / "shared" / "data"
+
+#: Tolerances used across the tests (each test says which one it uses and why).
+TOL = {
+    "free_ring_radius_rel": 0.005,  # issue 2: free ring within 0.5 % of its rest size
+    "engines_rms_rel_diameter": 0.02,  # issue 3: engines agree within 2 % of the diameter
+}
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    return REPO

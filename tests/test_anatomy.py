@@ -1,0 +1,585 @@
+"""Tests of stent_pymunk.anatomy: readers, plane cuts, section metrics and pictures."""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stent_pymunk.anatomy import (
+    Centerline,
+    SurfaceMesh,
+    caliper_diameters,
+    cut_loops,
+    cut_section,
+    distance_along_centerline,
+    landing_zone,
+    make_plane,
+    plane_at,
+    read_centerline,
+    read_section_points,
+    read_stl,
+    read_surface,
+    read_vtp,
+    section_at,
+    section_from_points,
+    section_metrics,
+    sections_at,
+    write_stl,
+    write_vtp,
+)
+from stent_pymunk.anatomy.synthetic import (
+    bulged_tube,
+    curved_tube,
+    elliptic_tube,
+    merge_meshes,
+    straight_centerline,
+    straight_tube,
+)
+from stent_pymunk.errors import InputError
+
+#: Relative tolerance of the analytic checks (the brief asks for 1 %); the facet error at
+#: n_around = 128 is 1e-4, so 1 % leaves room for any discretisation choice.
+REL_TOL = 0.01
+#: Real-data acceptance band for r_area_eq / r_inscribed (docs/anatomy.md has the measured one).
+RATIO_BAND = (1.0, 1.5)
+
+DATA_DIR = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "saitta-thoracic-aorta"
+
+
+# --------------------------------------------------------------------------------------------
+# analytic sections
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n_around", [32, 64, 128, 256])
+def test_straight_tube_perimeter_and_area(n_around):
+    r = 12.0
+    mesh = straight_tube(r, 60.0, n_around=n_around)
+    sec = section_at(mesh, straight_centerline(60.0), 30.0)
+    m = sec.metrics
+    assert m.perimeter_mm == pytest.approx(2 * math.pi * r, rel=REL_TOL)
+    assert m.area_mm2 == pytest.approx(math.pi * r**2, rel=REL_TOL)
+    # inscribed polygon: exact closed forms of the regular n-gon
+    assert m.perimeter_mm == pytest.approx(2 * n_around * r * math.sin(math.pi / n_around))
+    assert m.area_mm2 == pytest.approx(0.5 * n_around * r**2 * math.sin(2 * math.pi / n_around))
+    assert m.caliper_max_mm == pytest.approx(2 * r, rel=REL_TOL)
+    assert m.centroid_mm == pytest.approx((0.0, 0.0), abs=1e-9)
+
+
+def test_perimeter_converges_second_order():
+    errs = []
+    ns = [16, 32, 64, 128]
+    for n in ns:
+        m = section_at(straight_tube(10.0, 20.0, n_around=n), straight_centerline(20.0), 10.0)
+        errs.append(abs(m.metrics.perimeter_mm - 20 * math.pi))
+    order = np.polyfit(np.log(ns), np.log(errs), 1)[0]
+    assert order == pytest.approx(-2.0, abs=0.05)
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, 20.0, 45.0])
+def test_tilted_plane_gives_ellipse(tilt_deg):
+    r = 10.0
+    mesh = straight_tube(r, 80.0, n_around=256)
+    t = math.radians(tilt_deg)
+    sec = cut_section(mesh, make_plane((0, 0, 40), (math.sin(t), 0.0, math.cos(t))))
+    m = sec.metrics
+    assert m.caliper_min_mm == pytest.approx(2 * r, rel=1e-3)
+    assert m.caliper_max_mm == pytest.approx(2 * r / math.cos(t), rel=1e-3)
+    assert m.area_mm2 == pytest.approx(math.pi * r * r / math.cos(t), rel=1e-3)
+
+
+def test_elliptic_tube_metrics():
+    a, b = 14.0, 9.0
+    m = section_at(elliptic_tube(a, b, 40.0), straight_centerline(40.0), 20.0).metrics
+    assert m.caliper_max_mm == pytest.approx(2 * a, rel=1e-3)
+    assert m.caliper_min_mm == pytest.approx(2 * b, rel=1e-3)
+    assert m.area_mm2 == pytest.approx(math.pi * a * b, rel=1e-3)
+    # Ramanujan's perimeter of an ellipse
+    h = ((a - b) / (a + b)) ** 2
+    p = math.pi * (a + b) * (1 + 3 * h / (10 + math.sqrt(4 - 3 * h)))
+    assert m.perimeter_mm == pytest.approx(p, rel=1e-3)
+    assert m.diameter_area_eq_mm == pytest.approx(2 * math.sqrt(a * b), rel=1e-3)
+    assert m.diameter_perimeter_eq_mm == pytest.approx(p / math.pi, rel=1e-3)
+
+
+def test_bulged_tube_profile_follows_radius():
+    mesh, cl = bulged_tube(12.0, 8.0, 120.0, n_around=128, n_along=240)
+    for s in (10.0, 45.0, 60.0, 80.0):
+        d = section_at(mesh, cl, s).metrics.diameter_area_eq_mm
+        assert d == pytest.approx(2 * cl.radius_at(s), rel=REL_TOL)
+    assert section_at(mesh, cl, 60.0).metrics.diameter_area_eq_mm == pytest.approx(40.0, rel=1e-3)
+
+
+def test_curved_tube_plane_is_normal_to_centerline():
+    mesh, cl = curved_tube(10.0, 50.0, 180.0)
+    for s in (5.0, 40.0, 78.5, 150.0):
+        plane = plane_at(cl, s)
+        phi = s / 50.0
+        tangent = np.array([-math.sin(phi), math.cos(phi), 0.0])
+        assert abs(plane.normal @ tangent) == pytest.approx(1.0, abs=1e-6)
+        # right-handed orthonormal frame
+        assert np.cross(plane.e1, plane.e2) == pytest.approx(plane.normal, abs=1e-12)
+        assert plane.e1 @ plane.normal == pytest.approx(0.0, abs=1e-12)
+        m = cut_section(mesh, plane).metrics
+        assert m.diameter_area_eq_mm == pytest.approx(20.0, rel=1e-3)
+        assert m.caliper_ratio == pytest.approx(1.0, abs=2e-3)
+
+
+def test_frame_uses_centerline_normals_when_present():
+    cl0 = straight_centerline(60.0)
+    normals = np.tile([0.0, 1.0, 0.0], (len(cl0.points), 1))
+    cl = Centerline(cl0.points, normals=normals)
+    plane = plane_at(cl, 30.0)
+    assert plane.e1 == pytest.approx([0.0, 1.0, 0.0])
+    assert plane.e2 == pytest.approx([-1.0, 0.0, 0.0])
+    # without normals: parallel transport started from the least aligned axis (x)
+    assert plane_at(cl0, 30.0).e1 == pytest.approx([1.0, 0.0, 0.0])
+
+
+def test_elliptic_polygon_axes_in_frame():
+    # semi-axis a along world x = e1 of the default frame
+    sec = section_at(elliptic_tube(14.0, 9.0, 40.0), straight_centerline(40.0), 20.0)
+    u, v = sec.polygon_mm[:, 0], sec.polygon_mm[:, 1]
+    assert u.max() == pytest.approx(14.0, rel=1e-6)
+    assert v.max() == pytest.approx(9.0, rel=1e-3)
+    assert sec.points_world_mm[:, 2] == pytest.approx(20.0)
+
+
+def test_loop_selection_two_tubes_side_by_side():
+    a = straight_tube(10.0, 50.0, center=(0.0, 0.0, 0.0))
+    b = straight_tube(6.0, 50.0, center=(40.0, 0.0, 0.0))
+    mesh = merge_meshes(a, b)
+    loops, n_open = cut_loops(mesh, make_plane((0, 0, 25), (0, 0, 1)))
+    assert len(loops) == 2 and n_open == 0
+    sec_a = section_at(mesh, straight_centerline(50.0), 25.0)
+    sec_b = section_at(mesh, straight_centerline(50.0, center=(40.0, 0.0, 0.0)), 25.0)
+    assert sec_a.n_loops == 2
+    assert sec_a.metrics.diameter_area_eq_mm == pytest.approx(20.0, rel=REL_TOL)
+    assert sec_b.metrics.diameter_area_eq_mm == pytest.approx(12.0, rel=REL_TOL)
+
+
+def test_nested_loops_keep_the_innermost():
+    mesh = merge_meshes(straight_tube(10.0, 50.0), straight_tube(13.0, 50.0))
+    sec = section_at(mesh, straight_centerline(50.0), 25.0)
+    assert sec.metrics.diameter_area_eq_mm == pytest.approx(20.0, rel=REL_TOL)
+
+
+def test_polygon_is_ccw_without_closing_vertex():
+    sec = section_at(straight_tube(10.0, 50.0), straight_centerline(50.0), 25.0)
+    p = sec.polygon_mm
+    x, y = p[:, 0], p[:, 1]
+    assert np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y) > 0
+    assert not np.array_equal(p[0], p[-1])
+    assert len(p) == 128
+
+
+def test_plane_through_mesh_vertices_chains():
+    # the plane z = 20 passes exactly through a ring of vertices (n_along=10, length 40)
+    mesh = straight_tube(10.0, 40.0, n_along=10)
+    sec = cut_section(mesh, make_plane((0, 0, 20.0), (0, 0, 1)))
+    assert sec.metrics.perimeter_mm == pytest.approx(2 * 128 * 10 * math.sin(math.pi / 128))
+
+
+def test_calipers_of_a_square_and_rectangle():
+    assert caliper_diameters(np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)) == pytest.approx(
+        (2.0, 2 * math.sqrt(2))
+    )
+    m = section_metrics(np.array([[0, 0], [4, 0], [4, 1], [0, 1]], float))
+    assert (m.caliper_min_mm, m.caliper_max_mm) == pytest.approx((1.0, math.sqrt(17)))
+    assert m.centroid_mm == pytest.approx((2.0, 0.5))
+    assert json.loads(json.dumps(m.to_dict()))["area_mm2"] == pytest.approx(4.0)
+
+
+def test_landmarks_and_distance():
+    mesh, cl = bulged_tube(12.0, 8.0, 120.0)
+    marks = {"proximal": 15.0, "distal": 95.0}
+    secs = sections_at(mesh, cl, marks)
+    assert list(secs) == ["proximal", "distal"]
+    assert secs["proximal"].name == "proximal"
+    assert distance_along_centerline(secs["proximal"], secs["distal"]) == pytest.approx(80.0)
+    assert distance_along_centerline("distal", "proximal", marks) == pytest.approx(80.0)
+    lz = landing_zone(mesh, cl, 15.0, 95.0)
+    assert lz.length_mm == pytest.approx(80.0)
+    d = json.loads(json.dumps(lz.to_dict()))
+    assert d["proximal"]["plane"]["s_mm"] == pytest.approx(15.0)
+    with pytest.raises(InputError, match="unknown landmark"):
+        distance_along_centerline("top", "distal", marks)
+
+
+# --------------------------------------------------------------------------------------------
+# errors
+# --------------------------------------------------------------------------------------------
+
+
+def test_error_plane_misses_mesh():
+    with pytest.raises(InputError, match="misses the mesh"):
+        cut_section(straight_tube(10.0, 50.0), make_plane((0, 0, 500), (0, 0, 1)))
+
+
+def test_error_arc_length_beyond_centerline():
+    mesh = straight_tube(10.0, 50.0)
+    with pytest.raises(InputError, match=r"s_mm = 75: must be in \[0, 50\] mm"):
+        section_at(mesh, straight_centerline(50.0), 75.0)
+    with pytest.raises(InputError, match=r"s_mm = -1"):
+        plane_at(straight_centerline(50.0), -1.0)
+    with pytest.raises(InputError, match=r"landmarks\['distal'\] = 90"):
+        sections_at(mesh, straight_centerline(50.0), {"proximal": 10.0, "distal": 90.0})
+
+
+def test_error_no_loop_around_centerline():
+    mesh = straight_tube(10.0, 50.0)
+    with pytest.raises(
+        InputError, match=r"no closed loop encloses .*1 closed loop\(s\), nearest 1"
+    ):
+        cut_section(mesh, make_plane((25.0, 0, 25), (0, 0, 1)))
+
+
+def test_error_open_chain_reported():
+    # a plane along the tube axis meets both open ends: only open chains
+    with pytest.raises(InputError, match="open chain"):
+        cut_section(straight_tube(10.0, 50.0), make_plane((0, 0, 25), (1, 0, 0)))
+
+
+def test_error_degenerate_normal():
+    with pytest.raises(InputError, match=r"normal = \(0, 0, 0\): degenerate"):
+        make_plane((0, 0, 0), (0, 0, 0))
+    with pytest.raises(InputError, match="must be a finite 3-vector"):
+        make_plane((0, 0, 0), (0, np.nan, 1))
+
+
+def test_error_bad_polygons_and_centerlines():
+    with pytest.raises(InputError, match="zero area"):
+        section_metrics(np.array([[0, 0], [1, 1], [2, 2]], float))
+    with pytest.raises(InputError, match=r"must be \(N, 2\) with N >= 3"):
+        section_metrics(np.zeros((2, 2)))
+    with pytest.raises(InputError, match="needs at least 2 distinct points"):
+        Centerline(np.zeros((5, 3)))
+
+
+# --------------------------------------------------------------------------------------------
+# readers
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("data_format", "compress", "header_type", "block"),
+    [
+        ("ascii", False, "UInt32", 32768),
+        ("binary", False, "UInt32", 32768),
+        ("binary", False, "UInt64", 32768),
+        ("binary", True, "UInt32", 32768),
+        ("binary", True, "UInt64", 1000),  # several compressed blocks
+    ],
+)
+def test_vtp_roundtrip(tmp_path, data_format, compress, header_type, block):
+    mesh = straight_tube(10.0, 30.0, n_around=24, n_along=4)
+    tags = np.arange(len(mesh.points), dtype=np.int32)
+    vec = np.column_stack([tags, -tags, 2 * tags]).astype(np.float32)
+    f = write_vtp(
+        tmp_path / "t.vtp",
+        mesh.points,
+        polys=mesh.triangles,
+        point_data={"tags": tags, "vec": vec},
+        data_format=data_format,
+        compress=compress,
+        header_type=header_type,
+        block_size=block,
+    )
+    pd = read_vtp(f)
+    np.testing.assert_allclose(pd.points, mesh.points)
+    np.testing.assert_array_equal(np.stack(pd.polys), mesh.triangles)
+    np.testing.assert_array_equal(pd.point_data["tags"], tags)
+    np.testing.assert_array_equal(pd.point_data["vec"], vec)
+    assert read_surface(f).n_triangles == mesh.n_triangles
+
+
+def _vtp_text(arrays_xml: str, header_type="UInt32", extra="") -> str:
+    return (
+        f'<?xml version="1.0"?><VTKFile type="PolyData" version="0.1" '
+        f'byte_order="LittleEndian" header_type="{header_type}"{extra}><PolyData>'
+        f'<Piece NumberOfPoints="3" NumberOfPolys="1">{arrays_xml}</Piece>'
+        "</PolyData></VTKFile>"
+    )
+
+
+def test_vtp_uncompressed_header_encoded_separately(tmp_path):
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f8")
+
+    def sep(a):  # VTK style: header and data are two base64 chunks
+        b = a.tobytes()
+        return (
+            base64.b64encode(np.array([len(b)], "<u4").tobytes()).decode()
+            + base64.b64encode(b).decode()
+        )
+
+    xml = (
+        '<Points><DataArray type="Float64" NumberOfComponents="3" format="binary">'
+        f"{sep(pts)}</DataArray></Points><Polys>"
+        f'<DataArray type="Int64" Name="connectivity" format="binary">'
+        f"{sep(np.array([0, 1, 2], '<i8'))}</DataArray>"
+        f'<DataArray type="Int64" Name="offsets" format="binary">'
+        f"{sep(np.array([3], '<i8'))}</DataArray></Polys>"
+    )
+    f = tmp_path / "sep.vtp"
+    f.write_text(_vtp_text(xml))
+    pd = read_vtp(f)
+    np.testing.assert_array_equal(pd.points, pts)
+    np.testing.assert_array_equal(pd.polys[0], [0, 1, 2])
+
+
+@pytest.mark.parametrize("compressed", [False, True])
+def test_vtp_appended_raw(tmp_path, compressed):
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4")
+    arrays = [pts, np.array([0, 1, 2], "<i4"), np.array([3], "<i4")]
+    blob, offsets = b"", []
+    for a in arrays:
+        offsets.append(len(blob))
+        raw = a.tobytes()
+        if compressed:
+            c = zlib.compress(raw)
+            blob += np.array([1, len(raw), len(raw), len(c)], "<u8").tobytes() + c
+        else:
+            blob += np.array([len(raw)], "<u8").tobytes() + raw
+    xml = (
+        f'<Points><DataArray type="Float32" NumberOfComponents="3" format="appended" '
+        f'offset="{offsets[0]}"/></Points><Polys>'
+        f'<DataArray type="Int32" Name="connectivity" format="appended" offset="{offsets[1]}"/>'
+        f'<DataArray type="Int32" Name="offsets" format="appended" offset="{offsets[2]}"/>'
+        "</Polys>"
+    )
+    extra = ' compressor="vtkZLibDataCompressor"' if compressed else ""
+    text = _vtp_text(xml, "UInt64", extra).replace("</PolyData></VTKFile>", "</PolyData>")
+    f = tmp_path / "app.vtp"
+    f.write_bytes(
+        text.encode() + b'<AppendedData encoding="raw">_' + blob + b"\n</AppendedData></VTKFile>"
+    )
+    pd = read_vtp(f)
+    np.testing.assert_array_equal(pd.points, pts)
+    np.testing.assert_array_equal(pd.polys[0], [0, 1, 2])
+
+
+@pytest.mark.parametrize("mode", ["joint", "separate", "compressed"])
+def test_vtp_appended_base64(tmp_path, mode):
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f8")
+    arrays = [pts, np.array([0, 1, 2], "<i8"), np.array([3], "<i8")]
+    text_blob, offsets = "", []
+    for a in arrays:
+        offsets.append(len(text_blob))
+        raw = a.tobytes()
+        head = np.array([len(raw)], "<u4").tobytes()
+        if mode == "joint":
+            text_blob += base64.b64encode(head + raw).decode()
+        elif mode == "separate":
+            text_blob += base64.b64encode(head).decode() + base64.b64encode(raw).decode()
+        else:
+            c = zlib.compress(raw)
+            h = np.array([1, len(raw), len(raw), len(c)], "<u4").tobytes()
+            text_blob += base64.b64encode(h).decode() + base64.b64encode(c).decode()
+    xml = (
+        f'<Points><DataArray type="Float64" NumberOfComponents="3" format="appended" '
+        f'offset="{offsets[0]}"/></Points><Polys>'
+        f'<DataArray type="Int64" Name="connectivity" format="appended" offset="{offsets[1]}"/>'
+        f'<DataArray type="Int64" Name="offsets" format="appended" offset="{offsets[2]}"/>'
+        "</Polys>"
+    )
+    extra = ' compressor="vtkZLibDataCompressor"' if mode == "compressed" else ""
+    text = _vtp_text(xml, "UInt32", extra).replace("</PolyData></VTKFile>", "</PolyData>")
+    f = tmp_path / "app64.vtp"
+    f.write_text(
+        text
+        + '<AppendedData encoding="base64">\n   _'
+        + text_blob
+        + "\n  </AppendedData></VTKFile>"
+    )
+    pd = read_vtp(f)
+    np.testing.assert_array_equal(pd.points, pts)
+    np.testing.assert_array_equal(pd.polys[0], [0, 1, 2])
+
+
+def test_vtp_errors(tmp_path):
+    with pytest.raises(InputError, match="cannot be read"):
+        read_vtp(tmp_path / "missing.vtp")
+    f = tmp_path / "bad.vtp"
+    f.write_text('<VTKFile type="UnstructuredGrid"></VTKFile>')
+    with pytest.raises(InputError, match="must be 'PolyData'"):
+        read_vtp(f)
+    f.write_text("not xml <<")
+    with pytest.raises(InputError, match="not a valid VTK XML"):
+        read_vtp(f)
+    with pytest.raises(InputError, match="install the optional package meshio"):
+        read_surface(tmp_path / "mesh.obj")
+
+
+def test_centerline_vtp_follows_cell_order(tmp_path):
+    pts = np.array([[0, 0, 30], [0, 0, 20], [0, 0, 10], [0, 0, 0]], float)
+    radius = np.array([4.0, 3.0, 2.0, 1.0])
+    normals = np.tile([0.0, 1.0, 0.0], (4, 1))
+    f = write_vtp(
+        tmp_path / "cl.vtp",
+        pts,
+        lines=[np.array([3, 2, 1, 0])],
+        point_data={"MaximumInscribedSphereRadius": radius, "ParallelTransportNormals": normals},
+    )
+    cl = read_centerline(f)
+    np.testing.assert_array_equal(cl.points[:, 2], [0, 10, 20, 30])
+    np.testing.assert_array_equal(cl.radius_mm, [1, 2, 3, 4])
+    assert cl.length_mm == pytest.approx(30.0)
+    assert cl.radius_at(15.0) == pytest.approx(2.5)
+    assert read_centerline(f, reverse=True).points[0, 2] == 30.0
+    with pytest.raises(InputError, match=r"cell = 2: must be in \[0, 0\]"):
+        read_centerline(f, cell=2)
+
+
+def test_centerline_and_section_csv(tmp_path):
+    f = tmp_path / "cl.csv"
+    f.write_text("# centerline\nx_mm,y_mm,z_mm,radius_mm\n0,0,0,5\n0,0,10,6\n0,0,20,7\n")
+    cl = read_centerline(f)
+    assert cl.length_mm == pytest.approx(20.0)
+    assert cl.radius_at(5.0) == pytest.approx(5.5)
+    g = tmp_path / "sec.csv"
+    theta = np.linspace(0, 2 * np.pi, 64, endpoint=False)[::-1]  # clockwise on purpose
+    rows = "\n".join(f"{10 * math.cos(t)},{10 * math.sin(t)}" for t in theta)
+    g.write_text("x_mm,y_mm\n" + rows + "\n")
+    poly = read_section_points(g)
+    assert poly.shape == (64, 2)
+    assert section_metrics(poly).area_mm2 == pytest.approx(
+        0.5 * 64 * 100 * math.sin(2 * math.pi / 64)
+    )
+    np.testing.assert_array_equal(section_from_points(g), poly)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y,z\n0,0,0\n")
+    with pytest.raises(InputError, match="missing column"):
+        read_centerline(bad)
+    bad.write_text("x_mm,y_mm\n0,0\n1,abc\n")
+    with pytest.raises(InputError, match="line 3 column y_mm = 'abc': must be a number"):
+        read_section_points(bad)
+
+
+@pytest.mark.parametrize("binary", [True, False])
+def test_stl_roundtrip(tmp_path, binary):
+    mesh = straight_tube(10.0, 30.0, n_around=16, n_along=3)
+    f = write_stl(tmp_path / "t.stl", mesh, binary=binary)
+    back = read_stl(f)
+    assert back.n_triangles == mesh.n_triangles
+    assert len(back.points) == len(mesh.points)
+    sec = section_at(back, straight_centerline(30.0), 15.0)
+    assert sec.metrics.caliper_max_mm == pytest.approx(20.0, rel=1e-5)
+
+
+def test_surface_mesh_validation():
+    with pytest.raises(InputError, match=r"triangles index range"):
+        SurfaceMesh(np.zeros((3, 3)), np.array([[0, 1, 5]]))
+
+
+# --------------------------------------------------------------------------------------------
+# pictures
+# --------------------------------------------------------------------------------------------
+
+
+def test_section_png_by_content(tmp_path):
+    from PIL import Image
+
+    from stent_pymunk.anatomy.plots import figure_section, save_section_png
+
+    sec = section_at(elliptic_tube(14.0, 9.0, 40.0), straight_centerline(40.0), 20.0)
+    fig = figure_section(sec)
+    line = next(ln for ln in fig.axes[0].lines if ln.get_label() == "section")
+    xy = np.column_stack(line.get_data())
+    np.testing.assert_array_equal(xy[:-1], sec.polygon_mm)
+    np.testing.assert_array_equal(xy[-1], sec.polygon_mm[0])
+    f = save_section_png(tmp_path / "sec.png", sec, size_in=(4.0, 3.0), dpi=50)
+    with Image.open(f) as im:
+        im.load()
+        assert im.format == "PNG" and im.size == (200, 150)
+
+
+def test_centerline_png_by_content(tmp_path):
+    from PIL import Image
+
+    from stent_pymunk.anatomy.plots import figure_centerline_3d, save_centerline_png
+
+    mesh, cl = bulged_tube(12.0, 8.0, 120.0, n_along=60)
+    secs = list(sections_at(mesh, cl, {"proximal": 20.0, "distal": 100.0}).values())
+    fig = figure_centerline_3d(cl, secs, mesh=mesh, n_surface_points=200)
+    lines = {ln.get_label(): ln for ln in fig.axes[0].lines}
+    x, y, z = lines["proximal"].get_data_3d()
+    np.testing.assert_allclose(np.column_stack([x, y, z])[:-1], secs[0].points_world_mm)
+    x, y, z = lines["centerline"].get_data_3d()
+    np.testing.assert_array_equal(np.column_stack([x, y, z]), cl.points)
+    f = save_centerline_png(tmp_path / "cl.png", cl, secs, mesh=mesh, dpi=40)
+    with Image.open(f) as im:
+        im.load()
+        assert im.size == (240, 240)
+
+
+# --------------------------------------------------------------------------------------------
+# real data (skipped when the shared folder is absent)
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def saitta():
+    if not (DATA_DIR / "aorta.vtp").is_file() or not (DATA_DIR / "parentCenterline.vtp").is_file():
+        pytest.skip(f"real data folder absent: {DATA_DIR}")
+    return read_surface(DATA_DIR / "aorta.vtp"), read_centerline(DATA_DIR / "parentCenterline.vtp")
+
+
+def test_saitta_files_read(saitta):
+    mesh, cl = saitta
+    assert mesh.points.shape == (52230, 3)
+    assert mesh.n_triangles == 103996
+    assert cl.length_mm == pytest.approx(419.2, abs=0.05)
+    # arc length from the polyline equals vmtk's Abscissas
+    np.testing.assert_allclose(cl.arc_length_mm, cl.point_data["Abscissas"], atol=1e-3)
+    assert cl.points[0, 2] == pytest.approx(160.9, abs=0.1)  # ascending end first
+
+
+def test_saitta_area_radius_vs_inscribed_sphere(saitta):
+    mesh, cl = saitta
+    ratios = []
+    for s in np.arange(10.0, 371.0, 10.0):
+        sec = section_at(mesh, cl, s)
+        ratios.append(sec.metrics.radius_area_eq_mm / cl.radius_at(s))
+    ratios = np.array(ratios)
+    assert ratios.min() >= RATIO_BAND[0]
+    assert ratios.max() <= RATIO_BAND[1]
+
+
+def test_saitta_matches_provenance_table(saitta):
+    mesh, cl = saitta
+    # PROVENANCE.md "Measured cross-sections" (vtkCutter + shapely): s -> (area, perimeter)
+    table = {
+        40: (1003.7, 112.5),
+        80: (788.0, 100.2),
+        140: (544.4, 83.0),
+        180: (608.6, 87.7),
+        260: (449.4, 75.9),
+        360: (459.2, 76.2),
+    }
+    for s, (area, perim) in table.items():
+        m = section_at(mesh, cl, float(s)).metrics
+        assert m.area_mm2 == pytest.approx(area, rel=0.01)
+        assert m.perimeter_mm == pytest.approx(perim, rel=0.01)
+
+
+def test_saitta_cut_is_fast(saitta):
+    mesh, cl = saitta
+    plane = plane_at(cl, 180.0)
+    t0 = time.perf_counter()
+    cut_section(mesh, plane)
+    assert time.perf_counter() - t0 < 0.5
+
+
+def test_saitta_beyond_the_surface(saitta):
+    mesh, cl = saitta
+    with pytest.raises(InputError, match="must be in"):
+        section_at(mesh, cl, 500.0)
+    with pytest.raises(InputError, match="no closed loop|misses the mesh"):
+        section_at(mesh, cl, 410.0)

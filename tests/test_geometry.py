@@ -1,0 +1,107 @@
+import math
+
+import numpy as np
+import pytest
+
+from stent_pymunk import geometry as geo
+from stent_pymunk.errors import InputError
+
+
+@pytest.mark.parametrize("shape", sorted(geo.SHAPES))
+@pytest.mark.parametrize("n", [10, 40, 97])
+def test_shapes_are_valid_ccw_with_requested_nodes(shape, n):
+    p = geo.make(shape, 96.0, n)
+    assert p.shape == (n, 2)
+    assert geo.signed_area(p) > 0
+    geo.validate_polygon(p)
+
+
+def test_round_nodes_on_circle_of_circumference():
+    p = geo.round_section(100.0, 10)
+    r = np.hypot(*p.T)
+    assert np.allclose(r, 100.0 / (2 * math.pi))
+    # A regular 10-gon inscribed in that circle: perimeter 100 sin(pi/10)/(pi/10).
+    assert geo.perimeter(p) == pytest.approx(100 * math.sin(math.pi / 10) / (math.pi / 10))
+
+
+@pytest.mark.parametrize("shape", ["ellipse", "egg", "blob"])
+def test_smooth_shapes_perimeter_matches_circumference(shape):
+    dense = geo.make(shape, 96.0, 2000)
+    assert geo.perimeter(dense) == pytest.approx(96.0, rel=1e-4)
+
+
+def test_ellipse_axis_ratio():
+    p = geo.ellipse(96.0, 400, axis_ratio=0.5)
+    w, h = np.ptp(p, axis=0)
+    assert h / w == pytest.approx(0.5, rel=2e-3)
+
+
+def test_blob_has_inward_bump_of_requested_height():
+    p = geo.blob(96.0, 400, height_mm=5.0, width_mm=14.0, angle_deg=90.0)
+    r = np.hypot(*p.T)
+    assert r.max() - r.min() == pytest.approx(5.0, rel=1e-2)
+    top = p[np.argmin(r)]
+    assert math.degrees(math.atan2(top[1], top[0])) == pytest.approx(90.0, abs=1.0)
+
+
+def test_triangle_keeps_corners():
+    p = geo.triangle(60.0, 10)
+    turns = geo.turning_angles(p)
+    assert np.sum(np.abs(turns) > 1.0) == 3  # three 120-degree corners
+    assert geo.perimeter(p) == pytest.approx(60.0)
+
+
+def test_resample_equal_spacing():
+    p = geo.resample_closed(geo.ellipse(96.0, 500), 37)
+    L = geo.edge_lengths(p)
+    assert np.ptp(L) / L.mean() < 0.02
+
+
+def test_orientation_is_made_ccw():
+    p = geo.round_section(50.0, 12)[::-1]
+    assert geo.signed_area(geo.validate_polygon(p)) > 0
+
+
+@pytest.mark.parametrize(
+    ("xy", "match"),
+    [
+        ([[0, 0], [1, 0]], "at least 3"),
+        ([[0, 0], [1, 0], [np.nan, 1]], "not finite"),
+        ([[0, 0], [1, 0], [2, 0]], "no area"),
+        ([[0, 0], [1, 0], [1, 0], [0, 1]], "coincide"),
+        ([[0, 0], [2, 2], [2, 0], [0, 2]], "self-intersecting; edge 0-1 crosses edge 2-3"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], r"\(n, 2\)"),
+    ],
+)
+def test_bad_polygons_are_refused_with_reason(xy, match):
+    with pytest.raises(InputError, match=match):
+        geo.validate_polygon(xy)
+
+
+def test_points_file_roundtrip_csv_and_json(tmp_path):
+    p = geo.blob(96.0, 30)
+    for name in ("a.csv", "a.json"):
+        geo.write_points(tmp_path / name, p)
+        q = geo.read_points(tmp_path / name)
+        assert np.array_equal(q, p)
+
+
+def test_points_file_errors(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y\n0,0\n")
+    with pytest.raises(InputError, match="header x_mm,y_mm"):
+        geo.read_points(bad)
+    bad.write_text("x_mm,y_mm\n0,0\n1,zz\n")
+    with pytest.raises(InputError, match="row 3"):
+        geo.read_points(bad)
+    with pytest.raises(InputError, match="no such file"):
+        geo.read_points(tmp_path / "missing.csv")
+
+
+def test_points_inside():
+    sq = np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)
+    assert geo.points_inside(np.array([[1, 1], [3, 1], [-0.1, 1]]), sq).tolist() == [
+        True,
+        False,
+        False,
+    ]
