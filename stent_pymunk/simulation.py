@@ -92,6 +92,30 @@ class SimulationResult:
             "mean_line_pressure_N_per_m": float(f.sum() / L.sum()),
         }
 
+    def fit(self) -> dict:
+        """Overall verdict: a good fit seals, does not infold, and is sized in the window.
+
+        ``expansion_fraction`` is the final stent perimeter over its rest perimeter; a
+        stent held below 1/1.3 of its rest size is oversized beyond the 30 % limit at which
+        infolding and migration are reported (``docs/sealing.md``).
+        """
+        exp = geo.perimeter(self.raw.stent_xy) / self.model.stent.rest_circumference
+        reasons = []
+        if self.raw.status != "settled":
+            reasons.append("did not settle")
+        if self.seal is not None:
+            if not self.seal.sealed:
+                reasons.append(f"not sealed ({self.seal.rule})")
+            if self.seal.infolded:
+                reasons.append("infolded")
+        if exp < 1 / 1.3:
+            reasons.append(f"not fully expanded ({exp:.0%} of its rest circumference)")
+        if self.risk is not None and self.risk.oversize_component > 0:
+            reasons.append(
+                f"oversize {self.risk.oversize_fraction:+.0%} outside the 10-20 % window"
+            )
+        return {"good": not reasons, "reasons": reasons, "expansion_fraction": float(exp)}
+
     def to_dict(self) -> dict:
         """The ``result.json`` record (JSON-safe; never NaN)."""
         d = {
@@ -119,6 +143,7 @@ class SimulationResult:
             d["risk"] = self.risk.to_dict()
         if self.static is not None:
             d["static"] = self.static.to_dict()
+        d["fit"] = self.fit()
         d["diagnostics"] = {k: float(v) for k, v in self.raw.diagnostics.items()}
         d.update(self.extra)
         return d

@@ -1,0 +1,110 @@
+"""The command line: outputs, exit codes, one-line errors, no tracebacks."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from stent_pymunk.cli import main
+
+
+def test_run_writes_result_and_picture(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["run", "round", "--out", str(out), "--quality", "fast"]) == 0
+    printed = capsys.readouterr().out
+    assert str(out / "result.json") in printed and str(out / "final.png") in printed
+    d = json.loads((out / "result.json").read_text())
+    assert d["schema"] == "stent_pymunk.result" and d["schema_version"] == 1
+    for key in ("engine", "status", "steps", "sim_time_s", "wall_time_s", "stent", "aorta"):
+        assert key in d
+    assert d["status"] in ("settled", "time_limit")
+    assert len(d["stent"]) == 10 and len(d["aorta"]) == 40
+    assert {"seal", "static", "risk", "scene", "flags", "contact"} <= set(d)
+
+
+def test_result_reproduces_itself(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["run", "round", "--out", str(a), "--quality", "fast", "--no-picture"]) == 0
+    assert main(["run", str(a / "result.json"), "--out", str(b), "--no-picture"]) == 0
+    da = json.loads((a / "result.json").read_text())
+    db = json.loads((b / "result.json").read_text())
+    assert da["stent"] == db["stent"] and da["aorta"] == db["aorta"]
+
+
+def test_scenes_lists_builtins(capsys):
+    assert main(["scenes"]) == 0
+    out = capsys.readouterr().out
+    for name in ("round", "asymmetric", "blob", "triangle", "rectangle"):
+        assert name in out
+
+
+def _write(path, text):
+    path.write_text(text)
+    return str(path)
+
+
+BAD_SCENES = {
+    "unknown key": ("[aorta]\nshape = 'round'\ncolour = 'red'\n", "unknown key 'colour'"),
+    "negative stiffness": ("[params]\nk_linear_stent_N_per_m = -0.1\n", "must be >= 0"),
+    "nan": ("[params]\nk_angular_stent_mNmm_per_rad = nan\n", "must be finite"),
+    "two nodes": ("[stent]\nn_nodes = 2\n", "n_nodes = 2: at least 3"),
+    "outside": ("[stent]\ncenter_mm = [50.0, 0.0]\n", "placed outside the aorta"),
+    "dt": ("[simulation]\ndt_s = 0.5\n", r"stability bound"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SCENES))
+def test_bad_input_exit_2_one_line(case, tmp_path, capsys):
+    text, match = BAD_SCENES[case]
+    scene = _write(tmp_path / "s.toml", text)
+    assert main(["run", scene, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert __import__("re").search(match, err), err
+    assert not (tmp_path / "o" / "result.json").exists()
+
+
+def test_self_intersecting_points_file_exit_2(tmp_path, capsys):
+    pts = _write(tmp_path / "bow.csv", "x_mm,y_mm\n-20,-20\n20,20\n20,-20\n-20,20\n")
+    scene = _write(
+        tmp_path / "s.toml", f"[aorta]\nshape = 'points'\npoints_file = '{pts}'\nn_nodes = 30\n"
+    )
+    assert main(["run", scene, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "self-intersecting" in err and err.count("\n") == 1
+
+
+def test_unstable_run_exit_3_and_earlier_result_untouched(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", "round", "--out", str(out), "--quality", "fast", "--no-picture"]) == 0
+    before = (out / "result.json").read_bytes()
+    code = main(["run", "round", "--out", str(out), "--dt", "0.2", "--force", "--no-picture"])
+    assert code == 3
+    err = capsys.readouterr().err
+    assert "unstable" in err and err.count("\n") == 1
+    assert (out / "result.json").read_bytes() == before
+
+
+def test_module_entry_point_and_usage_error():
+    r = subprocess.run(
+        [sys.executable, "-m", "stent_pymunk", "run"], capture_output=True, text=True
+    )
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_criteria_table(capsys):
+    assert main(["criteria", "round", "--stent-diameter", "34"]) == 0
+    out = capsys.readouterr().out
+    assert "circumference" in out and "hemodynamic" in out
+
+
+def test_same_scene_same_numbers(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d in (a, b):
+        assert main(["run", "blob", "--out", str(d), "--quality", "fast", "--no-picture"]) == 0
+    sa = np.array(json.loads((a / "result.json").read_text())["stent"])
+    sb = np.array(json.loads((b / "result.json").read_text())["stent"])
+    assert np.array_equal(sa, sb)

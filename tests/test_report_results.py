@@ -1,0 +1,84 @@
+"""The report's qualitative results with its parameters (figures 5.3 and 5.4, chapter 6)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from stent_pymunk import geometry as geo
+from stent_pymunk.scenario import load_scene
+from stent_pymunk.simulation import simulate
+
+
+def _blob(circumference_mm, **sim):
+    s = load_scene("blob")
+    return dataclasses.replace(
+        s,
+        stent=dataclasses.replace(s.stent, circumference_mm=circumference_mm),
+        simulation=dataclasses.replace(s.simulation, **sim),
+    )
+
+
+@pytest.fixture(scope="module")
+def blob100():
+    return simulate(_blob(100.0))
+
+
+@pytest.fixture(scope="module")
+def blob130():
+    return simulate(_blob(130.0))
+
+
+def test_blob_100mm_stent_does_not_push_the_blob_out(blob100):
+    """Figure 5.3: 96 mm aorta, 100 mm stent: the stent cannot push through the blob."""
+    r = blob100
+    assert r.raw.status == "settled"
+    assert not r.seal.sealed
+    # The gaps lie at the blob (blob_angle_deg = 90), one on each side of its crest.
+    angles = [g.angle_deg for g in r.seal.gaps]
+    assert angles and all(abs(((a - 90.0) + 180) % 360 - 180) < 45 for a in angles)
+    # The wall did not round out: the blob still dents the lumen.
+    c = geo.centroid(r.aorta_xy)
+    radius = np.hypot(*(r.aorta_xy - c).T)
+    assert radius.max() - radius.min() > 2.0
+
+
+def test_blob_larger_stent_pushes_the_blob_out(blob130):
+    """Figure 5.4: a sufficiently larger stent (first at 130 mm here) seals."""
+    r = blob130
+    assert r.raw.status == "settled"
+    assert r.seal.sealed and not r.seal.infolded
+
+
+def test_static_says_fits_where_dynamic_says_leak(blob100, blob130):
+    """Chapter 6: the dynamic answer differs from the static circumference criterion."""
+    for r in (blob100, blob130):
+        assert r.static.circumference.fits
+    assert blob100.static.circumference.fits and not blob100.seal.sealed
+
+
+def test_much_larger_stent_is_not_a_good_fit():
+    s = load_scene("round")
+    s = dataclasses.replace(
+        s,
+        stent=dataclasses.replace(s.stent, circumference_mm=96.0 * 1.4),
+        simulation=dataclasses.replace(s.simulation, quality="fast"),
+    )
+    r = simulate(s)
+    fit = r.fit()
+    assert not fit["good"]
+    assert any("oversize" in x for x in fit["reasons"])
+    assert r.risk.value >= 0.9
+
+
+@pytest.mark.parametrize("n_stent", [10, 20])
+def test_round_oversized_stent_seals(n_stent):
+    """A stent 15 % oversized in a round aorta seals (issue 4 acceptance, 10 and 20 nodes)."""
+    s = load_scene("round")
+    s = dataclasses.replace(
+        s,
+        stent=dataclasses.replace(s.stent, circumference_mm=96.0 * 1.15, n_nodes=n_stent),
+        simulation=dataclasses.replace(s.simulation, quality="fast"),
+    )
+    r = simulate(s)
+    assert r.seal.sealed and np.all(geo.points_inside(r.stent_xy, r.aorta_xy))
