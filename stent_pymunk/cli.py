@@ -43,6 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("scenes", help="list the built-in scenes")
 
+    from . import selection
+
+    sel = sub.add_parser("select", help="rank catalog devices on a patient's landing zone")
+    selection.add_select_arguments(sel)
+
     c = sub.add_parser("criteria", help="static sizing criteria (report chapters 2-3)")
     c.add_argument("section", help="built-in scene name, scene .toml, or points file (.csv/.json)")
     c.add_argument("--stent-circumference", type=float, help="stent circumference, mm")
@@ -150,7 +155,14 @@ def _cmd_criteria(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
-    handlers = {"run": _cmd_run, "scenes": _cmd_scenes, "criteria": _cmd_criteria}
+    from .selection import run_select_command
+
+    handlers = {
+        "run": _cmd_run,
+        "scenes": _cmd_scenes,
+        "criteria": _cmd_criteria,
+        "select": run_select_command,
+    }
     try:
         return handlers[args.command](args)
     except InputError as exc:

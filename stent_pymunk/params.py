@@ -242,7 +242,7 @@ class StentSpec:
 class SimSettings:
     """Integration and stopping settings of a run."""
 
-    engine: str = "reference"
+    engine: str = "pymunk"
     collision_response: str = "rigid"
     dt_s: float | None = None
     t_max_s: float = 120.0

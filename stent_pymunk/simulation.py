@@ -144,7 +144,11 @@ class SimulationResult:
         if self.static is not None:
             d["static"] = self.static.to_dict()
         d["fit"] = self.fit()
-        d["diagnostics"] = {k: float(v) for k, v in self.raw.diagnostics.items()}
+        d["diagnostics"] = {
+            k: (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
+            for k, v in self.raw.diagnostics.items()
+            if not isinstance(v, float) or math.isfinite(v)
+        }
         d.update(self.extra)
         return d
 
@@ -187,7 +191,7 @@ def simulate(
     """
     name = engine or scene.simulation.engine
     eng = get_engine(name)
-    model = build_model(scene)
+    model = build_model(scene, engine=name)
     if record and not model.record_every:
         model.record_every = max(model.dt, min(model.t_max, 120.0) / 300.0)
     t0 = time.perf_counter()

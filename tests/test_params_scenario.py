@@ -101,6 +101,6 @@ def test_stent_outside_aorta_is_refused():
 
 def test_dt_above_bound_is_refused_before_the_run():
     d = load_scene("round").to_dict()
-    d["simulation"]["dt_s"] = 0.5
+    d["simulation"].update(dt_s=0.5, engine="reference")
     with pytest.raises(InputError, match=r"eq\. \(4\.8\)"):
         build_model(scene_from_dict(d))

@@ -178,7 +178,7 @@ def test_other_responses_keep_stent_inside(response):
 
 def test_forced_dt_above_bound_is_detected_as_unstable():
     d = load_scene("round").to_dict()
-    d["simulation"].update(dt_s=0.2, stability_check="force")
+    d["simulation"].update(dt_s=0.2, stability_check="force", engine="reference")
     m = build_model(scene_from_dict(d))
     assert any("forced" in f for f in m.flags)
     with pytest.raises(SimulationUnstable):

@@ -25,8 +25,10 @@ def blob100():
 
 
 @pytest.fixture(scope="module")
-def blob130():
-    return simulate(_blob(130.0))
+def blob140():
+    # The first size that seals is 130 mm in the reference engine and 140 mm in the
+    # pymunk engine (docs/units.md); 140 mm seals in both.
+    return simulate(_blob(140.0))
 
 
 def test_blob_100mm_stent_does_not_push_the_blob_out(blob100):
@@ -43,16 +45,16 @@ def test_blob_100mm_stent_does_not_push_the_blob_out(blob100):
     assert radius.max() - radius.min() > 2.0
 
 
-def test_blob_larger_stent_pushes_the_blob_out(blob130):
-    """Figure 5.4: a sufficiently larger stent (first at 130 mm here) seals."""
-    r = blob130
+def test_blob_larger_stent_pushes_the_blob_out(blob140):
+    """Figure 5.4: a sufficiently larger stent seals."""
+    r = blob140
     assert r.raw.status == "settled"
     assert r.seal.sealed and not r.seal.infolded
 
 
-def test_static_says_fits_where_dynamic_says_leak(blob100, blob130):
+def test_static_says_fits_where_dynamic_says_leak(blob100, blob140):
     """Chapter 6: the dynamic answer differs from the static circumference criterion."""
-    for r in (blob100, blob130):
+    for r in (blob100, blob140):
         assert r.static.circumference.fits
     assert blob100.static.circumference.fits and not blob100.seal.sealed
 

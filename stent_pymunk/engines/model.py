@@ -84,6 +84,9 @@ class Model:
     iterations: int
     dt_limit: float
     bar_inertia: str = "point_masses"
+    dt_user: float | None = None
+    quality: str = "balanced"
+    stability_check: str = "refuse"
     flags: list[str] = field(default_factory=list)
 
 
@@ -180,22 +183,26 @@ def _ring(
     )
 
 
-#: Quality presets: fraction of the eq. (4.8) step used, and solver iterations (pymunk).
+#: Quality presets of the reference engine: fraction of the eq. (4.8) step used.
 QUALITY = {"fast": 0.9, "balanced": 0.5, "accurate": 0.15}
 
 
-def build_model(scene: Scene) -> Model:
+def build_model(scene: Scene, engine: str | None = None) -> Model:
     """Discretise a scene into the stent and aorta rings (report 4.1.3, initial model).
 
     The aorta starts at rest in its given shape; the stent starts crimped on the catheter:
     its rest shape scaled down to ``crimped_diameter_mm`` around its centre, so that only
     its linear springs are loaded (the turning angles of a scaled polygon are unchanged).
 
+    ``engine`` (default: the scene's) decides which stability bound a user's ``dt_s`` is
+    checked against here: eq. (4.8) for the reference engine; the pymunk engine checks its
+    own bound (``engines/adapter.py``) when it starts.
+
     Raises
     ------
     InputError
-        If the crimped stent is not inside the aorta, or the time step is above the
-        eq. (4.8) bound while ``stability_check = 'refuse'``.
+        If the crimped stent is not inside the aorta, or (reference engine) the time step is
+        above the eq. (4.8) bound while ``stability_check = 'refuse'``.
     """
     p = scene.params
     wall = aorta_shape(scene)
@@ -246,7 +253,7 @@ def build_model(scene: Scene) -> Model:
         dt = min(QUALITY[sim.quality] * dt_limit, 0.05)
     else:
         dt = float(sim.dt_s)
-        if dt > dt_limit:
+        if dt > dt_limit and (engine or sim.engine) == "reference":
             msg = (
                 f"dt_s = {dt:g}: above the stability bound {dt_limit:.3g} s of report eq. (4.8) "
                 "for these stiffnesses, masses and node counts"
@@ -269,5 +276,8 @@ def build_model(scene: Scene) -> Model:
         iterations=int(sim.iterations),
         dt_limit=dt_limit,
         bar_inertia=p.bar_inertia,
+        dt_user=sim.dt_s,
+        quality=sim.quality,
+        stability_check=sim.stability_check,
         flags=flags,
     )

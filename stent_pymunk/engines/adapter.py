@@ -1,0 +1,339 @@
+"""Mapping of the :class:`~stent_pymunk.engines.model.Model` onto pymunk quantities.
+
+Pure python/numpy: this module never imports pymunk, so every mapping can be tested and
+documented on its own (``docs/pymunk_engine.md``). :mod:`.pymunk_engine` is the only
+consumer.
+
+Units: pymunk has no unit system of its own (Chipmunk is unit-free), so the engine units
+of the model (mm, kg, s; force mN; torque mN mm) are passed **unchanged** to pymunk. A
+pymunk "length" is a mm, a "mass" a kg, a "time" a s, a spring "stiffness" kg s^-2
+(= mN/mm = N/m), a spring "damping" kg s^-1, a rotary stiffness kg mm^2 s^-2 rad^-1
+(= mN mm/rad) and an impulse kg mm s^-1 (= mN s). There is no rescaling because every
+quantity of the built-in scenes is within a few decades of 1 in these units, far from
+double-precision limits; the only unit-bearing defaults of pymunk (``collision_slop =
+0.1`` length units, the sleep thresholds) are set explicitly here.
+
+Construction "A" of ``/work/shared/notes/pymunk-notes.md`` (section 0, 2.1a, 8): one body
+per node, body ``i`` aligned with edge ``i`` by a groove joint, a ``DampedSpring`` per
+edge, a ``DampedRotarySpring`` per node between bodies ``i-1`` and ``i``; for contact a ``Circle``
+of radius ``r`` on every node and a ``Segment`` of radius ``r`` per edge, stopped one tip
+gap short of both nodes (this project's change to the notes' construction, see
+:data:`TIP_GAP_FRACTION`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import edge_lengths
+from .model import Model, Ring
+
+__all__ = [
+    "SEGMENT_RADIUS_FRACTION",
+    "TIP_GAP_FRACTION",
+    "SLOP_FRACTION",
+    "DAMPING_EXPONENT_MAX",
+    "QUALITY_FRACTION",
+    "SPACE_DAMPING",
+    "TISSUE_ARM_FACTOR",
+    "GROOVE_MIN_FRACTION",
+    "GROOVE_MAX_FRACTION",
+    "DtChoice",
+    "body_angles",
+    "body_moments",
+    "rotary_rest_angles",
+    "segment_radius",
+    "collision_slop",
+    "shape_elasticity",
+    "omega_max",
+    "dt_stable",
+    "dt_damping",
+    "initial_energy",
+    "dt_contact",
+    "choose_dt",
+]
+
+#: Segment radius of a ring as a fraction of its mean rest edge length. The reference
+#: engine's edges have zero thickness; a radius ``r`` moves the contact surface ``r`` off
+#: the centreline, so at equilibrium the stent's centreline stays ``r_stent + r_wall``
+#: inside the wall's (docs/pymunk_engine.md, "What differs"). 1 % keeps that offset at
+#: ~0.12 mm for the built-in scenes (0.4 % of the stent diameter).
+SEGMENT_RADIUS_FRACTION: float = 0.01
+#: Tip gap, in radii: segment ``i`` runs from ``g`` past node ``i`` to ``g`` short of node
+#: ``i+1``, and each node is covered by a circle of radius ``r`` on its own body. A contact
+#: at a node is then always taken by that node's body (notes 3.4: with a gap >= 0.5 r the
+#: contact-force error is <= 0.1 %), and the surface around a node is mirror-symmetric
+#: (with the notes' one-sided gap the round scene's stent was spun up by its first impact
+#: and turned 21 deg before settling; with both gaps 0.4 deg, as the reference). Circle and
+#: capsule overlap; the notch between them is ``(1 - sqrt(1 - (g/2)^2)) r`` = 3 % of ``r``
+#: at ``g = 0.5``, and the centreline is covered everywhere, so no node can slip through.
+TIP_GAP_FRACTION: float = 0.5
+#: ``space.collision_slop`` as a fraction of ``r_stent + r_wall``: resting penetration is
+#: about the slop (notes 3.4 table, 4); pymunk's default 0.1 would be 0.1 mm here.
+SLOP_FRACTION: float = 0.01
+#: Largest damping exponent ``c dt (1/m_a + 1/m_b)`` for which the exponential damper of
+#: ``cpDampedSpring.c`` still behaves as physical damping (notes 1.2: at 0.5 the 1/e time is
+#: 1.4x the exact one, at 2 already 3.2x; above that the spring freezes).
+DAMPING_EXPONENT_MAX: float = 0.5
+#: Quality preset -> fraction of the binding time-step bound used (see :func:`choose_dt`).
+QUALITY_FRACTION: dict[str, float] = {"fast": 1.0, "balanced": 0.5, "accurate": 0.25}
+#: ``space.damping`` (velocity kept per second). The report's model has no drag to ground,
+#: and drag biases equilibrium spring forces by ``damping**dt`` (notes 1.3), so none.
+SPACE_DAMPING: float = 1.0
+#: Tissue springs are built as two orthogonal ``DampedSpring`` whose static anchors sit this
+#: many ring circumferences away (``pymunk_engine._RingBodies._tissue``): a single
+#: zero-rest-length spring damps only along its (undefined at rest) axis, two long springs
+#: give the reference's isotropic ``-k_t (x - x0) - b_t v`` to O(|x - x0| / arm).
+TISSUE_ARM_FACTOR: float = 100.0
+#: Groove of body ``i``: node ``i+1`` may slide from this fraction of the rest length...
+GROOVE_MIN_FRACTION: float = 0.05
+#: ... to this one (notes 0: the groove ends are hard min/max edge lengths).
+GROOVE_MAX_FRACTION: float = 3.0
+
+
+def body_angles(xy: np.ndarray) -> np.ndarray:
+    """Angle of every body: the direction of its edge ``i -> i+1``, unwrapped, rad.
+
+    Parameters
+    ----------
+    xy : (n, 2) array
+        Node positions, mm, world frame.
+    """
+    e = np.roll(xy, -1, axis=0) - xy
+    return np.unwrap(np.arctan2(e[:, 1], e[:, 0]))
+
+
+def body_moments(ring: Ring) -> np.ndarray:
+    """Moment of inertia of every node body, ``I_i = m_i L0_i^2``, kg mm^2.
+
+    The report's nodes are point masses; in construction A the body's angle is locked to
+    its edge, so the moment only adds inertia to the bending modes and does not change any
+    equilibrium. ``m L^2`` is the value that the notes found robust (2.3: ``I <= 1e-2 m L^2``
+    crumples or blows up the ring under Gauss-Seidel; ``0.1 m L^2`` works only with light
+    rotary damping).
+    """
+    return ring.mass * ring.rest_length**2
+
+
+def rotary_rest_angles(ring: Ring) -> np.ndarray:
+    """Rest angle of the rotary spring between bodies ``i-1`` and ``i``, rad.
+
+    pymunk compares ``rest_angle`` with ``a.angle - b.angle`` literally (angles are not
+    wrapped, ``cpDampedRotarySpring.c``), and ``a.angle - b.angle`` is minus the turning
+    angle at node ``i``. The rest value ``-rest_turn[i]`` is moved by a multiple of 2 pi
+    onto the branch of the bodies' initial angles, otherwise the closing pair is 2 pi off
+    and the ring twists (notes 2.3, "Rest-angle wrap").
+    """
+    ang = body_angles(ring.init_xy)
+    cur = np.roll(ang, 1) - ang
+    rest = -np.asarray(ring.rest_turn, dtype=float)
+    return rest + 2 * math.pi * np.round((cur - rest) / (2 * math.pi))
+
+
+def segment_radius(ring: Ring) -> float:
+    """Contact segment radius of a ring, mm (see :data:`SEGMENT_RADIUS_FRACTION`)."""
+    return SEGMENT_RADIUS_FRACTION * float(np.mean(ring.rest_length))
+
+
+def collision_slop(model: Model) -> float:
+    """``space.collision_slop`` in mm: :data:`SLOP_FRACTION` of the summed radii."""
+    return SLOP_FRACTION * (segment_radius(model.stent) + segment_radius(model.aorta))
+
+
+def shape_elasticity(model: Model) -> tuple[float, float]:
+    """``Shape.elasticity`` of the stent and wall segments.
+
+    Chipmunk's contact restitution is the product of the two shapes' elasticities
+    (``cpArbiter.c``, ``arb->e = a->e * b->e``), so the wall gets 1 and the stent the
+    coefficient: ``rigid`` -> ``model.restitution`` (report eq. 4.16), ``nonrigid`` -> 0
+    (the node stays on the bar, 4.4.3), ``simple`` -> 1 (velocity reversal, 4.4.1).
+    Restitution only acts on approaching contacts; a resting contact is inelastic.
+    """
+    e = {"rigid": model.restitution, "nonrigid": 0.0, "simple": 1.0}.get(
+        model.response, model.restitution
+    )
+    return float(e), 1.0
+
+
+def _short_edges(ring: Ring) -> np.ndarray:
+    """Shortest edge at every node in the initial or rest shape, mm."""
+    L = np.minimum(edge_lengths(ring.init_xy), ring.rest_length)
+    return np.minimum(L, np.roll(L, 1))
+
+
+def omega_max(ring: Ring) -> np.ndarray:
+    r"""Upper bound of the angular frequency of the stiffest mode at every node, rad/s.
+
+    .. math::
+
+        \omega_{max}^2 = \frac{4 k_e + k_t}{m} + \frac{16 k_b}{m L^2 + 4 I}
+
+    The first term is the zig-zag stretching mode of a ring of edge springs (eigenvalue
+    bound ``4 k/m``) with the tissue spring in parallel; the second the bending zig-zag
+    mode (node displacements ``+-d`` across the ring turn every angle by ``4 d / L``; the
+    node body adds the kinetic term ``I (2 d'/L)^2 / 2``), notes 0 and 1.2 (measured:
+    construction-A rings blew up within 5 % of this bound). The sum bounds the largest
+    eigenvalue of the sum. ``k_e`` is the stiffer edge at the node, ``L`` the shorter
+    edge at the node in the initial (crimped) or rest shape.
+    """
+    k_e = np.maximum(ring.k_edge, np.roll(ring.k_edge, 1))
+    L = _short_edges(ring)
+    w2 = (4 * k_e + ring.k_tissue) / ring.mass + 16 * ring.k_ang / (
+        ring.mass * L**2 + 4 * body_moments(ring)
+    )
+    return np.sqrt(w2)
+
+
+def _rings(model: Model) -> list[Ring]:
+    return [model.stent] if model.aorta.rigid else [model.stent, model.aorta]
+
+
+def dt_stable(model: Model) -> float:
+    """Hard stability limit of the pymunk engine, ``2 / omega_max``, s (``inf`` without springs).
+
+    pymunk applies every spring force once per step, explicitly, inside a symplectic
+    Euler step (``cpDampedSpring.c`` preStep, ``cpSpaceStep.c``), so an undamped mode of
+    angular frequency ``omega`` is stable for ``omega dt < 2`` (notes 1.2, measured: 1.99
+    stable, 2.01 blows up). Damping widens this range; the undamped bound is used. The
+    implicit (exponential) dampers and the rigid contacts do not enter.
+    """
+    w = max(float(np.max(omega_max(r))) for r in _rings(model))
+    return 2.0 / w if w > 0 else math.inf
+
+
+def dt_damping(model: Model) -> float:
+    """Largest dt with every damping exponent <= :data:`DAMPING_EXPONENT_MAX`, s.
+
+    The exponents are ``b_e dt (1/m_i + 1/m_{i+1})`` per edge damper, ``b_ang dt (1/I_{i-1}
+    + 1/I_i)`` per rotary damper (``cpDampedRotarySpring.c``) and ``b_t dt / m`` per tissue
+    damper (one of the two is the static body). This is an accuracy bound, not a stability
+    one: the exponential damper is unconditionally stable (notes 1.2).
+    """
+    worst = 0.0
+    for r in _rings(model):
+        inv_m = 1.0 / r.mass
+        inv_i = 1.0 / body_moments(r)
+        worst = max(
+            worst,
+            float(np.max(r.b_edge * (inv_m + np.roll(inv_m, -1)))),
+            float(np.max(r.b_ang * (inv_i + np.roll(inv_i, 1)))),
+            float(np.max(r.b_tissue * inv_m)),
+        )
+    return DAMPING_EXPONENT_MAX / worst if worst > 0 else math.inf
+
+
+def initial_energy(model: Model) -> float:
+    """Elastic energy of the initial pose (both rings at rest), mN mm.
+
+    The same sum as the reference engine's ``ParticleSystem.energy``: edge springs, angular
+    springs and tissue springs (zero at the start, the anchors are the initial nodes).
+    """
+    e = 0.0
+    for r in (model.stent, model.aorta):
+        if r.rigid:
+            continue
+        L = edge_lengths(r.init_xy)
+        e += 0.5 * float(np.sum(r.k_edge * (L - r.rest_length) ** 2))
+        turn = -(np.roll(body_angles(r.init_xy), 1) - body_angles(r.init_xy))
+        d = np.angle(np.exp(1j * (turn - r.rest_turn)))
+        e += 0.5 * float(np.sum(r.k_ang * d**2))
+    return e
+
+
+def dt_contact(model: Model) -> float:
+    r"""Largest dt that keeps contacts detectable, ``v_close dt < r_stent + r_wall``, s.
+
+    pymunk has no continuous collision detection (notes 6): a node that crosses a segment's
+    centreline within one step is pushed out on the wrong side. The closing speed is
+    estimated from the energy: the model has no energy source, so the kinetic energy never
+    exceeds the initial elastic energy ``E0``, and the crimped stent (a scaled copy of its
+    rest polygon) releases it in its breathing mode, in which all its nodes move together.
+    With the rings' total masses ``M_s``, ``M_w`` this gives
+
+    .. math::
+
+        v_{close} \le \sqrt{2 E_0 (1/M_s + 1/M_w)}
+
+    (``1/M_w = 0`` for a rigid wall). Measured peak closing speeds of the built-in scenes
+    are 0.6-0.7 of it. It is an estimate, not a bound (energy could focus on a few
+    nodes), so the engine also stops any step in which a node moves more than
+    ``r_stent + r_wall`` and checks both rings' sides every 25 steps.
+    """
+    inv = 1.0 / float(np.sum(model.stent.mass))
+    if not model.aorta.rigid:
+        inv += 1.0 / float(np.sum(model.aorta.mass))
+    v = math.sqrt(2.0 * initial_energy(model) * inv)
+    gap = segment_radius(model.stent) + segment_radius(model.aorta)
+    return gap / v if v > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class DtChoice:
+    """The pymunk engine's time step and the bounds it came from, all in s."""
+
+    dt: float
+    dt_stable: float
+    dt_damping: float
+    dt_contact: float
+    source: str
+    flags: list[str] = field(default_factory=list)
+
+
+def choose_dt(
+    model: Model,
+    quality: str = "balanced",
+    dt_user: float | None = None,
+    stability_check: str = "refuse",
+) -> DtChoice:
+    """The time step of a pymunk run: the one documented rule.
+
+    Without a user-given step, ``dt = QUALITY_FRACTION[quality] * min(dt_stable,
+    dt_damping, dt_contact)`` (see those functions; ``dt_contact`` binds for the built-in
+    scenes), capped at ``model.t_max / 100``. A user-given ``dt_user`` is used as is; above
+    :func:`dt_stable` it raises :class:`InputError` unless ``stability_check == 'force'``;
+    above the soft bounds it is flagged. ``model.dt`` (the reference engine's eq. 4.8 step)
+    is not used unless it is above ``dt_stable``, in which case it can only have been
+    forced by the user and is treated as ``dt_user``. (The Model does not record whether
+    its dt was user-given; ``PymunkEngine`` also reads ``model.dt_user``, ``model.quality``
+    and ``model.stability_check`` when they exist.)
+
+    Raises
+    ------
+    InputError
+        For an unknown ``quality`` or a refused user step.
+    """
+    if quality not in QUALITY_FRACTION:
+        raise InputError(f"quality = {quality!r}: must be one of {list(QUALITY_FRACTION)}")
+    ds, dd, dc = dt_stable(model), dt_damping(model), dt_contact(model)
+    flags: list[str] = []
+    if dt_user is None and model.dt > ds:
+        dt_user = model.dt
+        if any("stability_check = 'force'" in f for f in model.flags):
+            stability_check = "force"
+    if dt_user is not None:
+        dt = float(dt_user)
+        if dt > ds:
+            msg = (
+                f"dt_s = {dt:g}: above the pymunk engine's stability bound {ds:.3g} s "
+                "(omega_max dt < 2 for its explicit springs, docs/pymunk_engine.md)"
+            )
+            if stability_check != "force":
+                raise InputError(msg + "; lower dt_s, or set stability_check = 'force' to try")
+            flags.append(msg + " (forced by stability_check = 'force')")
+        if dt > dc:
+            flags.append(
+                f"dt_s = {dt:g}: above the contact bound {dc:.3g} s; a node may tunnel "
+                "through the other ring (detected and stopped)"
+            )
+        if dt > dd:
+            flags.append(
+                f"dt_s = {dt:g}: above the damping bound {dd:.3g} s; dampers act slower "
+                "than the physical ones (notes 1.2)"
+            )
+        return DtChoice(dt, ds, dd, dc, "user", flags)
+    dt = QUALITY_FRACTION[quality] * min(ds, dd, dc, model.t_max / 100.0)
+    return DtChoice(dt, ds, dd, dc, f"quality {quality!r}", flags)

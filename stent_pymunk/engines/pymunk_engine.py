@@ -1,0 +1,496 @@
+"""The pymunk engine: node bodies, springs and pymunk's contact solver (project issue 3).
+
+Construction "A" of ``/work/shared/notes/pymunk-notes.md`` (sections 0, 2.1a, 8), for
+each ring that moves:
+
+* one dynamic body per node, mass ``m_i``, moment ``m_i L0_i^2``, angle = direction of
+  edge ``i`` (:mod:`.adapter`);
+* per edge: a ``GrooveJoint`` that keeps node ``i+1`` on body ``i``'s +x axis (so the
+  body angle *is* the edge direction) and a ``DampedSpring`` ``k_edge, b_edge, L0``
+  (report 4.1.1);
+* per node: a ``DampedRotarySpring`` between bodies ``i-1`` and ``i``: ``a.angle -
+  b.angle`` is minus the turning angle of the triple ``(i-1, i, i+1)``, and the grooves
+  carry its torque onto the three nodes with the lever arms of report 4.1.2;
+* per aorta node with tissue (``k_t`` or ``b_t`` > 0): two orthogonal long
+  ``DampedSpring`` to static anchors, an isotropic ``k_t, b_t`` spring to the node's
+  initial place (report 5.1.3);
+* contact: a ``Circle`` of radius ``r`` on every node body and a ``Segment`` of radius
+  ``r`` on body ``i`` from one tip gap past node ``i`` to one tip gap short of node
+  ``i+1``, its far end re-set before every step (:data:`.adapter.TIP_GAP_FRACTION`).
+
+A rigid aorta (``model.aorta.rigid``) is a chain of static segments on the space's static
+body. Spring-dampers whose stiffness and damping are both zero are not added. The
+contact response is pymunk's (rigid, frictionless velocity constraints with the
+restitution of :func:`.adapter.shape_elasticity`), not one of the report's chapter 4.4.
+
+This is the only module of stent_pymunk that imports pymunk.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pymunk
+from pymunk._chipmunk_cffi import lib
+from pymunk.batch import (
+    ArbiterFields,
+    BodyFields,
+    Buffer,
+    get_arbiter_layout,
+    get_body_layout,
+    get_space_arbiters,
+    get_space_bodies,
+)
+
+from ..errors import SimulationUnstable
+from ..geometry import points_inside
+from . import adapter
+from .base import RawRun
+from .model import Model, Ring
+
+__all__ = ["PymunkEngine"]
+
+STENT_TYPE = 1
+WALL_TYPE = 2
+_BODY_FIELDS = (
+    BodyFields.POSITION | BodyFields.VELOCITY | BodyFields.ANGLE | BodyFields.ANGULAR_VELOCITY
+)
+_ARB_FIELDS = (
+    ArbiterFields.BODY_A_ID
+    | ArbiterFields.BODY_B_ID
+    | ArbiterFields.TOTAL_IMPULSE
+    | ArbiterFields.CONTACT_COUNT
+    | ArbiterFields.POINT_A_1
+    | ArbiterFields.POINT_B_1
+    | ArbiterFields.POINT_A_2
+    | ArbiterFields.POINT_B_2
+)
+
+
+class _RingBodies:
+    """The pymunk objects of one dynamic ring, in node order."""
+
+    def __init__(self, space: pymunk.Space, ring: Ring, group: int, ctype: int, elast: float):
+        n = ring.n
+        xy = ring.init_xy
+        ang = adapter.body_angles(xy)
+        moment = adapter.body_moments(ring)
+        self.radius = adapter.segment_radius(ring)
+        self.gap = adapter.TIP_GAP_FRACTION * self.radius
+        self.bodies = []
+        for i in range(n):
+            b = pymunk.Body(float(ring.mass[i]), float(moment[i]))
+            b.position = (float(xy[i, 0]), float(xy[i, 1]))
+            b.angle = float(ang[i])
+            self.bodies.append(b)
+        space.add(*self.bodies)
+        rest_rot = adapter.rotary_rest_angles(ring)
+        cons: list[pymunk.Constraint] = []
+        for i in range(n):
+            a, b = self.bodies[i], self.bodies[(i + 1) % n]
+            L0 = float(ring.rest_length[i])
+            cons.append(
+                pymunk.GrooveJoint(
+                    a,
+                    b,
+                    (adapter.GROOVE_MIN_FRACTION * L0, 0.0),
+                    (adapter.GROOVE_MAX_FRACTION * L0, 0.0),
+                    (0.0, 0.0),
+                )
+            )
+            k, c = float(ring.k_edge[i]), float(ring.b_edge[i])
+            if k > 0 or c > 0:
+                cons.append(pymunk.DampedSpring(a, b, (0.0, 0.0), (0.0, 0.0), L0, k, c))
+            k, c = float(ring.k_ang[i]), float(ring.b_ang[i])
+            if k > 0 or c > 0:
+                h = self.bodies[i - 1]
+                cons.append(pymunk.DampedRotarySpring(h, self.bodies[i], float(rest_rot[i]), k, c))
+        cons += self._tissue(space, ring)
+        for c in cons:
+            c.collide_bodies = False
+        space.add(*cons)
+        self.constraints = cons
+        L = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
+        self.segments = []
+        shapes: list[pymunk.Shape] = []
+        for i in range(n):
+            s = pymunk.Segment(
+                self.bodies[i], (self.gap, 0.0), (float(L[i]) - self.gap, 0.0), self.radius
+            )
+            c = pymunk.Circle(self.bodies[i], self.radius)
+            for sh in (s, c):
+                sh.filter = pymunk.ShapeFilter(group=group)
+                sh.collision_type = ctype
+                sh.friction = 0.0
+                sh.elasticity = elast
+            self.segments.append(s)
+            shapes += [s, c]
+        space.add(*shapes)
+        self._cshapes = [s._shape for s in self.segments]
+
+    def _tissue(self, space: pymunk.Space, ring: Ring) -> list[pymunk.Constraint]:
+        """Two orthogonal long springs per node to static anchors: isotropic tissue.
+
+        A zero-rest-length ``DampedSpring`` to the node's own initial place would damp only
+        along its axis, which is undefined at rest; two springs of rest length ``D`` whose
+        anchors sit ``D`` away along +x and +y give force ``-k_t d - b_t v`` to
+        O(|d| / D) in every direction (``D`` = :data:`adapter.TISSUE_ARM_FACTOR` ring
+        circumferences).
+        """
+        out: list[pymunk.Constraint] = []
+        arm = adapter.TISSUE_ARM_FACTOR * ring.rest_circumference
+        for i in range(ring.n):
+            k, c = float(ring.k_tissue[i]), float(ring.b_tissue[i])
+            if k <= 0 and c <= 0:
+                continue
+            x0, y0 = (float(v) for v in ring.anchor_xy[i])
+            for ax, ay in ((x0 + arm, y0), (x0, y0 + arm)):
+                out.append(
+                    pymunk.DampedSpring(
+                        self.bodies[i], space.static_body, (0.0, 0.0), (ax, ay), arm, k, c
+                    )
+                )
+        return out
+
+    def update_segments(self, p: np.ndarray) -> None:
+        """Re-set every segment's far end to the current edge length minus the tip gap."""
+        d = np.hypot(*(np.roll(p, -1, axis=0) - p).T) - self.gap
+        for c, di in zip(self._cshapes, d.tolist(), strict=True):
+            lib.cpSegmentShapeSetEndpoints(c, (self.gap, 0.0), (di, 0.0))
+
+
+def _static_wall(space: pymunk.Space, ring: Ring, group: int, elast: float) -> float:
+    """A rigid aorta: closed chain of static segments on the static body; returns ``r``."""
+    r = adapter.segment_radius(ring)
+    xy = ring.init_xy
+    segs = []
+    for i in range(ring.n):
+        a, b = xy[i], xy[(i + 1) % ring.n]
+        s = pymunk.Segment(space.static_body, tuple(map(float, a)), tuple(map(float, b)), r)
+        s.filter = pymunk.ShapeFilter(group=group)
+        s.collision_type = WALL_TYPE
+        s.friction = 0.0
+        s.elasticity = elast
+        segs.append(s)
+    space.add(*segs)
+    return r
+
+
+class PymunkEngine:
+    """pymunk engine: construction A bodies, springs and pymunk contacts (module docstring).
+
+    Parameters
+    ----------
+    quality : str, optional
+        ``'fast'``, ``'balanced'`` or ``'accurate'``: fraction of the binding time-step
+        bound used (:func:`.adapter.choose_dt`). ``model.quality`` wins if the Model has it;
+        default ``'balanced'``.
+    dt_s : float, optional
+        A user-given step, s; checked against the pymunk stability bound.
+    stability_check : str, optional
+        ``'refuse'`` (default) or ``'force'`` for a ``dt_s`` above the bound.
+    """
+
+    name = "pymunk"
+
+    def __init__(
+        self,
+        *,
+        quality: str | None = None,
+        dt_s: float | None = None,
+        stability_check: str | None = None,
+    ):
+        self.quality = quality
+        self.dt_s = dt_s
+        self.stability_check = stability_check
+
+    def choose_dt(self, model: Model) -> adapter.DtChoice:
+        """The time step this engine will use for ``model`` (see :func:`.adapter.choose_dt`)."""
+        quality = getattr(model, "quality", None) or self.quality or "balanced"
+        dt_user = self.dt_s if self.dt_s is not None else getattr(model, "dt_user", None)
+        check = self.stability_check or getattr(model, "stability_check", None) or "refuse"
+        return adapter.choose_dt(model, quality=quality, dt_user=dt_user, stability_check=check)
+
+    def run(self, model: Model, *, progress=None) -> RawRun:
+        """Run the model until it settles or reaches ``model.t_max``.
+
+        Same semantics as :meth:`.reference.ReferenceEngine.run`: settled when the largest
+        node speed stays below ``model.settle_speed`` for ``model.settle_hold`` s (counted
+        from ``t > settle_hold``); ``contact_force_mN`` is the normal force the stent
+        exerts on each aorta node, from pymunk's contact impulses, averaged over that
+        window.
+
+        Raises
+        ------
+        InputError
+            If a user-given dt is above the pymunk stability bound (``'refuse'``).
+        SimulationUnstable
+            On NaN or inf, on energy growth above 1.5x the initial energy (the model has
+            no energy source), on a node that moves more than ``r_stent + r_wall`` in one
+            step (pymunk's contacts could not follow: tunnelling), or when a node ends up
+            on the wrong side of the other ring.
+        """
+        t_start = time.perf_counter()
+        choice = self.choose_dt(model)
+        dt = choice.dt
+        stent_r, aorta_r = model.stent, model.aorta
+        ns, na = stent_r.n, aorta_r.n
+        rigid = bool(aorta_r.rigid)
+
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.iterations = int(model.iterations)
+        space.damping = adapter.SPACE_DAMPING
+        space.collision_slop = adapter.collision_slop(model)
+        e_stent, e_wall = adapter.shape_elasticity(model)
+        stent = _RingBodies(space, stent_r, 1, STENT_TYPE, e_stent)
+        wall = None
+        if rigid:
+            r_wall = _static_wall(space, aorta_r, 2, e_wall)
+        else:
+            wall = _RingBodies(space, aorta_r, 2, WALL_TYPE, e_wall)
+            r_wall = wall.radius
+        contact_gap = stent.radius + r_wall
+
+        # Batch rows: dynamic bodies in add order, the static body somewhere once used
+        # (notes 6): map rows through the body ids, once.
+        buf = Buffer()
+        get_space_bodies(space, BodyFields.BODY_ID, buf)
+        row_of = {int(i): k for k, i in enumerate(np.frombuffer(buf.int_buf(), dtype=np.uintp))}
+        n_rows = len(row_of)
+        all_bodies = stent.bodies + (wall.bodies if wall else [])
+        rows = np.array([row_of[b.id] for b in all_bodies])
+        ids = np.array([b.id for b in all_bodies], dtype=np.uint64)
+        id_order = np.argsort(ids)
+        nm = len(all_bodies)
+        lay = get_body_layout(_BODY_FIELDS)
+        stride = lay.float_stride
+        o_pos, o_vel = lay[BodyFields.POSITION][0], lay[BodyFields.VELOCITY][0]
+        o_ang, o_w = lay[BodyFields.ANGLE][0], lay[BodyFields.ANGULAR_VELOCITY][0]
+        alay = get_arbiter_layout(_ARB_FIELDS)
+
+        mass = np.concatenate([stent_r.mass] + ([] if rigid else [aorta_r.mass]))
+        moment = np.concatenate(
+            [adapter.body_moments(stent_r)] + ([] if rigid else [adapter.body_moments(aorta_r)])
+        )
+        energy = _Energy(stent_r, None if rigid else aorta_r)
+
+        def read() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+            buf.clear()
+            get_space_bodies(space, _BODY_FIELDS, buf)
+            f = np.frombuffer(buf.float_buf())
+            if len(f) != n_rows * stride:
+                raise SimulationUnstable("pymunk engine: the space's body list changed")
+            rec = f.reshape(n_rows, stride)[rows]
+            p = rec[:, o_pos : o_pos + 2]
+            v = rec[:, o_vel : o_vel + 2]
+            return p, v, rec[:, o_ang], rec[:, o_w]
+
+        aorta_fixed = aorta_r.init_xy.copy()
+
+        def split(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return p[:ns], (aorta_fixed if rigid else p[ns:])
+
+        p, v, ang, w = read()
+        e0 = energy(p, v, ang, w, mass, moment)
+        e_allowed = 1.5 * e0 + 1e-9
+        e_max = e0
+        n_max = int(math.ceil(model.t_max / dt))
+        hold_steps = max(1, int(round(model.settle_hold / dt)))
+        rec_every = max(1, int(round(model.record_every / dt))) if model.record_every else None
+        frames = []
+        if rec_every:
+            frames.append(tuple(x.copy() for x in split(p)))
+        calm = 0
+        status = "time_limit"
+        impulse_sum = np.zeros(na)
+        impulse_steps = 0
+        max_step = 0.0
+        step = 0
+        stent_id_set = ids[:ns]
+        for step in range(1, n_max + 1):
+            stent.update_segments(p[:ns])
+            if wall is not None:
+                wall.update_segments(p[ns:])
+            space.step(dt)
+            p, v, ang, w = read()
+            t = step * dt
+            if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
+                raise SimulationUnstable(
+                    f"pymunk engine: NaN or inf at step {step} (t = {t:.4g} s); dt_s = {dt:g} "
+                    f"against the pymunk stability bound {choice.dt_stable:.3g} s"
+                )
+            speeds = np.hypot(v[:, 0], v[:, 1])
+            vmax = float(speeds.max())
+            max_step = max(max_step, vmax * dt)
+            if vmax * dt > contact_gap:
+                raise SimulationUnstable(
+                    f"pymunk engine: a node moved {vmax * dt:.3g} mm in one step at t = "
+                    f"{t:.4g} s, more than r_stent + r_wall = {contact_gap:.3g} mm; pymunk's "
+                    f"contacts cannot follow (no continuous collision detection). Lower dt_s "
+                    f"(now {dt:g}, contact bound {choice.dt_contact:.3g} s)"
+                )
+            if step % 25 == 0:
+                en = energy(p, v, ang, w, mass, moment)
+                e_max = max(e_max, en)
+                if en > e_allowed:
+                    raise SimulationUnstable(
+                        f"pymunk engine: energy grew from {e0:.4g} to {en:.4g} mN mm by "
+                        f"t = {t:.4g} s (the model has no energy source); dt_s = {dt:g}"
+                    )
+                _check_sides(*split(p), t)
+            if vmax < model.settle_speed and t > model.settle_hold:
+                calm += 1
+                impulse_sum += self._wall_impulses(
+                    space, alay, split(p)[1], ids, id_order, stent_id_set, ns, rigid
+                )
+                impulse_steps += 1
+            else:
+                calm = 0
+                impulse_sum[:] = 0
+                impulse_steps = 0
+            if rec_every and step % rec_every == 0:
+                frames.append(tuple(x.copy() for x in split(p)))
+            if progress is not None and step % 1000 == 0:
+                progress(t, model.t_max)
+            if calm >= hold_steps:
+                status = "settled"
+                break
+        if rec_every and (not frames or step % rec_every):
+            frames.append(tuple(x.copy() for x in split(p)))
+        stent_xy, aorta_xy = (x.copy() for x in split(p))
+        _check_sides(stent_xy, aorta_xy, step * dt)
+        force = impulse_sum / (impulse_steps * dt) if impulse_steps else np.zeros(na)
+        return RawRun(
+            status=status,
+            steps=step,
+            sim_time_s=step * dt,
+            dt_s=dt,
+            stent_xy=stent_xy,
+            aorta_xy=aorta_xy,
+            contact_force_mN=force,
+            frames=frames,
+            diagnostics={
+                "energy_initial_mNmm": e0,
+                "energy_final_mNmm": energy(p, v, ang, w, mass, moment),
+                "energy_max_mNmm": e_max,
+                "dt_source": choice.source,
+                "dt_stable_s": choice.dt_stable,
+                "dt_damping_s": choice.dt_damping,
+                "dt_contact_s": choice.dt_contact,
+                "dt_flags": list(choice.flags),
+                "segment_radius_stent_mm": stent.radius,
+                "segment_radius_aorta_mm": r_wall,
+                "collision_slop_mm": space.collision_slop,
+                "max_step_displacement_mm": max_step,
+                "n_bodies": nm,
+                "n_constraints": len(space.constraints),
+                "n_shapes": len(space.shapes),
+                "wall_time_loop_s": time.perf_counter() - t_start,
+                "pymunk_version": pymunk.version,
+            },
+        )
+
+    @staticmethod
+    def _wall_impulses(space, alay, wall_xy, ids, id_order, stent_ids, ns, rigid) -> np.ndarray:
+        """Normal impulse the stent gave each wall node in the last step, mN s.
+
+        Rows of ``get_space_arbiters`` are in native order (notes 3.5), so the wall side of
+        each row is found from the body ids. Cached rows of separated pairs have zero
+        impulse and add nothing. The impulse of an arbiter is split over its (one or two)
+        contact points equally, and each point's share over the wall edge's end nodes by
+        its position along the edge, ``(1 - R, R)``, as the reference engine does. The wall
+        edge is the wall body's own edge; on a rigid (static) wall the nearest edge.
+        """
+        buf = Buffer()
+        get_space_arbiters(space, _ARB_FIELDS, buf)
+        out = np.zeros(len(wall_xy))
+        fi = np.frombuffer(buf.float_buf())
+        if not len(fi):
+            return out
+        ii = np.frombuffer(buf.int_buf(), dtype=np.uintp).astype(np.uint64)
+        fs, is_ = alay.float_stride, alay.int_stride
+        fr = fi.reshape(-1, fs)
+        ir = ii.reshape(-1, is_)
+        a_id = ir[:, alay[ArbiterFields.BODY_A_ID][0]]
+        b_id = ir[:, alay[ArbiterFields.BODY_B_ID][0]]
+        count = ir[:, alay[ArbiterFields.CONTACT_COUNT][0]].astype(int)
+        o = alay[ArbiterFields.TOTAL_IMPULSE][0]
+        jn = np.hypot(fr[:, o], fr[:, o + 1])
+        a_is_stent = np.isin(a_id, stent_ids)
+        wall_id = np.where(a_is_stent, b_id, a_id)
+        keep = (count > 0) & (jn > 0)
+        n = len(wall_xy)
+        for k in np.flatnonzero(keep):
+            pts = []
+            for c in range(int(count[k])):
+                side = "B" if a_is_stent[k] else "A"
+                fld = getattr(ArbiterFields, f"POINT_{side}_{c + 1}")
+                off = alay[fld][0]
+                pts.append(fr[k, off : off + 2])
+            for q in pts:
+                if rigid:
+                    e = _nearest_edge(wall_xy, q)
+                else:
+                    pos = np.searchsorted(ids[id_order], wall_id[k])
+                    e = int(id_order[pos]) - ns
+                a, b = wall_xy[e], wall_xy[(e + 1) % n]
+                d = b - a
+                R = float(np.clip(np.dot(q - a, d) / np.dot(d, d), 0.0, 1.0))
+                share = jn[k] / len(pts)
+                out[e] += share * (1 - R)
+                out[(e + 1) % n] += share * R
+        return out
+
+
+def _nearest_edge(xy: np.ndarray, q: np.ndarray) -> int:
+    a = xy
+    d = np.roll(xy, -1, axis=0) - a
+    R = np.clip(np.sum((q - a) * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+    c = a + R[:, None] * d
+    return int(np.argmin(np.hypot(*(c - q).T)))
+
+
+def _check_sides(stent_xy: np.ndarray, aorta_xy: np.ndarray, t: float) -> None:
+    """Raise if a stent node is outside the wall or a wall node inside the stent.
+
+    The segments keep the centrelines ``r_stent + r_wall - slop > 0`` apart, so the check
+    needs no tolerance: any wrong-side node has tunnelled.
+    """
+    out = ~points_inside(stent_xy, aorta_xy)
+    inn = points_inside(aorta_xy, stent_xy)
+    if np.any(out) or np.any(inn):
+        which = (
+            f"stent node {int(np.argmax(out))} outside the wall"
+            if np.any(out)
+            else f"wall node {int(np.argmax(inn))} inside the stent"
+        )
+        raise SimulationUnstable(
+            f"pymunk engine: {which} at t = {t:.4g} s: a node tunnelled through the other "
+            "ring (pymunk has no continuous collision detection); lower dt_s"
+        )
+
+
+class _Energy:
+    """Kinetic plus elastic energy of the bodies, mN mm (as the reference's, plus rotation).
+
+    The angular term uses the bodies' angles, which is what the rotary springs see.
+    """
+
+    def __init__(self, stent: Ring, aorta: Ring | None):
+        self.rings = [stent] + ([aorta] if aorta is not None else [])
+        self.rest_rot = [adapter.rotary_rest_angles(r) for r in self.rings]
+
+    def __call__(self, p, v, ang, w, mass, moment) -> float:
+        e = 0.5 * float(np.sum(mass * np.sum(v * v, axis=1)) + np.sum(moment * w * w))
+        o = 0
+        for r, rest in zip(self.rings, self.rest_rot, strict=True):
+            x, a = p[o : o + r.n], ang[o : o + r.n]
+            L = np.hypot(*(np.roll(x, -1, axis=0) - x).T)
+            e += 0.5 * float(np.sum(r.k_edge * (L - r.rest_length) ** 2))
+            e += 0.5 * float(np.sum(r.k_ang * (np.roll(a, 1) - a - rest) ** 2))
+            e += 0.5 * float(np.sum(r.k_tissue * np.sum((x - r.anchor_xy) ** 2, axis=1)))
+            o += r.n
+        return e

@@ -1,0 +1,63 @@
+"""The pymunk engine and the numpy reference engine agree on every built-in scene (issue 3).
+
+One run of each engine per scene, shared by the tests through a module-scoped fixture
+(the reference engine needs ~15-40k steps per scene, about 35 s for all five).
+Reproduce the figures of ``docs/pymunk_engine.md`` with
+``.venv/bin/pytest tests/test_engines_agree.py -q -rA -s``.
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from conftest import TOL
+
+from stent_pymunk import geometry as geo
+from stent_pymunk.engines.model import build_model
+from stent_pymunk.engines.pymunk_engine import PymunkEngine
+from stent_pymunk.engines.reference import ReferenceEngine
+from stent_pymunk.scenario import builtin_names, load_scene
+
+SCENES = builtin_names()
+
+
+@pytest.fixture(scope="module", params=SCENES)
+def runs(request):
+    model = build_model(load_scene(request.param))
+    t0 = time.perf_counter()
+    ref = ReferenceEngine().run(model)
+    t1 = time.perf_counter()
+    pm = PymunkEngine().run(model)
+    t2 = time.perf_counter()
+    diameter = model.stent.rest_circumference / math.pi
+    rms = float(np.sqrt(np.mean(np.sum((pm.stent_xy - ref.stent_xy) ** 2, axis=1))))
+    print(
+        f"\n{request.param}: RMS/D = {100 * rms / diameter:.2f} %, status {pm.status}/"
+        f"{ref.status}, sim time {pm.sim_time_s:.1f}/{ref.sim_time_s:.1f} s, steps "
+        f"{pm.steps}/{ref.steps}, wall {t2 - t1:.2f}/{t1 - t0:.2f} s (pymunk/reference)"
+    )
+    return request.param, model, pm, ref, rms / diameter
+
+
+def test_final_stent_poses_agree_node_wise(runs):
+    # Node order is the same in both engines, so the comparison is node-wise, without any
+    # rotation removed: the measured rigid rotations between the engines are below 0.5 deg.
+    # Tolerance: RMS <= 2 % of the stent's rest diameter (issue 3, conftest TOL). Expected
+    # offset: the pymunk contact surfaces sit r_stent + r_wall = 0.12 mm off the
+    # centrelines, 0.4 % of the diameter.
+    name, model, pm, ref, rms_rel = runs
+    assert rms_rel <= TOL["engines_rms_rel_diameter"], f"{name}: RMS/D = {rms_rel:.4f}"
+
+
+def test_same_status(runs):
+    name, model, pm, ref, _ = runs
+    assert pm.status == ref.status == "settled", name
+
+
+def test_no_node_on_the_wrong_side_of_the_other_ring(runs):
+    # Exact (no tolerance), each engine's final stent against its own final wall.
+    name, model, pm, ref, _ = runs
+    for stent, wall in ((pm.stent_xy, pm.aorta_xy), (ref.stent_xy, ref.aorta_xy)):
+        assert np.all(geo.points_inside(stent, wall)), name
+        assert not np.any(geo.points_inside(wall, stent)), name
