@@ -48,6 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
     sel = sub.add_parser("select", help="rank catalog devices on a patient's landing zone")
     selection.add_select_arguments(sel)
 
+    from . import explore
+
+    e = sub.add_parser("explore", help="interactive 2D test environment (report 5.1)")
+    explore.add_explore_arguments(e)
+
     c = sub.add_parser("criteria", help="static sizing criteria (report chapters 2-3)")
     c.add_argument("section", help="built-in scene name, scene .toml, or points file (.csv/.json)")
     c.add_argument("--stent-circumference", type=float, help="stent circumference, mm")
@@ -152,6 +157,12 @@ def _cmd_criteria(args) -> int:
     return EXIT_OK
 
 
+def _cmd_explore(args) -> int:
+    from .explore import run_explore_command
+
+    return run_explore_command(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
@@ -162,6 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenes": _cmd_scenes,
         "criteria": _cmd_criteria,
         "select": run_select_command,
+        "explore": _cmd_explore,
     }
     try:
         return handlers[args.command](args)

@@ -26,7 +26,7 @@ from .engines.model import Model, build_model
 from .errors import InputError, SimulationUnstable
 from .params import Scene
 
-__all__ = ["SCHEMA", "SCHEMA_VERSION", "SimulationResult", "simulate", "write_outputs"]
+__all__ = ["SCHEMA", "SCHEMA_VERSION", "SimulationResult", "analyse", "simulate", "write_outputs"]
 
 SCHEMA = "stent_pymunk.result"
 SCHEMA_VERSION = 1
@@ -196,37 +196,44 @@ def simulate(
         model.record_every = max(model.dt, min(model.t_max, 120.0) / 300.0)
     t0 = time.perf_counter()
     raw = eng.run(model, progress=progress)
-    wall = time.perf_counter() - t0
+    return analyse(scene, name, model, raw, time.perf_counter() - t0)
+
+
+def analyse(
+    scene: Scene, engine: str, model: Model, raw: RawRun, wall_time_s: float
+) -> SimulationResult:
+    """Package a finished run: final checks, flags, sealing, risk and static criteria.
+
+    Used by :func:`simulate` and by the interactive window, which runs the engine itself.
+
+    Raises
+    ------
+    SimulationUnstable
+        If the final coordinates are not finite.
+    """
     for arr, what in ((raw.stent_xy, "stent"), (raw.aorta_xy, "aorta")):
         if not np.all(np.isfinite(arr)):
-            raise SimulationUnstable(f"{name} engine: non-finite {what} coordinates at the end")
+            raise SimulationUnstable(f"{engine} engine: non-finite {what} coordinates at the end")
     flags = list(model.flags)
     if raw.status != "settled":
         flags.append(
             f"not settled within t_max_s = {model.t_max:g} s (max node speed stayed above "
             f"{model.settle_speed:g} mm/s)"
         )
-    seal = risk = None
-    try:
-        from .sealing import analyse_seal, risk_score
-    except ImportError:  # pragma: no cover
-        analyse_seal = None
+    from .sealing import analyse_seal, risk_score
+
     static = _static_section(scene, model)
-    if analyse_seal is not None:
-        seal = analyse_seal(raw.aorta_xy, raw.stent_xy)
-        wall0 = model.aorta.init_xy
-        d_aorta = geo.perimeter(wall0) / math.pi
-        oversize = scene.stent.circumference_mm / math.pi / d_aorta - 1.0
-        static_fits = None
-        if static is not None:
-            static_fits = getattr(static, "all_fit", None)
-        risk = risk_score(seal, oversize, static_fits=static_fits)
+    seal = analyse_seal(raw.aorta_xy, raw.stent_xy)
+    d_aorta = geo.perimeter(model.aorta.init_xy) / math.pi
+    oversize = scene.stent.circumference_mm / math.pi / d_aorta - 1.0
+    static_fits = getattr(static, "all_fit", None) if static is not None else None
+    risk = risk_score(seal, oversize, static_fits=static_fits)
     return SimulationResult(
         scene=scene,
-        engine=name,
+        engine=engine,
         model=model,
         raw=raw,
-        wall_time_s=wall,
+        wall_time_s=wall_time_s,
         seal=seal,
         risk=risk,
         static=static,

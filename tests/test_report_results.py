@@ -73,14 +73,19 @@ def test_much_larger_stent_is_not_a_good_fit():
     assert r.risk.value >= 0.9
 
 
-@pytest.mark.parametrize("n_stent", [10, 20])
-def test_round_oversized_stent_seals(n_stent):
-    """A stent 15 % oversized in a round aorta seals (issue 4 acceptance, 10 and 20 nodes)."""
+@pytest.mark.parametrize(
+    ("engine", "n_stent"), [("reference", 10), ("reference", 20), ("pymunk", 10), ("pymunk", 40)]
+)
+def test_round_oversized_stent_seals(engine, n_stent):
+    """A stent 15 % oversized in a round aorta seals at every stent node count.
+
+    80 nodes seal too (pymunk, about a minute: too slow for the suite; see the issue note).
+    """
     s = load_scene("round")
     s = dataclasses.replace(
         s,
         stent=dataclasses.replace(s.stent, circumference_mm=96.0 * 1.15, n_nodes=n_stent),
-        simulation=dataclasses.replace(s.simulation, quality="fast"),
+        simulation=dataclasses.replace(s.simulation, quality="fast", engine=engine),
     )
     r = simulate(s)
     assert r.seal.sealed and np.all(geo.points_inside(r.stent_xy, r.aorta_xy))

@@ -28,7 +28,7 @@ from ..geometry import points_inside
 from .base import RawRun, SettleMonitor
 from .model import Model, Ring
 
-__all__ = ["ReferenceEngine", "ParticleSystem", "euler_step", "find_contacts"]
+__all__ = ["ReferenceEngine", "ReferenceStepper", "ParticleSystem", "euler_step", "find_contacts"]
 
 
 def _perp(v: np.ndarray) -> np.ndarray:
@@ -206,24 +206,73 @@ def find_contacts(
     return nodes[bad], ia, ib, Rk, n, depth
 
 
-class ReferenceEngine:
-    """Numpy engine: the report's chapter 4 model, vectorised (see module docstring)."""
+class ReferenceStepper:
+    """The reference engine's time loop, advanced in chunks of steps.
 
-    name = "reference"
+    :meth:`ReferenceEngine.run` drives it to the end; the interactive window
+    (``explore.py``) advances it between redraws. The loop is a generator that yields
+    after every step, so any chunking of :meth:`advance` gives the same final poses, bit
+    for bit (``tests/test_explore.py`` checks it).
 
-    def run(self, model: Model, *, progress=None) -> RawRun:
-        """Run the model until it settles or reaches ``model.t_max``.
+    Parameters
+    ----------
+    model : Model
+        From :func:`~stent_pymunk.engines.model.build_model`.
+    """
 
-        Raises
-        ------
-        SimulationUnstable
-            On NaN or inf, on energy growth (the total energy may only fall: the model has
-            no energy source), or when a node moves more than half an edge in one step,
-            past which detection by signed distance cannot work (report 4.3: ``d << l``).
+    def __init__(self, model: Model):
+        self.model = model
+        self.steps = 0
+        self.done = False
+        self.raw: RawRun | None = None
+        self.error: SimulationUnstable | None = None
+        self.wall_time_s = 0.0
+        self._sys = ParticleSystem([model.stent, model.aorta])
+        self.x = self._sys.x0.copy()
+        self._gen = self._loop()
+
+    @property
+    def t_s(self) -> float:
+        """Simulated time so far, s."""
+        return self.steps * self.model.dt
+
+    @property
+    def stent_xy(self) -> np.ndarray:
+        """Current stent nodes, ``(n, 2)`` mm."""
+        return self.x[: self.model.stent.n]
+
+    @property
+    def aorta_xy(self) -> np.ndarray:
+        """Current aorta nodes, ``(n, 2)`` mm."""
+        return self.x[self.model.stent.n :]
+
+    def advance(self, n_steps: int) -> bool:
+        """Advance up to ``n_steps`` steps; True once the run has ended (or failed).
+
+        A :class:`~stent_pymunk.errors.SimulationUnstable` is caught and kept in
+        :attr:`error`; the run is then over.
         """
-        t_start = time.perf_counter()
-        sys = ParticleSystem([model.stent, model.aorta])
-        x = sys.x0.copy()
+        t0 = time.perf_counter()
+        try:
+            for _ in range(int(n_steps)):
+                if self.done:
+                    break
+                try:
+                    next(self._gen)
+                except StopIteration as stop:
+                    self.raw = stop.value
+                    self.done = True
+        except SimulationUnstable as exc:
+            self.error = exc
+            self.done = True
+        self.wall_time_s += time.perf_counter() - t0
+        if self.raw is not None:
+            self.raw.diagnostics["wall_time_loop_s"] = self.wall_time_s
+        return self.done
+
+    def _loop(self):
+        model, sys = self.model, self._sys
+        x = self.x
         v = np.zeros_like(x)
         dt = model.dt
         ns = model.stent.n
@@ -278,6 +327,7 @@ class ReferenceEngine:
             contacts_prev = contacts if contacts else None
             disp = float(np.max(np.abs(x_new - x)))
             x, v = x_new, v_new
+            self.x, self.steps = x, step
             if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
                 raise SimulationUnstable(
                     f"reference engine: NaN or inf at step {step} (t = {step * dt:.4g} s); "
@@ -302,17 +352,15 @@ class ReferenceEngine:
             settled = monitor.update(step, x)
             if rec_every and step % rec_every == 0:
                 frames.append((x[:ns].copy(), x[ns:].copy()))
-            if progress is not None and step % 1000 == 0:
-                progress(step * dt, model.t_max)
             if settled:
                 status = "settled"
                 break
             if monitor.window_start:
                 impulse_sum[:] = 0
                 impulse_steps = 0
+            yield step
         if rec_every and (not frames or step % rec_every):
             frames.append((x[:ns].copy(), x[ns:].copy()))
-        steps_done = step
         force = (
             impulse_sum[ns:] / max(impulse_steps * dt, 1e-300)
             if impulse_steps
@@ -320,8 +368,8 @@ class ReferenceEngine:
         )
         return RawRun(
             status=status,
-            steps=steps_done,
-            sim_time_s=steps_done * dt,
+            steps=step,
+            sim_time_s=step * dt,
             dt_s=dt,
             stent_xy=x[:ns].copy(),
             aorta_xy=x[ns:].copy(),
@@ -331,10 +379,34 @@ class ReferenceEngine:
                 "energy_initial_mNmm": e0,
                 "energy_final_mNmm": sys.energy(x, v),
                 "energy_max_mNmm": e_max,
-                "wall_time_loop_s": time.perf_counter() - t_start,
+                "wall_time_loop_s": 0.0,
                 "settle_speed_last_window_mm_per_s": monitor.last_speed,
             },
         )
+
+
+class ReferenceEngine:
+    """Numpy engine: the report's chapter 4 model, vectorised (see module docstring)."""
+
+    name = "reference"
+
+    def run(self, model: Model, *, progress=None) -> RawRun:
+        """Run the model until it settles or reaches ``model.t_max``.
+
+        Raises
+        ------
+        SimulationUnstable
+            On NaN or inf, on energy growth (the total energy may only fall: the model has
+            no energy source), or when a node moves more than half an edge in one step,
+            past which detection by signed distance cannot work (report 4.3: ``d << l``).
+        """
+        stepper = ReferenceStepper(model)
+        while not stepper.advance(1000):
+            if progress is not None:
+                progress(stepper.t_s, model.t_max)
+        if stepper.error is not None:
+            raise stepper.error
+        return stepper.raw
 
 
 def _respond(kind, e, x, v, mass, inv_mass, contact, jn_acc, bar_inertia) -> None:
