@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stent_pymunk import geometry as geo
-from stent_pymunk.scenario import load_scene
+from stent_pymunk.scenario import load_scene, scene_from_dict
 from stent_pymunk.simulation import simulate
 
 
@@ -89,3 +89,24 @@ def test_round_oversized_stent_seals(engine, n_stent):
     )
     r = simulate(s)
     assert r.seal.sealed and np.all(geo.points_inside(r.stent_xy, r.aorta_xy))
+
+
+def test_final_pose_converges_with_stent_refinement():
+    """Mesh-independent scaling (docs/units.md): refining the stent ring 10 -> 20 -> 40 nodes
+    leaves the final pose's mean node radius the same within 0.5 % (round aorta, 80 wall
+    nodes, pymunk engine for speed; the reference engine gives the same, see
+    benchmarks/mesh_convergence.py)."""
+    base = load_scene("round").to_dict()
+    radii = []
+    for n in (10, 20, 40):
+        d = {
+            **base,
+            "aorta": {**base["aorta"], "n_nodes": 80},
+            "stent": {**base["stent"], "n_nodes": n, "crimped_diameter_mm": 20.0},
+            "simulation": {**base["simulation"], "quality": "fast", "engine": "pymunk"},
+        }
+        r = simulate(scene_from_dict(d))
+        assert r.raw.status == "settled"
+        radii.append(np.hypot(*(r.stent_xy - r.stent_xy.mean(0)).T).mean())
+    radii = np.array(radii)
+    assert np.ptp(radii) / radii.mean() < 0.005, radii
