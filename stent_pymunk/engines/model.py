@@ -56,6 +56,14 @@ class Ring:
     b_tissue: np.ndarray
     anchor_xy: np.ndarray
     rigid: bool = False
+    #: Optional nonlinear edge law replacing ``k_edge (L0 - L)``: a callable mapping edge
+    #: lengths (mm, numpy array) to the edge's push (mN; positive pushes its two nodes
+    #: apart, as a compressed spring does), with a ``tangent(L)`` method giving ``-dT/dL``
+    #: (mN/mm) for the stability bounds. Set from a stent pressure-diameter law (5.3).
+    edge_law: object | None = None
+    #: Internal pressure times slice height (mN/mm = N/m), acting outward on every edge
+    #: along its normal, half on each end node (a lumen pressure; 0 = none).
+    pressure_line_load: float = 0.0
 
     @property
     def n(self) -> int:
