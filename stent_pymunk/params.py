@@ -99,6 +99,13 @@ class ModelParams:
     bar_inertia: str = "point_masses"
     n_ref_stent: int = 10
     n_ref_aorta: int = 20
+    # Physiological mode (report chapter 2; docs/criteria.md): physical terms instead of
+    # tuned per-spring values. Each one given replaces the corresponding tuned value.
+    aorta_ep_N_per_cm2: float | None = None
+    aorta_ep_preset: str | None = None
+    stent_law: str | None = None
+    slice_height_mm: float = 10.0
+    lumen_pressure_mmHg: float = 0.0
 
     def __post_init__(self) -> None:
         errors: list[str] = []
@@ -116,12 +123,27 @@ class ModelParams:
             elif f.name in ("k_tissue_N_per_m", "b_tissue_Ns_per_m"):
                 if v is not None:
                     _check_number(errors, f.name, v)
+            elif f.name == "aorta_ep_N_per_cm2":
+                if v is not None:
+                    _check_number(errors, f.name, v, positive=True)
+            elif f.name == "aorta_ep_preset":
+                from .physio import EP_PRESETS
+
+                if v is not None and v not in EP_PRESETS:
+                    errors.append(f"aorta_ep_preset = {v!r}: must be one of {list(EP_PRESETS)}")
+            elif f.name == "stent_law":
+                if v not in (None, "report"):
+                    errors.append(f"stent_law = {v!r}: must be 'report' (Table 2.1 law) or unset")
+            elif f.name == "slice_height_mm":
+                _check_number(errors, f.name, v, positive=True)
             elif f.name.startswith("m_"):
                 _check_number(errors, f.name, v, positive=True)
             else:
                 _check_number(errors, f.name, v)
         if isinstance(self.restitution, (int, float)) and self.restitution > 1:
             errors.append(f"restitution = {self.restitution!r}: must be in [0, 1]")
+        if self.aorta_ep_N_per_cm2 is not None and self.aorta_ep_preset is not None:
+            errors.append("give aorta_ep_N_per_cm2 or aorta_ep_preset, not both")
         if self.tissue == "custom" and (
             self.k_tissue_N_per_m is None or self.b_tissue_Ns_per_m is None
         ):
@@ -135,6 +157,18 @@ class ModelParams:
         k = k0 if self.k_tissue_N_per_m is None else float(self.k_tissue_N_per_m)
         b = b0 if self.b_tissue_Ns_per_m is None else float(self.b_tissue_Ns_per_m)
         return k, b
+
+    @property
+    def aorta_ep_pa(self) -> float | None:
+        """The aorta's pressure-strain modulus in Pa, if the physiological mode sets one."""
+        from .physio import ep_preset_pa
+        from .units import n_per_cm2_to_pa
+
+        if self.aorta_ep_preset is not None:
+            return ep_preset_pa(self.aorta_ep_preset)
+        if self.aorta_ep_N_per_cm2 is not None:
+            return n_per_cm2_to_pa(float(self.aorta_ep_N_per_cm2))
+        return None
 
     def to_dict(self) -> dict:
         """Plain dict (JSON/TOML-safe), ``None`` entries dropped."""

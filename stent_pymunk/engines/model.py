@@ -195,6 +195,86 @@ def _ring(
 QUALITY = {"fast": 0.9, "balanced": 0.5, "accurate": 0.15}
 
 
+class EdgeLaw:
+    """A stent pressure-diameter law as the push of a ring edge (report 2.2, figure 2.2).
+
+    Wraps :func:`stent_pymunk.physio.edge_tension_from_pressure_law`: ``T(L) = P(D) D h / 2``
+    with ``D = L / sin(pi/N)`` (Laplace's law for a thin ring), in mN, positive pushing the
+    edge's nodes apart. :meth:`tangent` is ``-dT/dL`` (mN/mm) and :meth:`energy` the elastic
+    energy ``int_L^L0 T dl`` (mN mm), tabulated once.
+    """
+
+    def __init__(self, law, n_nodes: int, slice_height_mm: float, rest_length_mm: float):
+        from ..physio import edge_tension_from_pressure_law
+
+        self.law = law
+        self.n = int(n_nodes)
+        self.h = float(slice_height_mm)
+        self._t = edge_tension_from_pressure_law(law, self.n, self.h)
+        self._s = math.sin(math.pi / self.n)
+        self.L0 = float(rest_length_mm)
+        grid = np.linspace(0.02 * self.L0, 1.2 * self.L0, 4001)
+        t = np.asarray(self._t(grid), dtype=float)
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * (t[1:] + t[:-1]) * np.diff(grid))])
+        self._grid, self._cum = grid, cum - np.interp(self.L0, grid, cum)
+
+    def __call__(self, L):
+        """Edge push ``T(L)``, mN (vectorised)."""
+        return self._t(L)
+
+    def tangent(self, L):
+        """``-dT/dL``, mN/mm: the edge's tangent stiffness (vectorised)."""
+        L = np.asarray(L, dtype=float)
+        d = L / self._s
+        p = np.asarray(self.law.pressure_pa(d), dtype=float)
+        dp = np.asarray(self.law.tangent_stiffness(d), dtype=float)  # Pa/mm
+        # T[mN] = P[Pa] * D[mm] * h[mm] / 2 * 1e-6 * 1e3; dD/dL = 1/sin(pi/N)
+        return -(dp * d + p) * self.h / 2 * 1e-3 / self._s
+
+    def energy(self, L):
+        """Elastic energy of edges of length ``L`` relative to the rest length, mN mm."""
+        return -np.interp(L, self._grid, self._cum)
+
+
+def _apply_physiology(scene: Scene, stent: Ring, aorta: Ring, flags: list[str]) -> None:
+    """Physiological mode: ring constants from chapter 2's physical quantities.
+
+    * ``aorta_ep_*``: the aorta's hoop edge stiffness from its pressure-strain modulus,
+      ``k = Ep R h / L0`` (thin ring, Laplace; ``physio.hoop_edge_stiffness_from_ep``).
+    * ``stent_law = 'report'``: the stent's edges follow the report's pressure-diameter law
+      (Table 2.1 with the shape of figure 2.2) scaled to the stent's nominal diameter;
+      ``k_edge`` then holds the law's largest tangent stiffness, used by the stability bounds.
+    * ``lumen_pressure_mmHg``: blood pressure on the aorta wall, as a line load ``P h``.
+    """
+    from ..physio import hoop_edge_stiffness_from_ep
+    from ..units import mmhg_to_pa, pa_to_engine_pressure
+
+    p = scene.params
+    h = float(p.slice_height_mm)
+    ep = p.aorta_ep_pa
+    if ep is not None:
+        r = geo.perimeter(aorta.rest_xy) / (2 * math.pi)
+        k = hoop_edge_stiffness_from_ep(ep, r, aorta.n, h)
+        aorta.k_edge = np.full(aorta.n, k)
+        flags.append(
+            f"physiological mode: aorta hoop stiffness from Ep = {ep / 1e4:g} N/cm^2 "
+            f"(k = {k:.4g} N/m per edge at {aorta.n} nodes, slice {h:g} mm)"
+        )
+    if p.stent_law == "report":
+        from ..criteria import default_stent_law
+
+        law = default_stent_law(scene.stent.circumference_mm / math.pi)
+        L0 = float(stent.rest_length.mean())
+        edge_law = EdgeLaw(law, stent.n, h, L0)
+        lo = min(float(geo.edge_lengths(stent.init_xy).min()), L0)
+        grid = np.linspace(0.9 * lo, 1.05 * L0, 400)
+        stent.edge_law = edge_law
+        stent.k_edge = np.full(stent.n, float(np.max(edge_law.tangent(grid))))
+        flags.append(f"physiological mode: stent edges follow the report's law ({law.source})")
+    if p.lumen_pressure_mmHg:
+        aorta.pressure_line_load = pa_to_engine_pressure(mmhg_to_pa(p.lumen_pressure_mmHg)) * h
+
+
 def build_model(scene: Scene, engine: str | None = None) -> Model:
     """Discretise a scene into the stent and aorta rings (report 4.1.3, initial model).
 
@@ -254,9 +334,10 @@ def build_model(scene: Scene, engine: str | None = None) -> Model:
         rigid=scene.aorta.rigid,
     )
     sim = scene.simulation
+    flags = range_flags(p)
+    _apply_physiology(scene, stent, aorta, flags)
     rings = [stent] if aorta.rigid else [stent, aorta]
     dt_limit = float(min(stability_dt(r).min() for r in rings))
-    flags = range_flags(p)
     if sim.dt_s is None:
         dt = min(QUALITY[sim.quality] * dt_limit, 0.05)
     else:

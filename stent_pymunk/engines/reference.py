@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import SimulationUnstable
 from ..geometry import points_inside
+from ..geometry import signed_area as geo_area
 from .base import RawRun, SettleMonitor
 from .model import Model, Ring
 
@@ -81,6 +82,14 @@ class ParticleSystem:
         self.k_t = np.concatenate([r.k_tissue for r in rings])
         self.b_t = np.concatenate([r.b_tissue for r in rings])
         self.anchor = np.concatenate([r.anchor_xy for r in rings])
+        # Nonlinear edge laws (physiological mode) on the edges of their ring.
+        self.laws = [
+            (sl, r.edge_law) for sl, r in zip(self.slices, rings, strict=True) if r.edge_law
+        ]
+        self.q = np.concatenate([np.full(r.n, r.pressure_line_load) for r in rings])
+        self.has_pressure = bool(np.any(self.q))
+        # Areas at the start: the pressure's potential is counted from there.
+        self.area0 = [geo_area(self.x0[sl]) for sl in self.slices]
         # Model only what the scene needs: skip angular or tissue terms that are all zero.
         self.has_ang = bool(np.any(self.k_a) or np.any(self.b_a))
         self.has_tissue = bool(np.any(self.k_t) or np.any(self.b_t))
@@ -107,9 +116,17 @@ class ParticleSystem:
         u = d / np.maximum(length, 1e-300)[:, None]
         dv = v[self.e_b] - v[self.e_a]
         mag = self.k_e * (length - self.L0) + self.b_e * np.sum(dv * u, axis=1)
+        for sl, law in self.laws:
+            mag[sl] += -np.asarray(law(length[sl])) - self.k_e[sl] * (length[sl] - self.L0[sl])
         fe = mag[:, None] * u
         np.add.at(f, self.e_a, fe)
         np.add.at(f, self.e_b, -fe)
+        if self.has_pressure:
+            # Pressure line load q on each edge along its outward normal (right of a
+            # counter-clockwise ring), q L in all, half on each end node.
+            fp = 0.5 * self.q[:, None] * np.stack([d[:, 1], -d[:, 0]], axis=1)
+            np.add.at(f, self.e_a, fp)
+            np.add.at(f, self.e_b, fp)
         if self.has_ang:
             th, e_in, e_out = self.turning(x)
             dth = np.angle(np.exp(1j * (th - self.turn0)))
@@ -133,7 +150,16 @@ class ParticleSystem:
         mobile = self.inv_mass > 0
         ke = 0.5 * float(np.sum(self.mass[mobile] * np.sum(v[mobile] ** 2, axis=1)))
         d = x[self.e_b] - x[self.e_a]
-        pe = 0.5 * float(np.sum(self.k_e * (np.hypot(d[:, 0], d[:, 1]) - self.L0) ** 2))
+        length = np.hypot(d[:, 0], d[:, 1])
+        pe_e = 0.5 * self.k_e * (length - self.L0) ** 2
+        for sl, law in self.laws:
+            pe_e[sl] = law.energy(length[sl])
+        pe = float(np.sum(pe_e))
+        if self.has_pressure:
+            for sl, a0 in zip(self.slices, self.area0, strict=True):
+                qs = self.q[sl]
+                if np.any(qs):  # the pressure's potential is -q dA (2D work of a pressure)
+                    pe -= float(qs[0]) * (geo_area(x[sl]) - a0)
         if self.has_ang:
             th, _, _ = self.turning(x)
             pe += 0.5 * float(np.sum(self.k_a * np.angle(np.exp(1j * (th - self.turn0))) ** 2))
@@ -282,7 +308,7 @@ class ReferenceStepper:
         e = model.restitution
         band = 0.5 * min(float(np.min(np.hypot(*(x[sys.e_b] - x[sys.e_a]).T))), float(sys.L0.min()))
         e0 = sys.energy(x, v)
-        e_allowed = 1.5 * e0 + 1e-9
+        e_allowed = e0 + 0.5 * abs(e0) + 1e-9
         n_max = int(math.ceil(model.t_max / dt))
         monitor = SettleMonitor(model.settle_speed, model.settle_hold, dt)
         monitor.update(0, x)
@@ -300,11 +326,11 @@ class ReferenceStepper:
         e_max = e0
         for step in range(1, n_max + 1):
             f = sys.forces(x, v)
+            jn = np.zeros(len(x))
             if model.response == "nonrigid" and contacts_prev is not None:
-                f = _transfer_forces(f, contacts_prev)
+                f = _transfer_forces(f, contacts_prev, jn, dt)
             a = f * inv_m
             x_new, v_new = euler_step(x, v, a, dt)
-            jn = np.zeros(len(x))
             contacts = []
             for nodes, ring, inside_ok in (
                 (stent_rows, aorta_rows, True),
@@ -473,12 +499,20 @@ def _respond(kind, e, x, v, mass, inv_mass, contact, jn_acc, bar_inertia) -> Non
     np.add.at(jn_acc, q, j)
 
 
-def _transfer_forces(f, contacts) -> np.ndarray:
-    """Non-rigid response (4.4.3): the force a resting node pushes into a bar acts on the bar."""
+def _transfer_forces(f, contacts, jn_acc, dt) -> np.ndarray:
+    """Non-rigid response (4.4.3): the force a resting node pushes into a bar acts on the bar.
+
+    The transferred normal force, times ``dt``, is added to ``jn_acc`` (the contact read-out
+    counts it as the impulse it is).
+    """
     for q, ia, ib, R, n, _depth in contacts:
         push = np.sum(f[q] * n, axis=1)
         into = np.minimum(push, 0.0)[:, None] * n
         f[q] -= into
         np.add.at(f, ia, (1 - R)[:, None] * into)
         np.add.at(f, ib, R[:, None] * into)
+        mag = -np.minimum(push, 0.0) * dt
+        np.add.at(jn_acc, ia, mag * (1 - R))
+        np.add.at(jn_acc, ib, mag * R)
+        np.add.at(jn_acc, q, mag)
     return f
