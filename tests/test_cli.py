@@ -108,3 +108,20 @@ def test_same_scene_same_numbers(tmp_path):
     sa = np.array(json.loads((a / "result.json").read_text())["stent"])
     sb = np.array(json.loads((b / "result.json").read_text())["stent"])
     assert np.array_equal(sa, sb)
+
+
+def test_gif_of_the_expansion(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "g"
+    assert main(["run", "round", "--out", str(out), "--quality", "fast", "--gif"]) == 0
+    with Image.open(out / "expansion.gif") as im:
+        assert im.n_frames > 10 and im.size == (400, 400)
+
+
+@pytest.mark.parametrize("engine", ["pymunk", "reference"])
+def test_blob_runs_with_either_engine(engine, tmp_path):
+    out = tmp_path / engine
+    assert main(["run", "blob", "--engine", engine, "--out", str(out), "--no-picture"]) == 0
+    d = json.loads((out / "result.json").read_text())
+    assert d["engine"] == engine and d["seal"]["sealed"] is False
