@@ -115,33 +115,28 @@ def _cmd_scenes(_args) -> int:
     return EXIT_OK
 
 
+def _section_and_stent(source: str) -> tuple:
+    """The aorta section of a points file, a scene or a built-in, and the scene's stent."""
+    from . import geometry as geo
+    from .engines.model import aorta_shape
+    from .scenario import load_scene
+
+    path = Path(source)
+    if path.suffix.lower() == ".csv" or (
+        path.suffix.lower() == ".json" and path.is_file() and "schema" not in path.read_text()
+    ):
+        return geo.read_points(path), None
+    scene = load_scene(source)
+    return aorta_shape(scene), scene.stent.circumference_mm
+
+
 def _cmd_criteria(args) -> int:
     import math
 
     from . import geometry as geo
     from .criteria import format_criteria_table, static_criteria
 
-    src = Path(args.section)
-    if src.suffix.lower() in (".csv", ".json") and src.is_file() and src.suffix != ".toml":
-        try:
-            wall = geo.read_points(src)
-        except InputError:
-            if src.suffix.lower() != ".json":
-                raise
-            from .scenario import load_scene
-
-            wall = None
-            scene = load_scene(src)
-        stent_c = None
-    else:
-        wall = None
-    if wall is None:
-        from .engines.model import aorta_shape
-        from .scenario import load_scene
-
-        scene = load_scene(args.section)
-        wall = aorta_shape(scene)
-        stent_c = scene.stent.circumference_mm
+    wall, stent_c = _section_and_stent(args.section)
     if args.stent_diameter is not None:
         stent_c = args.stent_diameter * math.pi
     if args.stent_circumference is not None:
