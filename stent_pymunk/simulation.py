@@ -154,15 +154,16 @@ class SimulationResult:
 
 
 def _static_section(scene: Scene, model: Model):
-    try:
-        from .criteria import static_criteria
-    except ImportError:  # pragma: no cover - criteria module is part of the package
-        return None
+    """Static criteria (chapters 2-3) on the initial wall; the scene's Ep if it gives one."""
+    from .criteria import static_criteria
+
     wall = model.aorta.init_xy
+    kw = {} if scene.params.aorta_ep_pa is None else {"aorta_ep_pa": scene.params.aorta_ep_pa}
     return static_criteria(
         aorta_circumference_mm=geo.perimeter(wall),
         aorta_area_mm2=abs(geo.signed_area(wall)),
         stent_circumference_mm=scene.stent.circumference_mm,
+        **kw,
     )
 
 
