@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import edge_lengths
+from ..geometry import perimeter as geo_perimeter
 from .model import Model, Ring
 
 __all__ = [
@@ -42,6 +43,11 @@ __all__ = [
     "TISSUE_ARM_FACTOR",
     "GROOVE_MIN_FRACTION",
     "GROOVE_MAX_FRACTION",
+    "Preset",
+    "PRESETS",
+    "preset",
+    "edge_tangent_max",
+    "edge_energy",
     "DtChoice",
     "body_angles",
     "body_moments",
@@ -79,8 +85,78 @@ SLOP_FRACTION: float = 0.01
 #: ``cpDampedSpring.c`` still behaves as physical damping (notes 1.2: at 0.5 the 1/e time is
 #: 1.4x the exact one, at 2 already 3.2x; above that the spring freezes).
 DAMPING_EXPONENT_MAX: float = 0.5
+
+
+@dataclass(frozen=True)
+class Preset:
+    """The speed/accuracy knobs of one pymunk quality preset (``docs/performance.md``).
+
+    Attributes
+    ----------
+    dt_fraction : float
+        Fraction of the binding time-step bound used (:func:`choose_dt`).
+    iterations : int or None
+        Cap on ``space.iterations`` (``min(model.iterations, cap)``); None: the model's.
+    ramp_s : float
+        Sheath release: the stent's edge rest lengths grow linearly from their crimped to
+        their rest values over this time, s (0: released at once). It limits the peak
+        node speed, so the contact bound is taken from the ramp (:func:`dt_contact`).
+    drag : float
+        ``space.damping``, the velocity kept per second (1: none). Drag vanishes at rest
+        but biases spring impulses by ``drag**dt`` (notes 1.3).
+    settle_hold_factor : float
+        The settle window is ``settle_hold_factor * model.settle_hold``.
+    damping_bound : bool
+        Whether :func:`dt_damping` (an accuracy bound) limits the step.
+    segment_tolerance : float
+        Contact segments are re-set only when their edge length changed by more than this
+        fraction of the tip gap since the last update (0: every step).
+    """
+
+    dt_fraction: float
+    iterations: int | None = None
+    ramp_s: float = 0.0
+    drag: float = 1.0
+    settle_hold_factor: float = 1.0
+    damping_bound: bool = True
+    segment_tolerance: float = 0.0
+
+
+#: The quality presets, chosen from ``benchmarks/speed_accuracy.py`` (``docs/performance.md``).
+#: ``balanced`` and ``accurate`` are plain fractions of the binding bound (the contact bound
+#: for the built-in scenes); ``fast`` releases the stent over a 15 s ramp, which lifts the
+#: contact bound about 5x (the damping bound then binds: 0.0625 s for the built-in
+#: scenes), uses 5 solver iterations and lazy segment updates (half the settle window stopped a
+#: round 80-wall-node scene 1 % short of its pose). Drag is not used: it
+#: changed the blob scene's equilibrium (1.1 % of D in shape, docs/performance.md).
+PRESETS: dict[str, Preset] = {
+    "fast": Preset(
+        dt_fraction=1.0,
+        iterations=5,
+        ramp_s=15.0,
+        drag=1.0,
+        segment_tolerance=0.1,
+    ),
+    "balanced": Preset(dt_fraction=0.5),
+    "accurate": Preset(dt_fraction=0.25),
+}
 #: Quality preset -> fraction of the binding time-step bound used (see :func:`choose_dt`).
-QUALITY_FRACTION: dict[str, float] = {"fast": 1.0, "balanced": 0.5, "accurate": 0.25}
+QUALITY_FRACTION: dict[str, float] = {k: p.dt_fraction for k, p in PRESETS.items()}
+
+
+def preset(quality: str) -> Preset:
+    """The :class:`Preset` of a quality name.
+
+    Raises
+    ------
+    InputError
+        For an unknown name.
+    """
+    if quality not in PRESETS:
+        raise InputError(f"quality = {quality!r}: must be one of {list(PRESETS)}")
+    return PRESETS[quality]
+
+
 #: ``space.damping`` (velocity kept per second). The report's model has no drag to ground,
 #: and drag biases equilibrium spring forces by ``damping**dt`` (notes 1.3), so none.
 SPACE_DAMPING: float = 1.0
@@ -178,14 +254,65 @@ def omega_max(ring: Ring) -> np.ndarray:
     node body adds the kinetic term ``I (2 d'/L)^2 / 2``), notes 0 and 1.2 (measured:
     construction-A rings blew up within 5 % of this bound). The sum bounds the largest
     eigenvalue of the sum. ``k_e`` is the stiffer edge at the node, ``L`` the shorter
-    edge at the node in the initial (crimped) or rest shape.
+    edge at the node in the initial (crimped) or rest shape. With an ``edge_law`` the
+    edge stiffness is its tangent ``-dT/dL`` at its stiffest point
+    (:func:`edge_tangent_max`).
     """
-    k_e = np.maximum(ring.k_edge, np.roll(ring.k_edge, 1))
+    k = edge_tangent_max(ring) if ring.edge_law is not None else ring.k_edge
+    k_e = np.maximum(k, np.roll(k, 1))
     L = _short_edges(ring)
     w2 = (4 * k_e + ring.k_tissue) / ring.mass + 16 * ring.k_ang / (
         ring.mass * L**2 + 4 * body_moments(ring)
     )
     return np.sqrt(w2)
+
+
+def _law_range(ring: Ring) -> np.ndarray:
+    """Edge lengths an edge law is sampled on: crimped to 1.25 x rest, ``(64, n)``, mm."""
+    L_init = edge_lengths(ring.init_xy)
+    lo = 0.8 * np.minimum(L_init, ring.rest_length)
+    hi = 1.25 * np.maximum(L_init, ring.rest_length)
+    return lo + (hi - lo) * np.linspace(0.0, 1.0, 64)[:, None]
+
+
+def edge_tangent_max(ring: Ring) -> np.ndarray:
+    """Stiffest tangent ``-dT/dL`` of a ring's ``edge_law`` per edge, mN/mm (>= 0).
+
+    Sampled on 64 lengths from 0.8 x the shorter of the crimped and rest length to 1.25 x
+    the longer (the lengths a run visits), with the law's ``tangent(L)`` if it has one,
+    else by central differences. Without an edge law: ``k_edge``.
+    """
+    law = ring.edge_law
+    if law is None:
+        return np.asarray(ring.k_edge, dtype=float)
+    L = _law_range(ring)
+    tan = getattr(law, "tangent", None)
+    if callable(tan):
+        k = np.asarray(tan(L), dtype=float)
+    else:
+        h = 1e-4 * L
+        k = -(np.asarray(law(L + h), dtype=float) - np.asarray(law(L - h), dtype=float)) / (2 * h)
+    k = np.broadcast_to(k, L.shape)
+    if not np.all(np.isfinite(k)):
+        raise InputError(f"{ring.name}: edge_law tangent is not finite on the lengths a run visits")
+    return np.maximum(k.max(axis=0), 0.0)
+
+
+def edge_energy(ring: Ring, L: np.ndarray) -> np.ndarray:
+    """Elastic energy of every edge at lengths ``L``, mN mm.
+
+    ``k (L - L0)^2 / 2`` for linear edges; for an ``edge_law`` its ``energy(L)`` if it
+    has one (as the reference engine uses), else ``-int_{L0}^{L} T dl`` (trapezoids).
+    """
+    law = ring.edge_law
+    if law is None:
+        return 0.5 * ring.k_edge * (L - ring.rest_length) ** 2
+    en = getattr(law, "energy", None)
+    if callable(en):
+        return np.asarray(en(L), dtype=float) * np.ones_like(L)
+    grid = ring.rest_length + (L - ring.rest_length) * np.linspace(0.0, 1.0, 33)[:, None]
+    T = np.asarray(law(grid), dtype=float)
+    return -np.trapezoid(T, grid, axis=0)
 
 
 def _rings(model: Model) -> list[Ring]:
@@ -236,15 +363,14 @@ def initial_energy(model: Model) -> float:
     for r in (model.stent, model.aorta):
         if r.rigid:
             continue
-        L = edge_lengths(r.init_xy)
-        e += 0.5 * float(np.sum(r.k_edge * (L - r.rest_length) ** 2))
+        e += float(np.sum(edge_energy(r, edge_lengths(r.init_xy))))
         turn = -(np.roll(body_angles(r.init_xy), 1) - body_angles(r.init_xy))
         d = np.angle(np.exp(1j * (turn - r.rest_turn)))
         e += 0.5 * float(np.sum(r.k_ang * d**2))
     return e
 
 
-def dt_contact(model: Model) -> float:
+def dt_contact(model: Model, ramp_s: float = 0.0) -> float:
     r"""Largest dt that keeps contacts detectable, ``v_close dt < r_stent + r_wall``, s.
 
     pymunk has no continuous collision detection (notes 6): a node that crosses a segment's
@@ -262,11 +388,20 @@ def dt_contact(model: Model) -> float:
     are 0.6-0.7 of it. It is an estimate, not a bound (energy could focus on a few
     nodes), so the engine also stops any step in which a node moves more than
     ``r_stent + r_wall`` and checks both rings' sides every 25 steps.
+
+    With a sheath-release ramp of ``ramp_s`` seconds (:class:`Preset`) the closing speed
+    is also at most ``2 dR / ramp_s``, ``dR`` the breathing displacement of the stent from
+    its crimped to its rest size: a linear oscillator driven by a ramp of its rest position
+    moves at ``dR / ramp_s (1 - cos w t)`` during the ramp and keeps at most that after it.
+    The smaller of the two estimates is used.
     """
     inv = 1.0 / float(np.sum(model.stent.mass))
     if not model.aorta.rigid:
         inv += 1.0 / float(np.sum(model.aorta.mass))
     v = math.sqrt(2.0 * initial_energy(model) * inv)
+    if ramp_s > 0:
+        d_r = abs(model.stent.rest_circumference - geo_perimeter(model.stent.init_xy))
+        v = min(v, 2.0 * d_r / (2.0 * math.pi) / ramp_s)
     gap = segment_radius(model.stent) + segment_radius(model.aorta)
     return gap / v if v > 0 else math.inf
 
@@ -288,12 +423,16 @@ def choose_dt(
     quality: str = "balanced",
     dt_user: float | None = None,
     stability_check: str = "refuse",
+    knobs: Preset | None = None,
 ) -> DtChoice:
     """The time step of a pymunk run: the one documented rule.
 
-    Without a user-given step, ``dt = QUALITY_FRACTION[quality] * min(dt_stable,
-    dt_damping, dt_contact)`` (see those functions; ``dt_contact`` binds for the built-in
-    scenes), capped at ``model.t_max / 100``. A user-given ``dt_user`` is used as is; above
+    Without a user-given step, ``dt = f * min(dt_stable, dt_damping, dt_contact)`` with
+    ``f`` the preset's ``dt_fraction`` (see those functions; ``dt_contact`` binds for the
+    built-in scenes, and is taken with the preset's sheath-release ramp; a preset with
+    ``damping_bound = False`` leaves ``dt_damping`` out), capped at ``model.t_max / 100``.
+    ``knobs`` (default: ``PRESETS[quality]``) overrides the preset, for benchmarks. A
+    user-given ``dt_user`` is used as is; above
     :func:`dt_stable` it raises :class:`InputError` unless ``stability_check == 'force'``;
     above the soft bounds it is flagged. ``model.dt`` (the reference engine's eq. 4.8 step)
     is not used unless it is above ``dt_stable``, in which case it can only have been
@@ -306,9 +445,8 @@ def choose_dt(
     InputError
         For an unknown ``quality`` or a refused user step.
     """
-    if quality not in QUALITY_FRACTION:
-        raise InputError(f"quality = {quality!r}: must be one of {list(QUALITY_FRACTION)}")
-    ds, dd, dc = dt_stable(model), dt_damping(model), dt_contact(model)
+    p = knobs if knobs is not None else preset(quality)
+    ds, dd, dc = dt_stable(model), dt_damping(model), dt_contact(model, p.ramp_s)
     flags: list[str] = []
     if dt_user is None and model.dt > ds:
         dt_user = model.dt
@@ -335,5 +473,5 @@ def choose_dt(
                 "than the physical ones (notes 1.2)"
             )
         return DtChoice(dt, ds, dd, dc, "user", flags)
-    dt = QUALITY_FRACTION[quality] * min(ds, dd, dc, model.t_max / 100.0)
+    dt = p.dt_fraction * min(ds, dd if p.damping_bound else math.inf, dc, model.t_max / 100.0)
     return DtChoice(dt, ds, dd, dc, f"quality {quality!r}", flags)

@@ -42,10 +42,11 @@ from pymunk.batch import (
     get_body_layout,
     get_space_arbiters,
     get_space_bodies,
+    set_space_bodies,
 )
 
-from ..errors import SimulationUnstable
-from ..geometry import points_inside
+from ..errors import InputError, SimulationUnstable
+from ..geometry import edge_lengths, points_inside, signed_area
 from . import adapter
 from .base import RawRun
 from .model import Model, Ring
@@ -88,6 +89,11 @@ class _RingBodies:
         space.add(*self.bodies)
         rest_rot = adapter.rotary_rest_angles(ring)
         cons: list[pymunk.Constraint] = []
+        #: The edge springs in edge order (None where an edge has no spring).
+        self.edge_springs: list[pymunk.DampedSpring | None] = []
+        #: Length scale of the edge law during a sheath-release ramp (see ``set_ramp``).
+        self.law_scale = np.ones(n)
+        self.law_errors: list[str] = []
         for i in range(n):
             a, b = self.bodies[i], self.bodies[(i + 1) % n]
             L0 = float(ring.rest_length[i])
@@ -101,8 +107,13 @@ class _RingBodies:
                 )
             )
             k, c = float(ring.k_edge[i]), float(ring.b_edge[i])
-            if k > 0 or c > 0:
-                cons.append(pymunk.DampedSpring(a, b, (0.0, 0.0), (0.0, 0.0), L0, k, c))
+            spring = None
+            if k > 0 or c > 0 or ring.edge_law is not None:
+                spring = pymunk.DampedSpring(a, b, (0.0, 0.0), (0.0, 0.0), L0, k, c)
+                if ring.edge_law is not None:
+                    spring.force_func = self._law_func(ring, i)
+                cons.append(spring)
+            self.edge_springs.append(spring)
             k, c = float(ring.k_ang[i]), float(ring.b_ang[i])
             if k > 0 or c > 0:
                 h = self.bodies[i - 1]
@@ -129,6 +140,44 @@ class _RingBodies:
             shapes += [s, c]
         space.add(*shapes)
         self._cshapes = [s._shape for s in self.segments]
+        self._next = np.roll(np.arange(n), -1)
+        self._set_len = np.full(n, -1.0)
+
+    def _law_func(self, ring: Ring, i: int):
+        """A guarded ``force_func`` for edge ``i``: the ring's ``edge_law`` at its length.
+
+        cffi swallows exceptions raised in a ``force_func`` and uses 0 (notes 1.4), so any
+        exception or non-finite value is caught here, recorded in ``law_errors`` (the run
+        loop raises it after the step) and replaced by 0.
+        """
+        law, scale, errors, name = ring.edge_law, self.law_scale, self.law_errors, ring.name
+
+        def force(_spring, dist: float) -> float:
+            try:
+                f = float(law(dist * scale[i]))
+                if not math.isfinite(f):
+                    raise ValueError(f"non-finite push {f!r}")
+                return f
+            except Exception as exc:  # noqa: BLE001 - re-raised by the run loop
+                if not errors:
+                    errors.append(f"{name} edge {i}: edge_law({dist:.6g} mm) failed: {exc!r}")
+                return 0.0
+
+        return force
+
+    def set_ramp(self, ring: Ring, frac: float, start: np.ndarray) -> None:
+        """Sheath release: edge rest lengths at ``start + frac (L0 - start)``, ``frac <= 1``.
+
+        Linear edges get that rest length; an ``edge_law`` is evaluated at ``L L0 / Lr``
+        instead (the law's curve stretched so that its rest point moves the same way).
+        """
+        rest = start + min(frac, 1.0) * (ring.rest_length - start)
+        if ring.edge_law is not None:
+            self.law_scale[:] = ring.rest_length / rest
+            return
+        for sp, r in zip(self.edge_springs, rest.tolist(), strict=True):
+            if sp is not None:
+                sp.rest_length = r
 
     def _tissue(self, space: pymunk.Space, ring: Ring) -> list[pymunk.Constraint]:
         """Two orthogonal long springs per node to static anchors: isotropic tissue.
@@ -154,11 +203,24 @@ class _RingBodies:
                 )
         return out
 
-    def update_segments(self, p: np.ndarray) -> None:
-        """Re-set every segment's far end to the current edge length minus the tip gap."""
-        d = np.hypot(*(np.roll(p, -1, axis=0) - p).T) - self.gap
-        for c, di in zip(self._cshapes, d.tolist(), strict=True):
-            lib.cpSegmentShapeSetEndpoints(c, (self.gap, 0.0), (di, 0.0))
+    def update_segments(self, p: np.ndarray, tol: float = 0.0) -> None:
+        """Re-set the segments' far ends to the current edge length minus the tip gap.
+
+        Only segments whose length changed by more than ``tol`` mm since they were last
+        set are touched (``tol = 0``: all, every step).
+        """
+        d = p[self._next] - p
+        d = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) - self.gap
+        if tol > 0:
+            idx = np.flatnonzero(np.abs(d - self._set_len) > tol)
+        else:
+            idx = range(len(d))
+        cs, g, f = self._cshapes, (self.gap, 0.0), lib.cpSegmentShapeSetEndpoints
+        for i in idx:
+            di = float(d[i])
+            f(cs[i], g, (di, 0.0))
+        if tol > 0:
+            self._set_len[idx] = d[idx]
 
 
 def _static_wall(space: pymunk.Space, ring: Ring, group: int, elast: float) -> float:
@@ -191,6 +253,9 @@ class PymunkEngine:
         A user-given step, s; checked against the pymunk stability bound.
     stability_check : str, optional
         ``'refuse'`` (default) or ``'force'`` for a ``dt_s`` above the bound.
+    knobs : adapter.Preset, optional
+        Replaces the quality preset's knobs (time-step fraction, solver iterations,
+        sheath-release ramp, drag, settle window, segment tolerance); for benchmarks.
     """
 
     name = "pymunk"
@@ -201,17 +266,28 @@ class PymunkEngine:
         quality: str | None = None,
         dt_s: float | None = None,
         stability_check: str | None = None,
+        knobs: adapter.Preset | None = None,
     ):
         self.quality = quality
         self.dt_s = dt_s
         self.stability_check = stability_check
+        self.knobs = knobs
+
+    def _quality(self, model: Model) -> str:
+        return getattr(model, "quality", None) or self.quality or "balanced"
+
+    def preset(self, model: Model) -> adapter.Preset:
+        """The knobs this engine uses for ``model``: ``knobs`` or the quality's preset."""
+        return self.knobs if self.knobs is not None else adapter.preset(self._quality(model))
 
     def choose_dt(self, model: Model) -> adapter.DtChoice:
         """The time step this engine will use for ``model`` (see :func:`.adapter.choose_dt`)."""
-        quality = getattr(model, "quality", None) or self.quality or "balanced"
+        quality = self._quality(model)
         dt_user = self.dt_s if self.dt_s is not None else getattr(model, "dt_user", None)
         check = self.stability_check or getattr(model, "stability_check", None) or "refuse"
-        return adapter.choose_dt(model, quality=quality, dt_user=dt_user, stability_check=check)
+        return adapter.choose_dt(
+            model, quality=quality, dt_user=dt_user, stability_check=check, knobs=self.knobs
+        )
 
     def run(self, model: Model, *, progress=None) -> RawRun:
         """Run the model until it settles or reaches ``model.t_max``.
@@ -233,6 +309,7 @@ class PymunkEngine:
             on the wrong side of the other ring.
         """
         t_start = time.perf_counter()
+        knobs = self.preset(model)
         choice = self.choose_dt(model)
         dt = choice.dt
         stent_r, aorta_r = model.stent, model.aorta
@@ -241,8 +318,9 @@ class PymunkEngine:
 
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
-        space.iterations = int(model.iterations)
-        space.damping = adapter.SPACE_DAMPING
+        iters = int(model.iterations)
+        space.iterations = min(iters, knobs.iterations) if knobs.iterations else iters
+        space.damping = float(knobs.drag)
         space.collision_slop = adapter.collision_slop(model)
         e_stent, e_wall = adapter.shape_elasticity(model)
         stent = _RingBodies(space, stent_r, 1, STENT_TYPE, e_stent)
@@ -253,6 +331,14 @@ class PymunkEngine:
             wall = _RingBodies(space, aorta_r, 2, WALL_TYPE, e_wall)
             r_wall = wall.radius
         contact_gap = stent.radius + r_wall
+        seg_tol = (
+            knobs.segment_tolerance * stent.gap,
+            knobs.segment_tolerance * (wall.gap if wall else 0.0),
+        )
+        ramp_steps = int(math.ceil(knobs.ramp_s / dt)) if knobs.ramp_s > 0 else 0
+        ramp_start = edge_lengths(stent_r.init_xy)
+        if ramp_steps:
+            stent.set_ramp(stent_r, 0.0, ramp_start)
 
         # Batch rows: dynamic bodies in add order, the static body somewhere once used
         # (notes 6): map rows through the body ids, once.
@@ -271,6 +357,11 @@ class PymunkEngine:
         o_ang, o_w = lay[BodyFields.ANGLE][0], lay[BodyFields.ANGULAR_VELOCITY][0]
         alay = get_arbiter_layout(_ARB_FIELDS)
 
+        pressure = _Pressure(
+            [(stent_r, slice(0, ns))] + ([] if rigid else [(aorta_r, slice(ns, ns + na))]),
+            rows,
+            n_rows,
+        )
         mass = np.concatenate([stent_r.mass] + ([] if rigid else [aorta_r.mass]))
         moment = np.concatenate(
             [adapter.body_moments(stent_r)] + ([] if rigid else [adapter.body_moments(aorta_r)])
@@ -298,7 +389,8 @@ class PymunkEngine:
         e_allowed = 1.5 * e0 + 1e-9
         e_max = e0
         n_max = int(math.ceil(model.t_max / dt))
-        hold_steps = max(1, int(round(model.settle_hold / dt)))
+        settle_hold = knobs.settle_hold_factor * model.settle_hold
+        hold_steps = max(1, int(round(settle_hold / dt)))
         rec_every = max(1, int(round(model.record_every / dt))) if model.record_every else None
         frames = []
         if rec_every:
@@ -310,11 +402,22 @@ class PymunkEngine:
         max_step = 0.0
         step = 0
         stent_id_set = ids[:ns]
+        t_space = 0.0
+        law_errors = [stent.law_errors] + ([wall.law_errors] if wall else [])
         for step in range(1, n_max + 1):
-            stent.update_segments(p[:ns])
+            if step <= ramp_steps + 1 and ramp_steps:
+                stent.set_ramp(stent_r, (step - 1) / ramp_steps, ramp_start)
+            stent.update_segments(p[:ns], seg_tol[0])
             if wall is not None:
-                wall.update_segments(p[ns:])
+                wall.update_segments(p[ns:], seg_tol[1])
+            if pressure:
+                pressure.apply(space, p)
+            t_s0 = time.perf_counter()
             space.step(dt)
+            t_space += time.perf_counter() - t_s0
+            for errs in law_errors:
+                if errs:
+                    raise InputError(f"pymunk engine: {errs[0]}")
             p, v, ang, w = read()
             t = step * dt
             if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
@@ -341,7 +444,7 @@ class PymunkEngine:
                         f"t = {t:.4g} s (the model has no energy source); dt_s = {dt:g}"
                     )
                 _check_sides(*split(p), t)
-            if vmax < model.settle_speed and t > model.settle_hold:
+            if vmax < model.settle_speed and t > settle_hold and step > ramp_steps:
                 calm += 1
                 impulse_sum += self._wall_impulses(
                     space, alay, split(p)[1], ids, id_order, stent_id_set, ns, rigid
@@ -389,7 +492,12 @@ class PymunkEngine:
                 "n_constraints": len(space.constraints),
                 "n_shapes": len(space.shapes),
                 "wall_time_loop_s": time.perf_counter() - t_start,
+                "wall_time_space_step_s": t_space,
                 "pymunk_version": pymunk.version,
+                "iterations": space.iterations,
+                "space_damping": space.damping,
+                "ramp_s": knobs.ramp_s,
+                "settle_hold_s": settle_hold,
             },
         )
 
@@ -473,24 +581,65 @@ def _check_sides(stent_xy: np.ndarray, aorta_xy: np.ndarray, t: float) -> None:
         )
 
 
+class _Pressure:
+    """Internal pressure line loads (``Ring.pressure_line_load``) as body forces.
+
+    Edge ``i`` of a ring carries ``q L_i`` along its outward normal (right of a
+    counter-clockwise ring: ``q (d_y, -d_x)`` for the edge vector ``d``), half on each end
+    node, as in the reference engine. The forces of all bodies are set with one
+    ``pymunk.batch.set_space_bodies(FORCE)`` call per step (pymunk clears body forces after
+    every step); the buffer covers every row of the space, the static body's row with 0
+    (notes 6: a short buffer is read past its end).
+    """
+
+    def __init__(self, parts: list[tuple[Ring, slice]], rows: np.ndarray, n_rows: int):
+        self.parts = [(float(r.pressure_line_load), sl) for r, sl in parts if r.pressure_line_load]
+        self.rows = rows
+        lay = get_body_layout(BodyFields.FORCE)
+        self.stride, self.off = lay.float_stride, lay[BodyFields.FORCE][0]
+        self.f = np.zeros((n_rows, self.stride))
+        self.buf = Buffer()
+
+    def __bool__(self) -> bool:
+        return bool(self.parts)
+
+    def node_forces(self, x: np.ndarray, q: float) -> np.ndarray:
+        """Pressure force on every node of one ring at positions ``x``, ``(n, 2)`` mN."""
+        d = np.roll(x, -1, axis=0) - x
+        fe = 0.5 * q * np.stack([d[:, 1], -d[:, 0]], axis=1)
+        return fe + np.roll(fe, 1, axis=0)
+
+    def apply(self, space: pymunk.Space, p: np.ndarray) -> None:
+        """Set the pressure forces for the next step from the positions ``p``."""
+        for q, sl in self.parts:
+            self.f[self.rows[sl], self.off : self.off + 2] = self.node_forces(p[sl], q)
+        self.buf.set_float_buf(self.f.tobytes())
+        set_space_bodies(space, BodyFields.FORCE, self.buf)
+
+
 class _Energy:
     """Kinetic plus elastic energy of the bodies, mN mm (as the reference's, plus rotation).
 
-    The angular term uses the bodies' angles, which is what the rotary springs see.
+    The angular term uses the bodies' angles, which is what the rotary springs see. An
+    ``edge_law`` counts with :func:`.adapter.edge_energy`, a pressure with its potential
+    ``-q (A - A0)`` (the work of a 2D pressure), as in the reference engine.
     """
 
     def __init__(self, stent: Ring, aorta: Ring | None):
         self.rings = [stent] + ([aorta] if aorta is not None else [])
         self.rest_rot = [adapter.rotary_rest_angles(r) for r in self.rings]
+        self.area0 = [signed_area(r.init_xy) for r in self.rings]
 
     def __call__(self, p, v, ang, w, mass, moment) -> float:
         e = 0.5 * float(np.sum(mass * np.sum(v * v, axis=1)) + np.sum(moment * w * w))
         o = 0
-        for r, rest in zip(self.rings, self.rest_rot, strict=True):
+        for r, rest, a0 in zip(self.rings, self.rest_rot, self.area0, strict=True):
             x, a = p[o : o + r.n], ang[o : o + r.n]
             L = np.hypot(*(np.roll(x, -1, axis=0) - x).T)
-            e += 0.5 * float(np.sum(r.k_edge * (L - r.rest_length) ** 2))
+            e += float(np.sum(adapter.edge_energy(r, L)))
             e += 0.5 * float(np.sum(r.k_ang * (np.roll(a, 1) - a - rest) ** 2))
             e += 0.5 * float(np.sum(r.k_tissue * np.sum((x - r.anchor_xy) ** 2, axis=1)))
+            if r.pressure_line_load:
+                e -= float(r.pressure_line_load) * (signed_area(x) - a0)
             o += r.n
         return e
