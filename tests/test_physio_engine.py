@@ -15,7 +15,7 @@ from stent_pymunk.physio import ep_from_hoop_edge_stiffness, ep_preset_pa, ring_
 from stent_pymunk.scenario import scene_from_dict
 from stent_pymunk.units import mmhg_to_pa
 
-ENGINES = ["reference"]
+ENGINES = ["reference", "pymunk"]
 
 
 def _pressurised_aorta(engine, preset="elderly", p_mmhg=80.0, n=20):
@@ -73,7 +73,8 @@ def test_stent_law_presses_the_wall_with_its_pressure(engine, response):
         },
         "simulation": {
             "engine": engine,
-            "quality": "fast",
+            # pymunk's fast preset releases the stent over 15 s, longer than this run
+            "quality": "fast" if engine == "reference" else "balanced",
             "t_max_s": 5.0,
             "collision_response": response,
         },

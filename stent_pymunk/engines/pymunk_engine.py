@@ -240,6 +240,18 @@ def _static_wall(space: pymunk.Space, ring: Ring, group: int, elast: float) -> f
     return r
 
 
+def _derotated_speeds(p: np.ndarray, v: np.ndarray, ns: int, rigid: bool) -> np.ndarray:
+    """Node speeds after removing each ring's rigid rotation about its centroid."""
+    out = np.empty(len(p))
+    for sl in (slice(0, ns),) if rigid else (slice(0, ns), slice(ns, len(p))):
+        r = p[sl] - p[sl].mean(axis=0)
+        vs = v[sl]
+        omega = np.sum(r[:, 0] * vs[:, 1] - r[:, 1] * vs[:, 0]) / max(np.sum(r * r), 1e-300)
+        u = vs - omega * np.stack([-r[:, 1], r[:, 0]], axis=1)
+        out[sl] = np.hypot(u[:, 0], u[:, 1])
+    return out
+
+
 class PymunkEngine:
     """pymunk engine: construction A bodies, springs and pymunk contacts (module docstring).
 
@@ -293,8 +305,11 @@ class PymunkEngine:
         """Run the model until it settles or reaches ``model.t_max``.
 
         Same semantics as :meth:`.reference.ReferenceEngine.run`: settled when the largest
-        node speed stays below ``model.settle_speed`` for ``model.settle_hold`` s (counted
-        from ``t > settle_hold``); ``contact_force_mN`` is the normal force the stent
+        node speed, after removing each ring's rigid rotation, stays below
+        ``model.settle_speed`` for ``model.settle_hold`` s (counted from ``t > settle_hold``;
+        pymunk's contacts do not jitter, so the instantaneous speed works here, where the
+        reference engine needs the window average of ``SettleMonitor``);
+        ``contact_force_mN`` is the normal force the stent
         exerts on each aorta node, from pymunk's contact impulses, averaged over that
         window.
 
@@ -427,6 +442,9 @@ class PymunkEngine:
                 )
             speeds = np.hypot(v[:, 0], v[:, 1])
             vmax = float(speeds.max())
+            # Settling ignores each ring's rigid rotation (engines/base.py, SettleMonitor):
+            # a frictionless stent in a round or rigid wall may turn for ever at constant shape.
+            v_settle = float(_derotated_speeds(p, v, ns, rigid).max())
             max_step = max(max_step, vmax * dt)
             if vmax * dt > contact_gap:
                 raise SimulationUnstable(
@@ -444,7 +462,7 @@ class PymunkEngine:
                         f"t = {t:.4g} s (the model has no energy source); dt_s = {dt:g}"
                     )
                 _check_sides(*split(p), t)
-            if vmax < model.settle_speed and t > settle_hold and step > ramp_steps:
+            if v_settle < model.settle_speed and t > settle_hold and step > ramp_steps:
                 calm += 1
                 impulse_sum += self._wall_impulses(
                     space, alay, split(p)[1], ids, id_order, stent_id_set, ns, rigid
