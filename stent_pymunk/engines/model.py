@@ -192,6 +192,10 @@ def _ring(
 
 
 #: Quality presets of the reference engine: fraction of the eq. (4.8) step used.
+#: Quality presets: factor on the settle threshold (both engines). The study of
+#: docs/performance.md found the remaining error of 'accurate' on the blob scene to be
+#: the stent still creeping at stop, not the step, so 'accurate' settles ten times tighter.
+SETTLE_FACTOR = {"fast": 1.0, "balanced": 1.0, "accurate": 0.1}
 QUALITY = {"fast": 0.9, "balanced": 0.5, "accurate": 0.15}
 
 
@@ -359,7 +363,7 @@ def build_model(scene: Scene, engine: str | None = None) -> Model:
         response=sim.collision_response,
         dt=dt,
         t_max=float(sim.t_max_s),
-        settle_speed=float(sim.settle_speed_mm_per_s),
+        settle_speed=float(sim.settle_speed_mm_per_s) * SETTLE_FACTOR[sim.quality],
         settle_hold=float(sim.settle_hold_s),
         record_every=sim.record_every_s,
         iterations=int(sim.iterations),
