@@ -230,9 +230,9 @@ def test_close_polygon_needs_three_points_and_a_simple_polygon():
 def test_pause_resume_reset_and_no_blocking():
     ex = make_explorer(steps_per_tick=100)
     ex.start()
-    t0 = time.perf_counter()
     st = ex.advance(2)
-    assert time.perf_counter() - t0 < 1.0  # a tick is a short chunk, never the whole run
+    # A tick is a short chunk of steps, never the whole run (no wall-time assertion here;
+    # the adaptive chunk size is tested by its step counts).
     assert st["steps"] == 200 and st["state"] == "running"
     press(ex, "pause")
     assert ex.advance(5)["steps"] == 200

@@ -13,7 +13,7 @@ quantity of the built-in scenes is within a few decades of 1 in these units, far
 double-precision limits; the only unit-bearing defaults of pymunk (``collision_slop =
 0.1`` length units, the sleep thresholds) are set explicitly here.
 
-Construction "A" of ``/work/shared/notes/pymunk-notes.md`` (section 0, 2.1a, 8): one body
+Construction "A" of ``../shared/notes/pymunk-notes.md`` (section 0, 2.1a, 8): one body
 per node, body ``i`` aligned with edge ``i`` by a groove joint, a ``DampedSpring`` per
 edge, a ``DampedRotarySpring`` per node between bodies ``i-1`` and ``i``; for contact a ``Circle``
 of radius ``r`` on every node and a ``Segment`` of radius ``r`` per edge, stopped one tip

@@ -1,6 +1,6 @@
 """The pymunk engine: node bodies, springs and pymunk's contact solver (project issue 3).
 
-Construction "A" of ``/work/shared/notes/pymunk-notes.md`` (sections 0, 2.1a, 8), for
+Construction "A" of ``../shared/notes/pymunk-notes.md`` (sections 0, 2.1a, 8), for
 each ring that moves:
 
 * one dynamic body per node, mass ``m_i``, moment ``m_i L0_i^2``, angle = direction of
