@@ -109,7 +109,7 @@ def converged(scene: str, refresh: bool, fractions) -> tuple[B.Answer, list[dict
             "sealed": a.sealed,
         }
     )
-    return conv, seq_rows
+    return conv, seq_rows, a
 
 
 def configs(quick: bool) -> list[tuple[str, str, dict]]:
@@ -150,7 +150,9 @@ def configs(quick: bool) -> list[tuple[str, str, dict]]:
     return out
 
 
-def run_one(scene: str, engine: str, cfg: dict, conv: B.Answer) -> dict:
+def run_one(scene: str, engine: str, cfg: dict, conv: B.Answer, own: B.Answer) -> dict:
+    """One run; errors against the converged answer ``conv`` and against ``own``, the
+    engine's own converged answer (its ``dt -> 0`` limit: the discretisation error alone)."""
     m = model_of(scene, cfg.get("quality", "balanced"), cfg.get("aorta_nodes"))
     if "settle" in cfg:
         m.settle_speed = cfg["settle"]
@@ -166,8 +168,9 @@ def run_one(scene: str, engine: str, cfg: dict, conv: B.Answer) -> dict:
         return {"status": f"failed: {str(exc)[:60]}"}
     a = B.Answer.of(raw)
     e = B.errors(a, conv, diameter)
+    e["own_pose_err_pct"] = B.errors(a, own, diameter)["pose_err_pct"]
     if cfg.get("aorta_nodes"):  # other mesh: node-wise errors are not defined
-        e["pose_err_pct"] = e["raw_pose_err_pct"] = float("nan")
+        e["pose_err_pct"] = e["raw_pose_err_pct"] = e["own_pose_err_pct"] = float("nan")
     return {
         "status": raw.status,
         "wall_s": wall,
@@ -269,10 +272,16 @@ def main() -> None:
     rows: list[dict] = []
     seq: list[dict] = []
     for sc in scenes:
-        conv, s = converged(sc, args.refresh, fractions)
+        conv, s, pm_conv = converged(sc, args.refresh, fractions)
         seq += s
         for engine, label, cfg in configs(args.quick):
-            r = {"scene": sc, "engine": engine, "config": label, **run_one(sc, engine, cfg, conv)}
+            own = conv if engine == "reference" else pm_conv
+            r = {
+                "scene": sc,
+                "engine": engine,
+                "config": label,
+                **run_one(sc, engine, cfg, conv, own),
+            }
             rows.append(r)
             print(
                 f"{sc:10s} {engine:9s} {label:34s} {r.get('status')} "
@@ -292,6 +301,7 @@ def main() -> None:
         "pose_err_pct",
         "shape_err_pct",
         "raw_pose_err_pct",
+        "own_pose_err_pct",
         "gap_area_err_mm2",
         "widest_gap_err_mm",
         "verdict_ok",
@@ -360,7 +370,7 @@ def speed_ratio(rows: list[dict]) -> str:
     """Blob: wall time of the reference engine's cheapest run against the cheapest pymunk run
     with an error no larger, for the pose error and for the shape error."""
     out = []
-    for key in ("pose_err_pct", "shape_err_pct"):
+    for key in ("pose_err_pct", "shape_err_pct", "own_pose_err_pct"):
         for sc in ("blob",):
             ref = [
                 r
