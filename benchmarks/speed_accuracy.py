@@ -366,28 +366,25 @@ def main() -> None:
     print(f"wrote {B.OUT / 'speed_accuracy.md'} ({time.perf_counter() - t0:.0f} s)")
 
 
+def _settled(rows: list[dict], scene: str, engine: str, key: str) -> list[dict]:
+    """Settled runs of ``engine`` on ``scene`` with a finite ``key``."""
+    return [
+        r
+        for r in rows
+        if r["scene"] == scene
+        and r["engine"] == engine
+        and r.get("status") == "settled"
+        and math.isfinite(r.get(key, math.nan))
+    ]
+
+
 def speed_ratio(rows: list[dict]) -> str:
     """Blob: wall time of the reference engine's cheapest run against the cheapest pymunk run
     with an error no larger, for the pose error and for the shape error."""
     out = []
     for key in ("pose_err_pct", "shape_err_pct", "own_pose_err_pct"):
         for sc in ("blob",):
-            ref = [
-                r
-                for r in rows
-                if r["scene"] == sc
-                and r["engine"] == "reference"
-                and r.get("status") == "settled"
-                and math.isfinite(r.get(key, math.nan))
-            ]
-            pm = [
-                r
-                for r in rows
-                if r["scene"] == sc
-                and r["engine"] == "pymunk"
-                and r.get("status") == "settled"
-                and math.isfinite(r.get(key, math.nan))
-            ]
+            ref, pm = (_settled(rows, sc, engine, key) for engine in ("reference", "pymunk"))
             if not ref or not pm:
                 continue
             r0 = min(ref, key=lambda r: r["wall_s"])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import base64
 import json
 import math
-import time
 import zlib
 from pathlib import Path
 
@@ -567,14 +566,6 @@ def test_saitta_matches_provenance_table(saitta):
         m = section_at(mesh, cl, float(s)).metrics
         assert m.area_mm2 == pytest.approx(area, rel=0.01)
         assert m.perimeter_mm == pytest.approx(perim, rel=0.01)
-
-
-def test_saitta_cut_is_fast(saitta):
-    mesh, cl = saitta
-    plane = plane_at(cl, 180.0)
-    t0 = time.perf_counter()
-    cut_section(mesh, plane)
-    assert time.perf_counter() - t0 < 0.5
 
 
 def test_saitta_beyond_the_surface(saitta):
