@@ -10,7 +10,10 @@ import pytest
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 REPO = Path(__file__).resolve().parent.parent
-SHARED_DATA = REPO.parent / "shared" / "data"
+#: Real patient geometry (never copied into the repository): ``$STENT_PYMUNK_DATA`` when set,
+#: else ``../shared/data`` beside the checkout. Tests that need it skip cleanly where it is absent.
+SHARED_DATA = Path(os.environ.get("STENT_PYMUNK_DATA") or (REPO.parent / "shared" / "data"))
+SAITTA_DIR = SHARED_DATA / "saitta-thoracic-aorta"
 
 #: Tolerances used across the tests (each test says which one it uses and why).
 TOL = {

@@ -6,10 +6,10 @@ import base64
 import json
 import math
 import zlib
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SAITTA_DIR
 
 from stent_pymunk.anatomy import (
     Centerline,
@@ -49,7 +49,7 @@ REL_TOL = 0.01
 #: Real-data acceptance band for r_area_eq / r_inscribed (docs/anatomy.md has the measured one).
 RATIO_BAND = (1.0, 1.5)
 
-DATA_DIR = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "saitta-thoracic-aorta"
+DATA_DIR = SAITTA_DIR
 
 
 # --------------------------------------------------------------------------------------------
