@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from stent_pymunk.errors import InputError
+from stent_pymunk.geometry.polygon import as_ring as _ring
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -38,18 +39,6 @@ INITIAL_ALPHA = 0.45
 # --------------------------------------------------------------------------------------------
 # helpers
 # --------------------------------------------------------------------------------------------
-
-
-def _ring(xy: Any, name: str) -> np.ndarray:
-    """Validate (n, 2) ring coordinates, mm; drop a repeated last point."""
-    a = np.asarray(xy, dtype=float)
-    if a.ndim != 2 or a.shape[1] != 2 or len(a) < 3:
-        raise InputError(f"{name} has shape {a.shape}: must be (n_nodes >= 3, 2), mm")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name} contains NaN or inf: all coordinates must be finite")
-    if np.array_equal(a[0], a[-1]):
-        a = a[:-1]
-    return a
 
 
 def _closed(a: np.ndarray) -> np.ndarray:

@@ -25,6 +25,8 @@ import numpy as np
 import shapely
 
 from stent_pymunk.errors import InputError
+from stent_pymunk.geometry.polygon import as_ring as _as_ring
+from stent_pymunk.geometry.polygon import turning_angles as _turning
 
 __all__ = [
     "DEFAULT_CONTACT_TOL_MM",
@@ -68,23 +70,6 @@ _OVERSIZE_SEVERE = 0.30  # > 30 %: infolding, migration 14 % vs 0.9 % (Sternberg
 # --------------------------------------------------------------------------------------------
 # input handling
 # --------------------------------------------------------------------------------------------
-
-
-def _as_ring(xy: Any, name: str) -> np.ndarray:
-    """Validate a closed polygon given as (n, 2) coordinates; drop a repeated last point."""
-    try:
-        a = np.array(xy, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: cannot be read as a float array ({exc})") from None
-    if a.ndim != 2 or a.shape[1] != 2:
-        raise InputError(f"{name} has shape {a.shape}: must be (n_nodes, 2), mm")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name} contains NaN or inf: all coordinates must be finite")
-    if len(a) >= 2 and np.array_equal(a[0], a[-1]):
-        a = a[:-1]
-    if len(a) < 3:
-        raise InputError(f"{name} has {len(a)} distinct nodes: a closed polygon needs >= 3")
-    return a
 
 
 def _polygonal(geom: shapely.Geometry) -> shapely.Geometry:
@@ -449,15 +434,6 @@ def _edge_arc_radius(ring: np.ndarray, r_eq: float) -> np.ndarray:
     with np.errstate(divide="ignore"):
         radius = np.where(k_edge > 0, 1.0 / np.maximum(k_edge, 1e-300), np.inf)
     return np.clip(radius, 0.5 * r_eq, r_eq)
-
-
-def _turning(ring: np.ndarray) -> np.ndarray:
-    """Signed turning angle at each node, rad (positive = left turn)."""
-    e_out = np.roll(ring, -1, axis=0) - ring
-    e_in = ring - np.roll(ring, 1, axis=0)
-    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    dot = np.einsum("ij,ij->i", e_in, e_out)
-    return np.arctan2(cross, dot)
 
 
 def _angle_deg(v: np.ndarray) -> np.ndarray:

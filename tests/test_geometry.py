@@ -105,3 +105,34 @@ def test_points_inside():
         False,
         False,
     ]
+
+
+def test_as_ring_checks_form_but_not_shape():
+    bow = [[0, 0], [2, 2], [2, 0], [0, 2], [0, 0]]  # crosses itself; closing point repeated
+    ring = geo.as_ring(bow, "stent_xy")
+    assert ring.shape == (4, 2)  # closing point dropped, order kept
+    with pytest.raises(InputError, match="self-intersecting"):
+        geo.validate_polygon(bow)
+    with pytest.raises(InputError, match=r"stent_xy has shape \(3, 3\)"):
+        geo.as_ring(np.zeros((3, 3)), "stent_xy")
+    with pytest.raises(InputError, match="wall_xy contains NaN or inf: node 1"):
+        geo.as_ring([[0, 0], [np.inf, 0], [0, 1]], "wall_xy")
+    with pytest.raises(InputError, match="has 2 distinct nodes: at least 3"):
+        geo.as_ring([[0, 0], [1, 0], [0, 0]], "ring")
+
+
+def test_validate_polygon_refuses_a_ring_touching_itself_at_a_node():
+    # Two triangles meeting at (1, 1): no proper crossing, but not a simple polygon.
+    eight = [[0, 0], [1, 1], [2, 0], [2, 2], [1, 1], [0, 2]]
+    with pytest.raises(InputError, match="self-"):
+        geo.validate_polygon(eight)
+
+
+def test_orient_ccw_conventions():
+    cw = geo.round_section(50.0, 8)[::-1]
+    kept = geo.orient_ccw(cw)
+    assert np.array_equal(kept[0], cw[0]) and geo.signed_area(kept) > 0
+    whole = geo.orient_ccw(cw, keep_first=False)
+    assert np.array_equal(whole, cw[::-1])
+    ccw = geo.validate_polygon(cw, orient=False)
+    assert geo.signed_area(ccw) < 0  # orientation left to the caller

@@ -2,6 +2,7 @@
 
 from .points_io import read_points, write_points
 from .polygon import (
+    as_ring,
     centroid,
     edge_lengths,
     orient_ccw,
@@ -16,6 +17,7 @@ from .shapes import SHAPES, blob, egg, ellipse, make, rectangle, round_section, 
 
 __all__ = [
     "SHAPES",
+    "as_ring",
     "blob",
     "centroid",
     "edge_lengths",

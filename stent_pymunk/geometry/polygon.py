@@ -2,16 +2,28 @@
 
 Every source of a cross-section (analytic shapes, points files, slices of 3D meshes) ends
 here, as an ``(n, 2)`` float array in mm, counter-clockwise, last point not repeated.
+
+This module is the project's one home for ring checks and ring helpers:
+
+* :func:`as_ring` coerces and checks any closed ring (finite ``(n, 2)``, enough nodes, a repeated
+  closing point dropped) without judging its shape: a deformed stent ring may cross itself and is
+  still a ring to draw or analyse;
+* :func:`validate_polygon` adds the checks of a cross-section (distinct consecutive nodes,
+  non-zero area, simple, via shapely's GEOS predicates) and orients it counter-clockwise;
+* :func:`signed_area`, :func:`turning_angles`, :func:`edge_lengths`, :func:`orient_ccw` are the
+  ring helpers every other module imports.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 
 __all__ = [
+    "as_ring",
     "validate_polygon",
     "signed_area",
     "perimeter",
@@ -57,11 +69,26 @@ def centroid(xy: ArrayLike) -> FloatArray:
     return np.array([cx, cy])
 
 
-def orient_ccw(xy: ArrayLike) -> FloatArray:
-    """Return the ring counter-clockwise (reversed if it was clockwise), first point kept."""
+def orient_ccw(xy: ArrayLike, *, keep_first: bool = True) -> FloatArray:
+    """Return the ring counter-clockwise (reversed if it was clockwise).
+
+    Parameters
+    ----------
+    xy : array_like
+        ``(n, 2)`` closed ring.
+    keep_first : bool
+        True (default): a clockwise ring is reversed about its first node, which stays first
+        (``p0, p[n-1], ..., p1``). False: the node order is reversed as a whole
+        (``p[n-1], ..., p0``), the convention of section files (``section_from_points``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 2)`` float array, counter-clockwise; the input itself if it already was.
+    """
     p = np.asarray(xy, dtype=float)
     if signed_area(p) < 0:
-        p = np.concatenate([p[:1], p[:0:-1]])
+        p = np.concatenate([p[:1], p[:0:-1]]) if keep_first else p[::-1].copy()
     return p
 
 
@@ -103,42 +130,85 @@ def _first_self_intersection(p: FloatArray) -> tuple[int, int] | None:
     return None
 
 
-def validate_polygon(xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3) -> FloatArray:
-    """Check a closed cross-section and return it as a counter-clockwise float array.
+def as_ring(xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3) -> FloatArray:
+    """Coerce and check a closed ring, without judging its shape.
 
     Parameters
     ----------
     xy : array_like
-        ``(n, 2)`` node coordinates, mm. A repeated closing point is dropped.
+        ``(n, 2)`` node coordinates, mm. A closing point exactly equal to the first is dropped.
     name : str
         Name of the field, used in error messages.
     min_nodes : int
-        Fewest nodes allowed.
+        Fewest distinct nodes allowed.
 
     Returns
     -------
     numpy.ndarray
-        ``(n, 2)`` float array, mm, counter-clockwise.
+        ``(n, 2)`` float array (a new array), node order kept.
 
     Raises
     ------
     InputError
-        If the input is not finite, has too few nodes, repeats a node, has no area,
-        or crosses itself (the message names the two edges and where they cross).
+        If the input is not numbers, not ``(n, 2)``, not finite, or has fewer than
+        ``min_nodes`` nodes.
     """
     try:
         p = np.array(xy, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{name}: cannot read coordinates as numbers ({exc})") from None
     if p.ndim != 2 or p.shape[1] != 2:
-        raise InputError(f"{name}: expected an (n, 2) array of x_mm, y_mm; got shape {p.shape}")
-    if len(p) >= 2 and np.allclose(p[0], p[-1]):
+        raise InputError(f"{name} has shape {p.shape}: must be (n, 2), x_mm and y_mm")
+    if len(p) >= 2 and np.array_equal(p[0], p[-1]):
         p = p[:-1]
     if not np.all(np.isfinite(p)):
         bad = int(np.argwhere(~np.isfinite(p))[0, 0])
-        raise InputError(f"{name}: node {bad} is not finite ({p[bad].tolist()}); all must be")
+        raise InputError(
+            f"{name} contains NaN or inf: node {bad} ({p[bad].tolist()}) is not finite; all must be"
+        )
     if len(p) < min_nodes:
-        raise InputError(f"{name}: {len(p)} nodes; at least {min_nodes} are needed")
+        raise InputError(f"{name} has {len(p)} distinct nodes: at least {min_nodes} are needed")
+    return p
+
+
+def _is_simple(p: FloatArray) -> bool:
+    """True if the closed ring does not touch or cross itself (GEOS, via shapely)."""
+    return bool(shapely.is_simple(shapely.linearrings(np.vstack([p, p[:1]]))))
+
+
+def validate_polygon(
+    xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3, orient: bool = True
+) -> FloatArray:
+    """Check a closed cross-section and return it as a counter-clockwise float array.
+
+    Parameters
+    ----------
+    xy : array_like
+        ``(n, 2)`` node coordinates, mm. A repeated closing point (equal to the first within
+        ``numpy.allclose``) is dropped.
+    name : str
+        Name of the field, used in error messages.
+    min_nodes : int
+        Fewest nodes allowed.
+    orient : bool
+        True (default): return the ring counter-clockwise (:func:`orient_ccw`, first node
+        kept). False: keep the node order (the caller orients it).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 2)`` float array, mm, counter-clockwise unless ``orient=False``.
+
+    Raises
+    ------
+    InputError
+        If the input is not finite, has too few nodes, repeats a node, has no area,
+        or touches or crosses itself (the message names the two edges and where they cross).
+    """
+    p = as_ring(xy, name, min_nodes=1)
+    if len(p) >= 2 and np.allclose(p[0], p[-1]):
+        p = p[:-1]
+    p = as_ring(p, name, min_nodes=min_nodes)
     lengths = edge_lengths(p)
     scale = max(float(np.ptp(p, axis=0).max()), 1e-300)
     if np.any(lengths <= 1e-9 * scale):
@@ -149,14 +219,17 @@ def validate_polygon(xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3
         )
     if abs(signed_area(p)) <= 1e-9 * scale**2 and _first_self_intersection(p) is None:
         raise InputError(f"{name}: the polygon has no area (its nodes are collinear)")
-    hit = _first_self_intersection(p)
-    if hit is not None:
+    if not _is_simple(p):
+        hit = _first_self_intersection(p)
+        if hit is None:  # GEOS saw edges that touch or overlap without a proper crossing
+            reason = shapely.is_valid_reason(shapely.polygons(p))
+            raise InputError(f"{name}: self-touching or overlapping edges ({reason})")
         i, j = hit
         raise InputError(
             f"{name}: self-intersecting; edge {i}-{(i + 1) % len(p)} crosses edge "
             f"{j}-{(j + 1) % len(p)} near {p[i].round(3).tolist()}"
         )
-    return orient_ccw(p)
+    return orient_ccw(p) if orient else p
 
 
 def resample_closed(xy: ArrayLike, n: int, *, keep: ArrayLike | None = None) -> FloatArray:
