@@ -256,7 +256,7 @@ def test_error_degenerate_normal():
 def test_error_bad_polygons_and_centerlines():
     with pytest.raises(InputError, match="zero area"):
         section_metrics(np.array([[0, 0], [1, 1], [2, 2]], float))
-    with pytest.raises(InputError, match=r"must be \(N, 2\) with N >= 3"):
+    with pytest.raises(InputError, match="at least 3 are needed"):
         section_metrics(np.zeros((2, 2)))
     with pytest.raises(InputError, match="needs at least 2 distinct points"):
         Centerline(np.zeros((5, 3)))

@@ -1,9 +1,17 @@
 """3D anatomy: read vessel surfaces and centerlines, cut cross-sections, measure them.
 
+Modules: :mod:`~stent_pymunk.anatomy.mesh_io` (records and readers),
+:mod:`~stent_pymunk.anatomy.frames` (planes normal to the centerline),
+:mod:`~stent_pymunk.anatomy.sections` (mesh cuts), :mod:`~stent_pymunk.anatomy.metrics`
+(section size), :mod:`~stent_pymunk.anatomy.landing` (landing zone),
+:mod:`~stent_pymunk.anatomy.synthetic` (generated test meshes).
+
 Plotting lives in :mod:`stent_pymunk.anatomy.plots` (imports matplotlib lazily) and is not
 re-exported here.
 """
 
+from stent_pymunk.anatomy.frames import Plane, centerline_tangents, make_plane, plane_at
+from stent_pymunk.anatomy.landing import LandingZone, distance_along_centerline, landing_zone
 from stent_pymunk.anatomy.mesh_io import (
     Centerline,
     PolyData,
@@ -17,24 +25,16 @@ from stent_pymunk.anatomy.mesh_io import (
     write_stl,
     write_vtp,
 )
+from stent_pymunk.anatomy.metrics import SectionMetrics, section_metrics
 from stent_pymunk.anatomy.sections import (
-    LandingZone,
-    Plane,
     Section,
-    SectionMetrics,
-    caliper_diameters,
-    convex_hull,
     cut_loops,
     cut_section,
-    distance_along_centerline,
-    landing_zone,
-    make_plane,
-    plane_at,
     section_at,
     section_from_points,
-    section_metrics,
     sections_at,
 )
+from stent_pymunk.geometry.calipers import caliper_diameters, convex_hull
 
 __all__ = [
     "Centerline",
@@ -53,6 +53,7 @@ __all__ = [
     "Section",
     "SectionMetrics",
     "caliper_diameters",
+    "centerline_tangents",
     "convex_hull",
     "cut_loops",
     "cut_section",
