@@ -4,6 +4,7 @@ Modules: :mod:`~stent_pymunk.anatomy.mesh_io` (records and readers),
 :mod:`~stent_pymunk.anatomy.frames` (planes normal to the centerline),
 :mod:`~stent_pymunk.anatomy.sections` (mesh cuts), :mod:`~stent_pymunk.anatomy.metrics`
 (section size), :mod:`~stent_pymunk.anatomy.landing` (landing zone),
+:mod:`~stent_pymunk.anatomy.morphology` (neck morphology),
 :mod:`~stent_pymunk.anatomy.synthetic` (generated test meshes).
 
 Plotting lives in :mod:`stent_pymunk.anatomy.plots` (imports matplotlib lazily) and is not
@@ -26,6 +27,7 @@ from stent_pymunk.anatomy.mesh_io import (
     write_vtp,
 )
 from stent_pymunk.anatomy.metrics import SectionMetrics, section_metrics
+from stent_pymunk.anatomy.morphology import NeckMorphology, NeckSectionRow, neck_morphology
 from stent_pymunk.anatomy.sections import (
     Section,
     cut_loops,
@@ -60,6 +62,9 @@ __all__ = [
     "distance_along_centerline",
     "landing_zone",
     "make_plane",
+    "NeckMorphology",
+    "NeckSectionRow",
+    "neck_morphology",
     "plane_at",
     "section_at",
     "section_from_points",

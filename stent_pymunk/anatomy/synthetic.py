@@ -8,6 +8,9 @@ analytic curve: for a circle of radius R, the perimeter is short by a relative
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 
 from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh
@@ -21,6 +24,8 @@ __all__ = [
     "straight_centerline",
     "arc_centerline",
     "merge_meshes",
+    "aaa_neck",
+    "SyntheticNeck",
 ]
 
 
@@ -28,6 +33,20 @@ def _check_pos(**kw: float) -> None:
     for k, v in kw.items():
         if not (np.isfinite(v) and v > 0):
             raise InputError(f"{k} = {v}: must be a finite number > 0")
+
+
+def _tube_from_rings(rings: list[np.ndarray], source: str) -> SurfaceMesh:
+    """Triangulate consecutive rings of equal size (vertex ``j`` of ring ``i`` to ``i + 1``)."""
+    n_around = len(rings[0])
+    pts = np.concatenate(rings)
+    i = np.arange(len(rings) - 1)[:, None] * n_around
+    j = np.arange(n_around)[None, :]
+    v00 = (i + j).ravel()
+    v01 = (i + (j + 1) % n_around).ravel()
+    v10 = v00 + n_around
+    v11 = v01 + n_around
+    tri = np.concatenate([np.column_stack([v00, v01, v11]), np.column_stack([v00, v11, v10])])
+    return SurfaceMesh(pts, tri, source=source)
 
 
 def _sweep(centers, n1, n2, offsets_fn, n_around: int, source: str) -> SurfaceMesh:
@@ -39,16 +58,7 @@ def _sweep(centers, n1, n2, offsets_fn, n_around: int, source: str) -> SurfaceMe
     for i, c in enumerate(centers):
         a, b = offsets_fn(theta, i)
         rings.append(c + a[:, None] * n1[i] + b[:, None] * n2[i])
-    pts = np.concatenate(rings)
-    n_rings = len(centers)
-    i = np.arange(n_rings - 1)[:, None] * n_around
-    j = np.arange(n_around)[None, :]
-    v00 = (i + j).ravel()
-    v01 = (i + (j + 1) % n_around).ravel()
-    v10 = v00 + n_around
-    v11 = v01 + n_around
-    tri = np.concatenate([np.column_stack([v00, v01, v11]), np.column_stack([v00, v11, v10])])
-    return SurfaceMesh(pts, tri, source=source)
+    return _tube_from_rings(rings, source)
 
 
 def _z_axis(length_mm: float, n_along: int, center):
@@ -193,3 +203,198 @@ def merge_meshes(*meshes: SurfaceMesh) -> SurfaceMesh:
         tris.append(m.triangles + off)
         off += len(m.points)
     return SurfaceMesh(np.concatenate(pts), np.concatenate(tris), source="merged")
+
+
+# --------------------------------------------------------------------------------------------
+# an infrarenal neck with a sac: known length, angles, taper and bulge
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SyntheticNeck:
+    """A generated suprarenal aorta + neck + aneurysm sac, with its analytic values.
+
+    Attributes
+    ----------
+    mesh : SurfaceMesh
+        Open tube, mm.
+    centerline : Centerline
+        Polyline through the ring centres: suprarenal segment, neck, sac (sharp corners).
+    proximal_s_mm : float
+        Arc length of the top of the neck (the "lowest renal artery" landmark).
+    neck_end_s_mm : float
+        Arc length of the corner between neck and sac (the geometric end of the neck).
+    neck_length_mm : float
+        Analytic neck length by the 10 % rule of :func:`~stent_pymunk.anatomy.neck_morphology`:
+        distance from ``proximal_s_mm`` to where the radius profile first exceeds 1.1 times its
+        value at ``proximal_s_mm``.
+    radius_mm : Callable[[numpy.ndarray], numpy.ndarray]
+        The radius profile ``r(s)``, mm, as a function of arc length.
+    """
+
+    mesh: SurfaceMesh
+    centerline: Centerline
+    proximal_s_mm: float
+    neck_end_s_mm: float
+    neck_length_mm: float
+    radius_mm: Callable[[np.ndarray], np.ndarray]
+
+
+def _perpendicular(d: np.ndarray) -> np.ndarray:
+    a = np.eye(3)[int(np.argmin(np.abs(d)))]
+    w = a - (a @ d) * d
+    return w / np.linalg.norm(w)
+
+
+def aaa_neck(
+    neck_radius_mm: float = 11.0,
+    neck_length_mm: float = 25.0,
+    *,
+    suprarenal_length_mm: float = 30.0,
+    sac_radius_mm: float = 25.0,
+    sac_length_mm: float = 80.0,
+    transition_mm: float = 4.0,
+    taper_mm: float = 0.0,
+    infrarenal_angle_deg: float = 0.0,
+    suprarenal_angle_deg: float = 0.0,
+    bulge_mm: float = 0.0,
+    bulge_at_mm: float | None = None,
+    bulge_width_mm: float = 3.0,
+    ring_step_mm: float = 0.5,
+    n_around: int = 96,
+) -> SyntheticNeck:
+    """A suprarenal segment, a neck and an aneurysm sac with known morphology.
+
+    The centerline is three straight segments: suprarenal (``suprarenal_length_mm``) along
+    +z, neck (``neck_length_mm``) turned by ``suprarenal_angle_deg`` in the xz plane, sac
+    (``sac_length_mm``) turned by a further ``infrarenal_angle_deg`` the same way. The angle
+    between two segment directions is the angle the morphology must recover. At each corner
+    the two tubes meet in a mitre joint (the bisecting plane), so the surface stays closed and
+    does not cross itself; rings closer to a corner than ``1.2 r tan(angle / 2)`` are left out.
+
+    The radius along the arc length ``s`` (``s0 = suprarenal_length_mm``, neck end
+    ``se = s0 + neck_length_mm``) is ``neck_radius_mm`` above the neck, grows linearly by
+    ``taper_mm / 2`` over the neck (a diameter change of ``taper_mm``: a conical neck), then
+    rises to ``sac_radius_mm`` over ``transition_mm`` (cosine ramp) starting at the corner plus
+    the mitre clearance. A Gaussian ``(bulge_mm / 2) exp(-((s - s0 - bulge_at_mm) / w)^2)``
+    adds a focal bulge of diameter ``bulge_mm``.
+
+    Parameters
+    ----------
+    neck_radius_mm, neck_length_mm, suprarenal_length_mm, sac_radius_mm, sac_length_mm : float
+        Sizes, mm (> 0).
+    transition_mm : float
+        Length of the neck-to-sac radius ramp, mm (> 0).
+    taper_mm : float
+        Diameter change over the neck, mm (positive = widening distally).
+    infrarenal_angle_deg, suprarenal_angle_deg : float
+        Angles between the segment directions, degrees, in [0, 90].
+    bulge_mm : float
+        Diameter excess of the focal bulge at its centre, mm (>= 0).
+    bulge_at_mm : float, optional
+        Distance of the bulge centre below the top of the neck (default mid-neck).
+    bulge_width_mm : float
+        Gaussian width ``w``, mm.
+    ring_step_mm : float
+        Spacing of the rings along the centerline, mm.
+    n_around : int
+        Vertices per ring.
+
+    Returns
+    -------
+    SyntheticNeck
+    """
+    _check_pos(
+        neck_radius_mm=neck_radius_mm,
+        neck_length_mm=neck_length_mm,
+        suprarenal_length_mm=suprarenal_length_mm,
+        sac_radius_mm=sac_radius_mm,
+        sac_length_mm=sac_length_mm,
+        transition_mm=transition_mm,
+        bulge_width_mm=bulge_width_mm,
+        ring_step_mm=ring_step_mm,
+    )
+    for k, v in (
+        ("infrarenal_angle_deg", infrarenal_angle_deg),
+        ("suprarenal_angle_deg", suprarenal_angle_deg),
+    ):
+        if not (np.isfinite(v) and 0.0 <= v <= 90.0):
+            raise InputError(f"{k} = {v}: must be in [0, 90] degrees")
+    if n_around < 3:
+        raise InputError(f"n_around = {n_around}: must be >= 3")
+    s0 = float(suprarenal_length_mm)
+    se = s0 + float(neck_length_mm)
+    total = se + float(sac_length_mm)
+    bulge_c = s0 + (0.5 * neck_length_mm if bulge_at_mm is None else float(bulge_at_mm))
+    t_sup, t_inf = (
+        np.radians(suprarenal_angle_deg),
+        np.radians(suprarenal_angle_deg + infrarenal_angle_deg),
+    )
+    dirs = [
+        np.array([0.0, 0.0, 1.0]),
+        np.array([np.sin(t_sup), 0.0, np.cos(t_sup)]),
+        np.array([np.sin(t_inf), 0.0, np.cos(t_inf)]),
+    ]
+    bounds = [0.0, s0, se, total]
+    clear_sac = (
+        1.2 * (neck_radius_mm + 0.5 * taper_mm) * np.tan(np.radians(infrarenal_angle_deg) / 2)
+    )
+
+    def radius(s):
+        s = np.asarray(s, dtype=float)
+        r = np.full_like(s, neck_radius_mm)
+        r = r + 0.5 * taper_mm * np.clip((s - s0) / neck_length_mm, 0.0, 1.0)
+        u = np.clip((s - se - clear_sac) / transition_mm, 0.0, 1.0)
+        r_end = neck_radius_mm + 0.5 * taper_mm
+        r = r + (sac_radius_mm - r_end) * 0.5 * (1.0 - np.cos(np.pi * u))
+        return r + 0.5 * bulge_mm * np.exp(-(((s - bulge_c) / bulge_width_mm) ** 2))
+
+    corners = [np.zeros(3)]
+    for k in range(3):
+        corners.append(corners[-1] + (bounds[k + 1] - bounds[k]) * dirs[k])
+    theta = np.linspace(0.0, 2 * np.pi, n_around, endpoint=False)
+    n1 = _perpendicular(dirs[0])
+    n2 = np.cross(dirs[0], n1)
+    rings: list[np.ndarray] = []
+    cl_pts: list[np.ndarray] = []
+    for k in range(3):
+        d = dirs[k]
+        lo, hi = bounds[k], bounds[k + 1]
+        clear_lo = clear_hi = 0.0
+        if k > 0:  # the joint ring at the corner that starts this segment
+            d_in = dirs[k - 1]
+            m = d_in + d
+            m /= np.linalg.norm(m)
+            refl = np.eye(3) - 2.0 * np.outer(m, m)
+            r_c = float(radius(lo))
+            u = np.cos(theta)[:, None] * n1 + np.sin(theta)[:, None] * n2
+            t = r_c * (u @ m) / (d_in @ m)
+            rings.append(corners[k] - t[:, None] * d_in + r_c * u)
+            cl_pts.append(corners[k])
+            n1, n2 = refl @ n1, refl @ n2
+            clear_lo = 1.2 * r_c * np.tan(np.arccos(np.clip(d_in @ d, -1, 1)) / 2)
+        if k < 2:
+            d_out = dirs[k + 1]
+            clear_hi = 1.2 * float(radius(hi)) * np.tan(np.arccos(np.clip(d @ d_out, -1, 1)) / 2)
+        n_steps = max(1, int(round((hi - lo) / ring_step_mm)))
+        ss = np.linspace(lo, hi, n_steps + 1)
+        keep = (ss - lo >= clear_lo) & (hi - ss >= clear_hi)
+        if k > 0:
+            keep &= ss > lo
+        if k < 2:
+            keep &= ss < hi
+        for s in ss[keep]:
+            c = corners[k] + (s - lo) * d
+            r_s = float(radius(s))
+            rings.append(c + r_s * (np.cos(theta)[:, None] * n1 + np.sin(theta)[:, None] * n2))
+            cl_pts.append(c)
+    mesh = _tube_from_rings(
+        rings, f"aaa_neck(r={neck_radius_mm}, L={neck_length_mm}, angle={infrarenal_angle_deg})"
+    )
+    pts = np.array(cl_pts)
+    centerline = Centerline(pts, source="aaa_neck centerline")
+    # analytic 10 % crossing of the radius profile (dense inversion of a known function)
+    sd = np.linspace(s0, total, int((total - s0) / 0.005) + 1)
+    above = np.flatnonzero(radius(sd) > 1.1 * float(radius(s0)))
+    length = float(sd[above[0]] - s0) if len(above) else float("nan")
+    return SyntheticNeck(mesh, centerline, s0, se, length, radius)

@@ -1,0 +1,148 @@
+"""Neck morphology on generated necks with known length, angle, taper and bulge (issue 11.2)."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import SAITTA_DIR
+
+from stent_pymunk.anatomy import read_centerline, read_surface
+from stent_pymunk.anatomy.morphology import ANATOMY_FIELDS, neck_morphology
+from stent_pymunk.anatomy.synthetic import aaa_neck
+from stent_pymunk.errors import InputError
+
+# Issue 11 item 2: analytic values recovered within 1 mm / 2 degrees.
+TOL_MM = 1.0
+TOL_DEG = 2.0
+
+
+def _morph(neck, **kw):
+    return neck_morphology(neck.mesh, neck.centerline, neck.proximal_s_mm, **kw)
+
+
+def test_straight_neck_and_sac():
+    neck = aaa_neck(11.0, 25.0)
+    m = _morph(neck)
+    assert m.neck_diameter_mm == pytest.approx(22.0, abs=0.05)
+    assert m.neck_d_min_mm <= m.neck_diameter_mm <= m.neck_d_max_mm
+    assert m.neck_length_mm == pytest.approx(neck.neck_length_mm, abs=TOL_MM)
+    assert m.infrarenal_angle_deg == pytest.approx(0.0, abs=TOL_DEG)
+    assert m.suprarenal_angle_deg == pytest.approx(0.0, abs=TOL_DEG)
+    assert m.conicity_pct == pytest.approx(0.0, abs=0.5)
+    assert m.focal_bulge_mm == pytest.approx(0.0, abs=0.2)
+    # rows every step from the proximal plane, the last one past the neck end
+    s = np.array([r.s_mm for r in m.rows]) - neck.proximal_s_mm
+    np.testing.assert_allclose(s, 5.0 * np.arange(len(s)))
+    assert s[-1] > m.neck_length_mm
+
+
+def test_angled_neck_70_degrees_with_suprarenal_40():
+    neck = aaa_neck(11.0, 25.0, infrarenal_angle_deg=70.0, suprarenal_angle_deg=40.0)
+    m = _morph(neck, distal_s_mm=neck.neck_end_s_mm)
+    assert m.infrarenal_angle_deg == pytest.approx(70.0, abs=TOL_DEG)
+    assert m.suprarenal_angle_deg == pytest.approx(40.0, abs=TOL_DEG)
+    assert m.neck_length_mm == pytest.approx(25.0, abs=1e-9)  # the given distal landmark
+    assert m.rows[-1].s_mm == pytest.approx(neck.neck_end_s_mm)
+
+
+def test_kinked_neck_without_landmark_ends_above_the_kink():
+    # docs/anatomy.md "Limits": the plane normal to the neck reaches into the sac above a
+    # sharp kink, so the 10 % rule ends the neck early and the angle is underestimated.
+    neck = aaa_neck(11.0, 25.0, infrarenal_angle_deg=70.0, suprarenal_angle_deg=40.0)
+    m = _morph(neck)
+    above_kink = neck.neck_end_s_mm - m.neck_end_s_mm
+    assert 5.0 < above_kink < 10.0
+    assert 50.0 < m.infrarenal_angle_deg < 70.0 - TOL_DEG
+
+
+def test_conical_neck():
+    # diameter 22 -> 26 mm over a 40 mm neck: +1.5 mm over the 15 mm window
+    neck = aaa_neck(11.0, 40.0, taper_mm=4.0)
+    m = _morph(neck)
+    assert m.conicity_window_mm == 15.0
+    assert m.conicity_pct == pytest.approx(100 * 1.5 / 22.0, abs=100 * 0.2 / 22.0)
+    # the 10 % rule ends this neck at D = 24.2 mm, 22 mm below the proximal plane
+    assert m.neck_length_mm == pytest.approx(neck.neck_length_mm, abs=TOL_MM)
+    assert neck.neck_length_mm == pytest.approx(22.0, abs=0.05)
+    reverse = _morph(aaa_neck(13.0, 40.0, taper_mm=-4.0, sac_radius_mm=26.0))
+    assert reverse.conicity_pct == pytest.approx(-100 * 1.5 / 26.0, abs=100 * 0.2 / 26.0)
+
+
+def test_short_neck_8mm():
+    neck = aaa_neck(11.0, 8.0)
+    m = _morph(neck)
+    assert m.neck_length_mm == pytest.approx(neck.neck_length_mm, abs=TOL_MM)
+    assert m.neck_length_mm < 10.0
+    assert m.conicity_pct is None and any("conicity not assessed" in n for n in m.notes)
+    assert m.focal_bulge_mm is None
+
+
+def test_focal_bulge():
+    neck = aaa_neck(12.0, 30.0, bulge_mm=2.0, bulge_at_mm=20.0)
+    m = _morph(neck)
+    assert m.focal_bulge_mm == pytest.approx(2.0, abs=0.3)
+    assert m.neck_length_mm == pytest.approx(neck.neck_length_mm, abs=TOL_MM)
+    assert m.conicity_pct == pytest.approx(0.0, abs=1.0)  # the bulge lies below the window
+
+
+def test_fields_are_the_agreed_interface_and_deterministic():
+    neck = aaa_neck(11.0, 20.0)
+    a, b = _morph(neck), _morph(neck)
+    fields = a.as_anatomy_fields()
+    assert tuple(fields) == ANATOMY_FIELDS
+    assert set(fields) == {
+        "neck_diameter_mm",
+        "neck_d_min_mm",
+        "neck_d_max_mm",
+        "neck_length_mm",
+        "infrarenal_angle_deg",
+        "suprarenal_angle_deg",
+        "conicity_pct",
+        "focal_bulge_mm",
+    }
+    assert a.to_dict() == b.to_dict()
+    assert all(v is None or math.isfinite(v) for v in fields.values())
+
+
+def test_not_assessed_values_say_why():
+    neck = aaa_neck(11.0, 20.0, suprarenal_length_mm=5.0)
+    m = _morph(neck)
+    assert m.suprarenal_angle_deg is None
+    assert any("suprarenal angle not assessed" in n for n in m.notes)
+    assert m.infrarenal_angle_deg == pytest.approx(0.0, abs=TOL_DEG)
+
+
+def test_bad_input_names_the_field():
+    neck = aaa_neck(11.0, 20.0)
+    with pytest.raises(InputError, match="step_mm = 0"):
+        _morph(neck, step_mm=0)
+    with pytest.raises(InputError, match=r"proximal_s_mm = 999: must be in \[0, "):
+        neck_morphology(neck.mesh, neck.centerline, 999.0)
+    with pytest.raises(InputError, match="distal_s_mm = 20: must be greater"):
+        _morph(neck, distal_s_mm=20.0)
+    # a centerline that ends 4 mm below the neck: the sac axis cannot be drawn
+    short = aaa_neck(11.0, 20.0, sac_length_mm=4.0)
+    with pytest.raises(InputError, match="infrarenal_angle_deg: the centerline ends 4 mm below"):
+        _morph(short, distal_s_mm=short.neck_end_s_mm)
+
+
+def test_thoracic_aorta_morphology_is_finite_and_plausible():
+    if not (SAITTA_DIR / "aorta.vtp").is_file():
+        pytest.skip(f"real data folder absent: {SAITTA_DIR}")
+    mesh = read_surface(SAITTA_DIR / "aorta.vtp")
+    cl = read_centerline(SAITTA_DIR / "parentCenterline.vtp")
+    # a 60 mm descending "landing zone" (PROVENANCE.md: D_area 23.9-27.8 mm between s 180-260)
+    m = neck_morphology(mesh, cl, 200.0, distal_s_mm=260.0)
+    f = m.as_anatomy_fields()
+    assert all(v is not None and math.isfinite(v) for v in f.values()), m.notes
+    assert 20.0 < f["neck_diameter_mm"] < 32.0
+    assert f["neck_d_min_mm"] <= f["neck_diameter_mm"] <= f["neck_d_max_mm"]
+    assert f["neck_length_mm"] == pytest.approx(60.0)
+    assert 0.0 <= f["infrarenal_angle_deg"] < 60.0
+    assert 0.0 <= f["suprarenal_angle_deg"] < 60.0
+    assert abs(f["conicity_pct"]) < 20.0
+    assert 0.0 <= f["focal_bulge_mm"] < 3.0
+    # without a distal landmark the descending aorta never widens by 10 %: not assessed
+    free = neck_morphology(mesh, cl, 200.0)
+    assert free.neck_length_mm is None and free.infrarenal_angle_deg is None
+    assert any("neck length not assessed" in n for n in free.notes)
