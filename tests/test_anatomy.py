@@ -512,7 +512,7 @@ def test_centerline_png_by_content(tmp_path):
     np.testing.assert_allclose(np.column_stack([x, y, z])[:-1], secs[0].points_world_mm)
     x, y, z = lines["centerline"].get_data_3d()
     np.testing.assert_array_equal(np.column_stack([x, y, z]), cl.points)
-    f = save_centerline_png(tmp_path / "cl.png", cl, secs, mesh=mesh, dpi=40)
+    f = save_centerline_png(tmp_path / "cl.png", cl, secs, dpi=40)  # no mesh: the 3-D line view
     with Image.open(f) as im:
         im.load()
         assert im.size == (240, 240)
@@ -574,3 +574,81 @@ def test_saitta_beyond_the_surface(saitta):
         section_at(mesh, cl, 500.0)
     with pytest.raises(InputError, match="no closed loop|misses the mesh"):
         section_at(mesh, cl, 410.0)
+
+
+def _pixel(fig, ax, xy):
+    """RGB (0-1) of the rendered figure at data point ``xy`` of ``ax``."""
+    fig.canvas.draw()
+    buf = np.asarray(fig.canvas.buffer_rgba())
+    x, y = ax.transData.transform(xy)
+    return buf[int(round(buf.shape[0] - y)), int(round(x)), :3] / 255.0
+
+
+def test_anatomy_picture_by_content(tmp_path):
+    from PIL import Image
+
+    from stent_pymunk.anatomy import neck_morphology
+    from stent_pymunk.anatomy.morphology import diameter_profile
+    from stent_pymunk.anatomy.plots import SURFACE_RGB, figure_anatomy, save_centerline_png
+    from stent_pymunk.anatomy.synthetic import aaa_neck
+
+    neck = aaa_neck(11.0, 25.0, suprarenal_angle_deg=20.0)
+    m = neck_morphology(neck.mesh, neck.centerline, neck.proximal_s_mm)
+    secs = list(
+        sections_at(neck.mesh, neck.centerline, {"proximal": 30.0, "distal": 70.0}).values()
+    )
+    fig = figure_anatomy(neck.mesh, neck.centerline, secs, morphology=m, dpi=60)
+    ax, ax2 = fig.axes[:2]
+    texts = " ".join(t.get_text() for a in fig.axes for t in a.texts)
+    for want in ("proximal", "distal", "neck top", "neck end", "suprarenal 20°", "infrarenal 0°"):
+        assert want in texts
+    assert f"conicity {m.conicity_pct:+.1f} % / 15 mm" in texts
+    assert f"bulge {m.focal_bulge_mm:.1f} mm" in texts
+    assert f"neck {m.neck_length_mm:.1f} mm" in texts
+    assert "not for clinical use" in fig._suptitle.get_text()
+    # right way up: the proximal end of the centerline (z = 0) is drawn above the sac (z > 0)
+    assert ax.get_ylabel() == "−z (mm)"
+    lines = {ln.get_label(): ln for ln in ax.lines}
+    assert lines["neck top"].get_ydata().mean() > lines["neck end"].get_ydata().mean()
+    # the stretched view plots the diameter profile itself
+    prof = diameter_profile(neck.mesh, neck.centerline)
+    d_line = next(ln for ln in ax2.lines if ln.get_label() == "D_area")
+    np.testing.assert_allclose(d_line.get_xdata(), [r.s_mm for r in prof])
+    np.testing.assert_allclose(d_line.get_ydata(), [r.d_area_mm for r in prof])
+    # shaded surface: a lit wall colour inside the sac's outline, white background beside it
+    arc = neck.centerline.arc_length_mm
+    p = neck.centerline.points[np.searchsorted(arc, arc[-1] - 40.0)]  # mid-sac, radius 25 mm
+    wall = _pixel(fig, ax, (p[0] + 12.0, -p[2]))
+    assert wall[0] > wall[2] + 0.15 and wall[0] < 0.99
+    np.testing.assert_allclose(wall / wall[0], SURFACE_RGB / SURFACE_RGB[0], atol=0.06)
+    assert np.all(_pixel(fig, ax, (p[0] + 40.0, -p[2])) > 0.97)
+    out = save_centerline_png(
+        tmp_path / "anatomy.png", neck.centerline, secs, mesh=neck.mesh, dpi=40
+    )
+    with Image.open(out) as im:
+        im.load()
+        assert im.size == (480, 260)
+
+
+def test_decimate_keeps_the_shape_and_the_budget():
+    from stent_pymunk.anatomy.plots import decimate
+
+    mesh = straight_tube(12.0, 60.0, n_around=256, n_along=60)
+    pts, tri = decimate(mesh, 3000)
+    assert len(tri) <= 3000 < mesh.n_triangles
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    assert np.all(np.abs(r - 12.0) < 1.0)
+
+
+def test_anatomy_picture_of_the_thoracic_aorta(saitta):
+    from stent_pymunk.anatomy.plots import figure_anatomy
+
+    mesh, cl = saitta
+    fig = figure_anatomy(mesh, cl, [section_at(mesh, cl, 140.0, name="proximal")], dpi=40)
+    ax = fig.axes[0]
+    # PROVENANCE.md: +z points inferiorly; the ascending end is drawn with -z up, so the arch
+    # apex (z about 77 on the centerline) lies above the ascending end (z 160.9)
+    assert ax.get_ylabel() == "−z (mm)"
+    cl_line = next(ln for ln in ax.lines if ln.get_label() == "centerline")
+    y = cl_line.get_ydata()
+    assert y.max() == pytest.approx(-cl.points[:, 2].min()) and y.max() > y[0]

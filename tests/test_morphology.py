@@ -43,6 +43,11 @@ def test_angled_neck_70_degrees_with_suprarenal_40():
     assert m.suprarenal_angle_deg == pytest.approx(40.0, abs=TOL_DEG)
     assert m.neck_length_mm == pytest.approx(25.0, abs=1e-9)  # the given distal landmark
     assert m.rows[-1].s_mm == pytest.approx(neck.neck_end_s_mm)
+    # docs/anatomy.md "Limits": the section 5 mm above the kink cuts into the sac (D 50 mm)
+    # and the focal bulge reports it
+    above = next(r for r in m.rows if r.s_mm == pytest.approx(neck.neck_end_s_mm - 5.0))
+    assert above.d_area_mm == pytest.approx(50.0, abs=0.5)
+    assert m.focal_bulge_mm == pytest.approx(26.5, abs=0.5)
 
 
 def test_kinked_neck_without_landmark_ends_above_the_kink():

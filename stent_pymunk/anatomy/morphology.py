@@ -39,7 +39,14 @@ from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh
 from stent_pymunk.anatomy.sections import section_at
 from stent_pymunk.errors import InputError
 
-__all__ = ["NeckSectionRow", "NeckMorphology", "neck_morphology", "ANATOMY_FIELDS"]
+__all__ = [
+    "NeckSectionRow",
+    "NeckMorphology",
+    "neck_morphology",
+    "diameter_profile",
+    "axis_spans",
+    "ANATOMY_FIELDS",
+]
 
 NECK_END_RATIO = 1.10  # D_area > 1.1 x neck diameter ends the neck [NeckLength10pct]
 SAC_AXIS_MM = 40.0  # [D] length of centerline that defines the sac axis
@@ -158,6 +165,13 @@ class NeckMorphology:
         return d
 
 
+def _check_step(step_mm) -> float:
+    step = float(step_mm)
+    if not (math.isfinite(step) and step > 0.0):
+        raise InputError(f"step_mm = {step_mm!r}: must be a finite number > 0")
+    return step
+
+
 def _row(mesh: SurfaceMesh, centerline: Centerline, s: float) -> NeckSectionRow:
     m = section_at(mesh, centerline, s).metrics
     return NeckSectionRow(float(s), m.caliper_min_mm, m.caliper_max_mm, m.diameter_area_eq_mm)
@@ -225,9 +239,7 @@ def neck_morphology(
         cannot be computed (the neck is shorter than the refinement, or the centerline ends less
         than 10 mm below the neck end).
     """
-    step = float(step_mm)
-    if not (math.isfinite(step) and step > 0.0):
-        raise InputError(f"step_mm = {step_mm!r}: must be a finite number > 0")
+    step = _check_step(step_mm)
     s0 = _check_s(centerline, proximal_s_mm, "proximal_s_mm")
     s_stop = centerline.length_mm
     if distal_s_mm is not None:
@@ -377,3 +389,67 @@ def _focal_bulge(rows, neck_end: float | None, notes: list[str]):
     s = np.array([r.s_mm for r in neck])
     d = np.array([r.d_area_mm for r in neck])
     return float(max(0.0, np.max(d - _theil_sen(s, d))))
+
+
+def diameter_profile(
+    mesh: SurfaceMesh,
+    centerline: Centerline,
+    step_mm: float = 5.0,
+) -> tuple[NeckSectionRow, ...]:
+    """Diameters every ``step_mm`` along the whole centerline (the "stretched view").
+
+    Sections that cannot be cut (an open end, a plane past the surface) are left out.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+        Lumen surface, mm.
+    centerline : Centerline
+        Its centerline.
+    step_mm : float
+        Spacing, mm (> 0).
+
+    Returns
+    -------
+    tuple of NeckSectionRow
+        In increasing arc length.
+    """
+    step = _check_step(step_mm)
+    rows = []
+    for s in np.arange(0.0, centerline.length_mm + 1e-9, step):
+        try:
+            rows.append(_row(mesh, centerline, float(s)))
+        except InputError:
+            continue
+    return tuple(rows)
+
+
+def axis_spans(
+    morphology: NeckMorphology, centerline: Centerline
+) -> dict[str, tuple[float, float]]:
+    """Arc-length spans of the centerline chords behind the angles (for pictures).
+
+    Parameters
+    ----------
+    morphology : NeckMorphology
+        A result of :func:`neck_morphology` on ``centerline``.
+    centerline : Centerline
+        The same centerline.
+
+    Returns
+    -------
+    dict
+        ``"suprarenal axis"``, ``"neck axis"``, ``"sac axis"`` -> ``(s_start, s_end)``, mm; only
+        the axes whose angle was computed.
+    """
+    s0, se = morphology.proximal_s_mm, morphology.neck_end_s_mm
+    out: dict[str, tuple[float, float]] = {}
+    if morphology.suprarenal_angle_deg is not None:
+        out["suprarenal axis"] = (max(0.0, s0 - SUPRARENAL_AXIS_MM), s0)
+    if se is not None and (
+        morphology.infrarenal_angle_deg is not None or morphology.suprarenal_angle_deg is not None
+    ):
+        out["neck axis"] = (s0, se)
+    if morphology.infrarenal_angle_deg is not None and se is not None:
+        out["sac axis"] = (se, min(se + SAC_AXIS_MM, centerline.length_mm))
+    return out
