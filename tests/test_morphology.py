@@ -151,3 +151,42 @@ def test_thoracic_aorta_morphology_is_finite_and_plausible():
     free = neck_morphology(mesh, cl, 200.0)
     assert free.neck_length_mm is None and free.infrarenal_angle_deg is None
     assert any("neck length not assessed" in n for n in free.notes)
+
+
+# --------------------------------------------------------------------------------------------
+# seal zone slices (issue 12 item 4, geometry only)
+# --------------------------------------------------------------------------------------------
+
+
+def test_seal_zone_slices_on_a_conical_neck():
+    from stent_pymunk.anatomy import seal_zone
+    from stent_pymunk.geometry import validate_polygon
+
+    neck = aaa_neck(11.0, 40.0, taper_mm=4.0)
+    s0 = neck.proximal_s_mm
+    z = seal_zone(neck.mesh, neck.centerline, s0, s0 + 15.0)
+    np.testing.assert_allclose(z.s_mm - s0, np.arange(0.0, 16.0, 2.0).tolist() + [15.0])
+    assert z.length_mm == pytest.approx(15.0)
+    # D_area follows the analytic cone 22 + 0.1 (s - s0) mm (inscribed polygon: -0.04 %)
+    d = np.array([sec.metrics.diameter_area_eq_mm for sec in z.sections])
+    np.testing.assert_allclose(d, 22.0 + 0.1 * (z.s_mm - s0), rtol=1e-3)
+    for poly in z.polygons_mm:  # ready for a scene: simple, counter-clockwise
+        np.testing.assert_array_equal(validate_polygon(poly), poly)
+    assert len(z.to_dict()["slices"]) == len(z.sections)
+
+
+def test_seal_zone_bulge_and_errors():
+    from stent_pymunk.anatomy import seal_zone
+
+    neck = aaa_neck(12.0, 30.0, bulge_mm=2.0, bulge_at_mm=10.0)
+    s0 = neck.proximal_s_mm
+    z = seal_zone(neck.mesh, neck.centerline, s0, s0 + 20.0, step_mm=1.0)
+    d = np.array([sec.metrics.diameter_area_eq_mm for sec in z.sections])
+    assert z.s_mm[int(np.argmax(d))] - s0 == pytest.approx(10.0)
+    assert d.max() == pytest.approx(26.0, abs=0.05)
+    with pytest.raises(InputError, match="step_mm = -2"):
+        seal_zone(neck.mesh, neck.centerline, s0, s0 + 10, step_mm=-2)
+    with pytest.raises(InputError, match="distal_s_mm = 30: must be greater"):
+        seal_zone(neck.mesh, neck.centerline, s0, s0)
+    with pytest.raises(InputError, match="slice 0 at s_mm = 0: .*open chain|slice 0 at s_mm = 0"):
+        seal_zone(neck.mesh, neck.centerline, 0.0, 10.0)

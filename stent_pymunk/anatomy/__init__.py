@@ -12,7 +12,13 @@ re-exported here.
 """
 
 from stent_pymunk.anatomy.frames import Plane, centerline_tangents, make_plane, plane_at
-from stent_pymunk.anatomy.landing import LandingZone, distance_along_centerline, landing_zone
+from stent_pymunk.anatomy.landing import (
+    LandingZone,
+    SealZone,
+    distance_along_centerline,
+    landing_zone,
+    seal_zone,
+)
 from stent_pymunk.anatomy.mesh_io import (
     Centerline,
     PolyData,
@@ -61,6 +67,8 @@ __all__ = [
     "cut_section",
     "distance_along_centerline",
     "landing_zone",
+    "SealZone",
+    "seal_zone",
     "make_plane",
     "NeckMorphology",
     "NeckSectionRow",

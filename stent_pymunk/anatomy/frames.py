@@ -206,6 +206,17 @@ def _check_s(centerline: Centerline, s_mm: float, name: str = "s_mm") -> float:
     return s
 
 
+def _check_step(step_mm, name: str = "step_mm") -> float:
+    """A spacing along the centerline: a finite number > 0, mm."""
+    try:
+        step = float(step_mm)
+    except (TypeError, ValueError):
+        step = math.nan
+    if not (math.isfinite(step) and step > 0.0):
+        raise InputError(f"{name} = {step_mm!r}: must be a finite number > 0")
+    return step
+
+
 def plane_at(
     centerline: Centerline,
     s_mm: float,

@@ -1,16 +1,19 @@
-"""The landing zone: the top and bottom stent planes and the distance between them."""
+"""The landing zone: top and bottom stent planes, their distance, and the seal-zone slices."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from stent_pymunk.anatomy.frames import Plane
+import numpy as np
+
+from stent_pymunk.anatomy.frames import Plane, _check_s, _check_step
 from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh
-from stent_pymunk.anatomy.sections import Section, sections_at
+from stent_pymunk.anatomy.sections import Section, section_at, sections_at
 from stent_pymunk.errors import InputError
 
-__all__ = ["LandingZone", "distance_along_centerline", "landing_zone"]
+__all__ = ["LandingZone", "SealZone", "distance_along_centerline", "landing_zone", "seal_zone"]
 
 
 def distance_along_centerline(a, b, landmarks: Mapping[str, float] | None = None) -> float:
@@ -103,3 +106,108 @@ def landing_zone(
         secs["distal"],
         distance_along_centerline(secs["proximal"], secs["distal"]),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class SealZone:
+    """Sections every ``step_mm`` from the proximal plane through the landing zone.
+
+    The geometry of the seal zone along the neck (issue 12, item 4): each slice is a
+    cross-section polygon in its own plane frame, ready to be simulated with the same device;
+    this record holds the geometry only.
+
+    Attributes
+    ----------
+    proximal_s_mm, distal_s_mm : float
+        Arc lengths of the first and last slice, mm.
+    step_mm : float
+        Spacing of the slices along the centerline, mm (the last one may be closer).
+    sections : tuple of Section
+        The slices, proximal first.
+    """
+
+    proximal_s_mm: float
+    distal_s_mm: float
+    step_mm: float
+    sections: tuple[Section, ...]
+
+    @property
+    def s_mm(self) -> np.ndarray:
+        """Arc lengths of the slices, ``(n,)``, mm."""
+        return np.array([sec.s_mm for sec in self.sections], dtype=float)
+
+    @property
+    def polygons_mm(self) -> tuple[np.ndarray, ...]:
+        """The slice polygons, each ``(k, 2)`` counter-clockwise, mm, plane frame."""
+        return tuple(sec.polygon_mm for sec in self.sections)
+
+    @property
+    def length_mm(self) -> float:
+        """Arc length covered, ``distal_s_mm - proximal_s_mm``."""
+        return self.distal_s_mm - self.proximal_s_mm
+
+    def to_dict(self, *, include_polygons: bool = False) -> dict:
+        """JSON-ready dict (the polygons only if asked)."""
+        return {
+            "proximal_s_mm": self.proximal_s_mm,
+            "distal_s_mm": self.distal_s_mm,
+            "step_mm": self.step_mm,
+            "slices": [s.to_dict(include_polygon=include_polygons) for s in self.sections],
+        }
+
+
+def seal_zone(
+    mesh: SurfaceMesh,
+    centerline: Centerline,
+    proximal_s_mm: float,
+    distal_s_mm: float,
+    *,
+    step_mm: float = 2.0,
+    tangent_window_mm: float = 1.0,
+) -> SealZone:
+    """Slices normal to the centerline every ``step_mm`` from the proximal to the distal plane.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+        Lumen surface, mm.
+    centerline : Centerline
+        Its centerline (distal = increasing arc length).
+    proximal_s_mm, distal_s_mm : float
+        Arc lengths of the top and bottom of the landing zone, mm; ``distal > proximal``.
+    step_mm : float
+        Spacing, mm (> 0, default 2). The distal plane is always a slice.
+    tangent_window_mm : float
+        See :func:`~stent_pymunk.anatomy.plane_at`.
+
+    Returns
+    -------
+    SealZone
+
+    Raises
+    ------
+    InputError
+        If ``step_mm`` is not > 0, a plane lies off the centerline, ``distal_s_mm`` is not
+        greater than ``proximal_s_mm``, or a slice cannot be cut (the message gives its arc
+        length): a seal zone with a missing slice cannot be assessed.
+    """
+    step = _check_step(step_mm)
+    s0 = _check_s(centerline, proximal_s_mm, "proximal_s_mm")
+    s1 = _check_s(centerline, distal_s_mm, "distal_s_mm")
+    if s1 <= s0:
+        raise InputError(f"distal_s_mm = {s1:.6g}: must be greater than proximal_s_mm = {s0:.6g}")
+    n = int(math.floor((s1 - s0) / step + 1e-9))
+    ss = [s0 + k * step for k in range(n + 1)]
+    if s1 - ss[-1] > 1e-9:
+        ss.append(s1)
+    secs = []
+    for k, s in enumerate(ss):
+        try:
+            secs.append(
+                section_at(
+                    mesh, centerline, s, name=f"slice {k}", tangent_window_mm=tangent_window_mm
+                )
+            )
+        except InputError as exc:
+            raise InputError(f"seal zone slice {k} at s_mm = {s:.6g}: {exc}") from None
+    return SealZone(s0, s1, step, tuple(secs))

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stent_pymunk.anatomy.frames import _check_s
+from stent_pymunk.anatomy.frames import _check_s, _check_step
 from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh
 from stent_pymunk.anatomy.sections import section_at
 from stent_pymunk.errors import InputError
@@ -163,13 +163,6 @@ class NeckMorphology:
         d["rows"] = [r.to_dict() for r in self.rows]
         d["notes"] = list(self.notes)
         return d
-
-
-def _check_step(step_mm) -> float:
-    step = float(step_mm)
-    if not (math.isfinite(step) and step > 0.0):
-        raise InputError(f"step_mm = {step_mm!r}: must be a finite number > 0")
-    return step
 
 
 def _row(mesh: SurfaceMesh, centerline: Centerline, s: float) -> NeckSectionRow:
