@@ -652,3 +652,20 @@ def test_anatomy_picture_of_the_thoracic_aorta(saitta):
     cl_line = next(ln for ln in ax.lines if ln.get_label() == "centerline")
     y = cl_line.get_ydata()
     assert y.max() == pytest.approx(-cl.points[:, 2].min()) and y.max() > y[0]
+
+
+def test_names_of_the_old_sections_module_still_import():
+    import stent_pymunk.anatomy as anatomy
+    from stent_pymunk.anatomy import landing, sections
+
+    old = [
+        "Plane", "SectionMetrics", "Section", "LandingZone", "make_plane", "plane_at",
+        "centerline_tangents", "cut_loops", "cut_section", "section_at", "sections_at",
+        "section_metrics", "section_from_points", "convex_hull", "caliper_diameters",
+        "distance_along_centerline", "landing_zone",
+    ]  # fmt: skip
+    for name in old:
+        assert getattr(sections, name) is getattr(anatomy, name)
+    assert sections.landing_zone is landing.landing_zone
+    with pytest.raises(AttributeError):
+        _ = sections.no_such_name

@@ -136,3 +136,15 @@ def test_orient_ccw_conventions():
     assert np.array_equal(whole, cw[::-1])
     ccw = geo.validate_polygon(cw, orient=False)
     assert geo.signed_area(ccw) < 0  # orientation left to the caller
+
+
+def test_convex_hull_and_calipers():
+    from stent_pymunk.geometry.calipers import caliper_diameters, convex_hull
+
+    rect = np.array([[0, 0], [4, 0], [4, 3], [0, 3], [2, 1], [1, 2]], float)  # 2 inner points
+    h = convex_hull(rect)
+    assert len(h) == 4 and geo.signed_area(h) == pytest.approx(12.0)
+    assert caliper_diameters(rect) == pytest.approx((3.0, 5.0))
+    line = convex_hull([[0, 0], [1, 1], [2, 2]])
+    assert len(line) == 2  # collinear: the two ends
+    assert caliper_diameters([[0, 0], [1, 1], [2, 2]]) == pytest.approx((0.0, math.sqrt(8)))

@@ -22,7 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from stent_pymunk.anatomy.frames import Plane, _check_s, _fmt_vec, make_plane, plane_at
+from stent_pymunk.anatomy.frames import (
+    Plane,
+    _check_s,
+    _fmt_vec,
+    centerline_tangents,
+    make_plane,
+    plane_at,
+)
 from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh, read_section_points
 from stent_pymunk.anatomy.metrics import SectionMetrics, section_metrics
 from stent_pymunk.errors import InputError
@@ -41,6 +48,7 @@ __all__ = [
     "SectionMetrics",
     "make_plane",
     "plane_at",
+    "centerline_tangents",
     "section_metrics",
     "convex_hull",
     "caliper_diameters",
@@ -321,3 +329,19 @@ def section_from_points(source) -> np.ndarray:
     if isinstance(source, (str, Path)):
         return read_section_points(source)
     return orient_ccw(validate_polygon(source, "polygon", orient=False), keep_first=False)
+
+
+_LANDING_NAMES = ("LandingZone", "distance_along_centerline", "landing_zone")
+
+
+def __getattr__(name: str):
+    """Old home of the landing-zone names (now :mod:`stent_pymunk.anatomy.landing`).
+
+    Imported on first use: ``landing`` imports this module, so a top-level import would be a
+    circle.
+    """
+    if name in _LANDING_NAMES:
+        from stent_pymunk.anatomy import landing
+
+        return getattr(landing, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
