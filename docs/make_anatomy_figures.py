@@ -8,13 +8,15 @@ Writes ``docs/images/anatomy_neck45.png`` (a generated neck with a 45° infraren
 suprarenal kink, :func:`stent_pymunk.anatomy.synthetic.aaa_neck`) and, when the shared thoracic
 aorta is present (``$STENT_PYMUNK_DATA`` or ``../shared/data``),
 ``docs/images/anatomy_thoracic.png``.
-Prints the morphology values the page quotes.
+Prints the morphology values the page quotes and the time the thoracic picture took.
 """
 
 from __future__ import annotations
 
 import os
+import platform
 import sys
+import time
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make the repository importable
@@ -61,7 +63,13 @@ def main() -> None:
     mesh, cl = read_surface(d / "aorta.vtp"), read_centerline(d / "parentCenterline.vtp")
     secs = list(sections_at(mesh, cl, {"proximal": 140.0, "distal": 260.0}).values())
     m = neck_morphology(mesh, cl, 200.0, distal_s_mm=260.0)
+    t0 = time.perf_counter()
     save_anatomy_png(OUT / "anatomy_thoracic.png", mesh, cl, secs, morphology=m)
+    wall = time.perf_counter() - t0
+    print(
+        f"thoracic picture (profile cuts + drawing + PNG): {wall:.2f} s wall, one run, "
+        f"Python {platform.python_version()}, {platform.machine()}"
+    )
     print(
         "thoracic",
         {k: None if v is None else round(v, 2) for k, v in m.as_anatomy_fields().items()},

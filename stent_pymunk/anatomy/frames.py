@@ -14,7 +14,7 @@ Plane frame
     ``s`` and ``e1`` is the centerline's ``ParallelTransportNormals`` (vmtk) interpolated at
     ``s`` and projected onto the plane. Without such normals, ``e1`` comes from a
     rotation-minimising (parallel-transport) frame computed along the polyline by the double
-    reflection method (Wang et al., ACM TOG 27(1), 2008), started from the world axis least
+    reflection method [Wang2008], started from the world axis least
     aligned with the first tangent. A bare plane (origin + normal) uses the world axis least
     aligned with its normal (x, then y, then z on ties), projected onto the plane.
 """

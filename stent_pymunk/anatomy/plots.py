@@ -193,7 +193,7 @@ NECK_COLOR = "#e6a100"
 
 
 def decimate(mesh: SurfaceMesh, max_triangles: int = 12000) -> tuple[np.ndarray, np.ndarray]:
-    """Coarsen a surface for drawing by vertex clustering (Rossignac & Borrel 1993).
+    """Coarsen a surface for drawing by vertex clustering [RossignacBorrel1993].
 
     Vertices are snapped to a cubic grid (each cell's vertices merge into their mean) and
     triangles that collapse or repeat are dropped; the cell doubles from 1/200 of the mesh

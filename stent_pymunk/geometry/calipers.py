@@ -40,7 +40,7 @@ def caliper_diameters(polygon: ArrayLike) -> tuple[float, float]:
 
     The minimum width of a convex polygon is attained with one caliper flush with a hull
     edge, and the maximum with both calipers on hull vertices (the rotating-calipers
-    theorems, Toussaint 1983). Both are evaluated exactly here over all hull edges /
+    theorems [Toussaint1983]). Both are evaluated exactly here over all hull edges /
     vertex pairs, vectorised (O(h^2), h = hull size, a few hundred for a CT section).
 
     Parameters
