@@ -16,7 +16,7 @@ landmark (the lowest renal artery for an infrarenal neck). Definitions, with the
   end of the centerline, at least 10 mm) [ZenithFlexIFU] [PMID20939714];
 * **suprarenal angle**: angle between the suprarenal axis (chord over the 20 mm above the
   proximal plane, at least 10 mm) and the neck axis; ``None`` when the centerline does not
-  extend 10 mm above the proximal plane [ZenithFlexIFU];
+  extend 10 mm above the proximal plane or no neck end was found [ZenithFlexIFU];
 * **conicity**: change of the robust linear trend (Theil-Sen) of ``D_area`` over the first
   15 mm of the neck (10 mm if the neck is shorter than 15 mm; not assessed below 10 mm), in
   percent of the neck diameter; positive = widening distally [KPACSneo] [Dillavou];
@@ -24,7 +24,7 @@ landmark (the lowest renal artery for an infrarenal neck). Definitions, with the
   the neck's sections, mm [Dillavou].
 
 The axis lengths (40 mm sac, 20 mm suprarenal, 10 mm minimum) and the 0.1 mm refinement are
-judgements [D] of this module, not literature values. Not for clinical use.
+judgements of this module, not literature values. Not for clinical use.
 """
 
 from __future__ import annotations
@@ -49,9 +49,9 @@ __all__ = [
 ]
 
 NECK_END_RATIO = 1.10  # D_area > 1.1 x neck diameter ends the neck [NeckLength10pct]
-SAC_AXIS_MM = 40.0  # [D] length of centerline that defines the sac axis
-SUPRARENAL_AXIS_MM = 20.0  # [D] length of centerline above the proximal plane
-MIN_AXIS_MM = 10.0  # [D] shortest chord accepted for an axis
+SAC_AXIS_MM = 40.0  # judgement: centerline length that defines the sac axis
+SUPRARENAL_AXIS_MM = 20.0  # judgement: centerline length above the proximal plane
+MIN_AXIS_MM = 10.0  # judgement: shortest chord accepted for an axis
 CONICITY_WINDOW_MM = (15.0, 10.0)  # "the first 10-15 mm" below the proximal plane
 REFINE_MM = 0.1  # bisection tolerance of the neck end
 
@@ -228,9 +228,9 @@ def neck_morphology(
     ------
     InputError
         If ``step_mm`` is not > 0, a landmark lies outside the centerline, ``distal_s_mm`` is
-        not below ``proximal_s_mm``, the proximal section cannot be cut, or the infrarenal angle
-        cannot be computed (the neck is shorter than the refinement, or the centerline ends less
-        than 10 mm below the neck end).
+        not greater than ``proximal_s_mm``, the proximal section cannot be cut, or the
+        infrarenal angle cannot be computed (the neck is shorter than the refinement, or the
+        centerline ends less than 10 mm below the neck end).
     """
     step = _check_step(step_mm)
     s0 = _check_s(centerline, proximal_s_mm, "proximal_s_mm")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import shapely
 from numpy.typing import ArrayLike
 
 from .polygon import FloatArray, as_ring, orient_ccw
@@ -27,6 +26,8 @@ def convex_hull(points: ArrayLike) -> FloatArray:
         ``(h, 2)`` hull vertices, counter-clockwise, no repeated closing vertex. Fewer than three
         rows when the points are collinear (the two ends) or all equal (one point).
     """
+    import shapely  # lazily, as in polygon.py
+
     p = np.asarray(points, dtype=float)
     hull = shapely.convex_hull(shapely.multipoints(p))
     if isinstance(hull, shapely.Polygon):

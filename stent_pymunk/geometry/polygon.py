@@ -17,7 +17,6 @@ This module is the project's one home for ring checks and ring helpers:
 from __future__ import annotations
 
 import numpy as np
-import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
@@ -172,7 +171,13 @@ def as_ring(xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3) -> Floa
 
 
 def _is_simple(p: FloatArray) -> bool:
-    """True if the closed ring does not touch or cross itself (GEOS, via shapely)."""
+    """True if the closed ring does not touch or cross itself (GEOS, via shapely).
+
+    shapely is imported here, not at module level: ``stent_pymunk.criteria`` and the physics
+    import this module and must stay free of it (``tests/test_criteria.py``).
+    """
+    import shapely
+
     return bool(shapely.is_simple(shapely.linearrings(np.vstack([p, p[:1]]))))
 
 
@@ -222,6 +227,8 @@ def validate_polygon(
     if not _is_simple(p):
         hit = _first_self_intersection(p)
         if hit is None:  # GEOS saw edges that touch or overlap without a proper crossing
+            import shapely
+
             reason = shapely.is_valid_reason(shapely.polygons(p))
             raise InputError(f"{name}: self-touching or overlapping edges ({reason})")
         i, j = hit
