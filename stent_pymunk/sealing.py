@@ -26,6 +26,7 @@ import shapely
 
 from stent_pymunk.errors import InputError
 from stent_pymunk.geometry.polygon import as_ring as _as_ring
+from stent_pymunk.geometry.polygon import nearest_on_ring as _nearest_on_ring
 from stent_pymunk.geometry.polygon import turning_angles as _turning
 
 __all__ = [
@@ -378,26 +379,6 @@ class SealResult:
 # --------------------------------------------------------------------------------------------
 # geometry helpers (numpy)
 # --------------------------------------------------------------------------------------------
-
-
-def _nearest_on_ring(points: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Distance of each point to a closed polyline, with the nearest edge and its parameter.
-
-    Returns ``(distance (m,), edge index (m,), t in [0, 1] (m,), edge length (m,))``.
-    """
-    a = ring
-    b = np.roll(ring, -1, axis=0)
-    ab = b - a  # (n, 2)
-    len2 = np.einsum("ij,ij->i", ab, ab)
-    ap = points[:, None, :] - a[None, :, :]  # (m, n, 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.einsum("mnk,nk->mn", ap, ab) / len2[None, :]
-    t = np.where(len2[None, :] > 0, np.clip(t, 0.0, 1.0), 0.0)
-    diff = ap - t[..., None] * ab[None, :, :]
-    d2 = np.einsum("mnk,mnk->mn", diff, diff)
-    idx = np.argmin(d2, axis=1)
-    rows = np.arange(len(points))
-    return np.sqrt(d2[rows, idx]), idx, t[rows, idx], np.sqrt(len2[idx])
 
 
 def _fabric_allowance(t: np.ndarray, chord: np.ndarray, radius: np.ndarray) -> np.ndarray:

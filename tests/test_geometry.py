@@ -148,3 +148,11 @@ def test_convex_hull_and_calipers():
     line = convex_hull([[0, 0], [1, 1], [2, 2]])
     assert len(line) == 2  # collinear: the two ends
     assert caliper_diameters([[0, 0], [1, 1], [2, 2]]) == pytest.approx((0.0, math.sqrt(8)))
+
+
+def test_nearest_on_ring():
+    square = np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)
+    d, edge, t, length = geo.nearest_on_ring([[1.0, -1.0], [3.0, 1.5], [1.0, 1.0]], square)
+    np.testing.assert_allclose(d, [1.0, 1.0, 1.0])
+    assert edge[0] == 0 and t[0] == pytest.approx(0.5) and length[0] == pytest.approx(2.0)
+    assert edge[1] == 1 and t[1] == pytest.approx(0.75)

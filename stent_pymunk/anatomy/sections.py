@@ -34,7 +34,13 @@ from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh, read_section_p
 from stent_pymunk.anatomy.metrics import SectionMetrics, section_metrics
 from stent_pymunk.errors import InputError
 from stent_pymunk.geometry.calipers import caliper_diameters, convex_hull
-from stent_pymunk.geometry.polygon import orient_ccw, points_inside, signed_area, validate_polygon
+from stent_pymunk.geometry.polygon import (
+    nearest_on_ring,
+    orient_ccw,
+    points_inside,
+    signed_area,
+    validate_polygon,
+)
 
 __all__ = [
     "Section",
@@ -154,14 +160,8 @@ def _contains_origin(uv: np.ndarray) -> bool:
 
 
 def _dist_origin(uv: np.ndarray) -> float:
-    a, b = uv, np.roll(uv, -1, axis=0)
-    ab = b - a
-    den = np.einsum("ij,ij->i", ab, ab)
-    t = np.clip(
-        np.divide(-np.einsum("ij,ij->i", a, ab), den, out=np.zeros(len(a)), where=den > 0), 0, 1
-    )
-    q = a + t[:, None] * ab
-    return float(np.min(np.linalg.norm(q, axis=1)))
+    """Distance from the plane origin (0, 0) to the closed polygon ``uv``, mm."""
+    return float(nearest_on_ring(np.zeros((1, 2)), uv)[0][0])
 
 
 def _clean(uv: np.ndarray) -> np.ndarray:

@@ -32,6 +32,7 @@ __all__ = [
     "edge_lengths",
     "turning_angles",
     "points_inside",
+    "nearest_on_ring",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -290,6 +291,38 @@ def resample_closed(xy: ArrayLike, n: int, *, keep: ArrayLike | None = None) -> 
         [a + np.arange(c) * (b - a) / c for a, b, c in zip(starts, ends, count, strict=True)]
     )
     return at(ts)
+
+
+def nearest_on_ring(points: ArrayLike, ring: ArrayLike) -> tuple[FloatArray, ...]:
+    """Distance of each point to a closed polyline, with the nearest edge and its parameter.
+
+    Parameters
+    ----------
+    points : array_like
+        ``(m, 2)`` query points.
+    ring : array_like
+        ``(n, 2)`` closed ring (edge ``i`` runs from node ``i`` to ``i + 1``).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(distance (m,), edge index (m,), t in [0, 1] (m,), edge length (m,))``; the nearest
+        point of point ``k`` is ``ring[e] + t (ring[e + 1] - ring[e])`` with ``e = edge[k]``.
+    """
+    points = np.asarray(points, dtype=float)
+    a = np.asarray(ring, dtype=float)
+    b = np.roll(a, -1, axis=0)
+    ab = b - a  # (n, 2)
+    len2 = np.einsum("ij,ij->i", ab, ab)
+    ap = points[:, None, :] - a[None, :, :]  # (m, n, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.einsum("mnk,nk->mn", ap, ab) / len2[None, :]
+    t = np.where(len2[None, :] > 0, np.clip(t, 0.0, 1.0), 0.0)
+    diff = ap - t[..., None] * ab[None, :, :]
+    d2 = np.einsum("mnk,mnk->mn", diff, diff)
+    idx = np.argmin(d2, axis=1)
+    rows = np.arange(len(points))
+    return np.sqrt(d2[rows, idx]), idx, t[rows, idx], np.sqrt(len2[idx])
 
 
 def points_inside(points: ArrayLike, ring: ArrayLike) -> NDArray[np.bool_]:
