@@ -25,6 +25,9 @@ import numpy as np
 import shapely
 
 from stent_pymunk.errors import InputError
+from stent_pymunk.geometry.polygon import as_ring as _as_ring
+from stent_pymunk.geometry.polygon import nearest_on_ring as _nearest_on_ring
+from stent_pymunk.geometry.polygon import turning_angles as _turning
 
 __all__ = [
     "DEFAULT_CONTACT_TOL_MM",
@@ -68,23 +71,6 @@ _OVERSIZE_SEVERE = 0.30  # > 30 %: infolding, migration 14 % vs 0.9 % (Sternberg
 # --------------------------------------------------------------------------------------------
 # input handling
 # --------------------------------------------------------------------------------------------
-
-
-def _as_ring(xy: Any, name: str) -> np.ndarray:
-    """Validate a closed polygon given as (n, 2) coordinates; drop a repeated last point."""
-    try:
-        a = np.array(xy, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: cannot be read as a float array ({exc})") from None
-    if a.ndim != 2 or a.shape[1] != 2:
-        raise InputError(f"{name} has shape {a.shape}: must be (n_nodes, 2), mm")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name} contains NaN or inf: all coordinates must be finite")
-    if len(a) >= 2 and np.array_equal(a[0], a[-1]):
-        a = a[:-1]
-    if len(a) < 3:
-        raise InputError(f"{name} has {len(a)} distinct nodes: a closed polygon needs >= 3")
-    return a
 
 
 def _polygonal(geom: shapely.Geometry) -> shapely.Geometry:
@@ -395,26 +381,6 @@ class SealResult:
 # --------------------------------------------------------------------------------------------
 
 
-def _nearest_on_ring(points: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Distance of each point to a closed polyline, with the nearest edge and its parameter.
-
-    Returns ``(distance (m,), edge index (m,), t in [0, 1] (m,), edge length (m,))``.
-    """
-    a = ring
-    b = np.roll(ring, -1, axis=0)
-    ab = b - a  # (n, 2)
-    len2 = np.einsum("ij,ij->i", ab, ab)
-    ap = points[:, None, :] - a[None, :, :]  # (m, n, 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.einsum("mnk,nk->mn", ap, ab) / len2[None, :]
-    t = np.where(len2[None, :] > 0, np.clip(t, 0.0, 1.0), 0.0)
-    diff = ap - t[..., None] * ab[None, :, :]
-    d2 = np.einsum("mnk,mnk->mn", diff, diff)
-    idx = np.argmin(d2, axis=1)
-    rows = np.arange(len(points))
-    return np.sqrt(d2[rows, idx]), idx, t[rows, idx], np.sqrt(len2[idx])
-
-
 def _fabric_allowance(t: np.ndarray, chord: np.ndarray, radius: np.ndarray) -> np.ndarray:
     """Bulge of a circular arc of ``radius`` spanning ``chord`` at parameter ``t``, mm.
 
@@ -449,15 +415,6 @@ def _edge_arc_radius(ring: np.ndarray, r_eq: float) -> np.ndarray:
     with np.errstate(divide="ignore"):
         radius = np.where(k_edge > 0, 1.0 / np.maximum(k_edge, 1e-300), np.inf)
     return np.clip(radius, 0.5 * r_eq, r_eq)
-
-
-def _turning(ring: np.ndarray) -> np.ndarray:
-    """Signed turning angle at each node, rad (positive = left turn)."""
-    e_out = np.roll(ring, -1, axis=0) - ring
-    e_in = ring - np.roll(ring, 1, axis=0)
-    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    dot = np.einsum("ij,ij->i", e_in, e_out)
-    return np.arctan2(cross, dot)
 
 
 def _angle_deg(v: np.ndarray) -> np.ndarray:

@@ -105,3 +105,54 @@ def test_points_inside():
         False,
         False,
     ]
+
+
+def test_as_ring_checks_form_but_not_shape():
+    bow = [[0, 0], [2, 2], [2, 0], [0, 2], [0, 0]]  # crosses itself; closing point repeated
+    ring = geo.as_ring(bow, "stent_xy")
+    assert ring.shape == (4, 2)  # closing point dropped, order kept
+    with pytest.raises(InputError, match="self-intersecting"):
+        geo.validate_polygon(bow)
+    with pytest.raises(InputError, match=r"stent_xy has shape \(3, 3\)"):
+        geo.as_ring(np.zeros((3, 3)), "stent_xy")
+    with pytest.raises(InputError, match="wall_xy contains NaN or inf: node 1"):
+        geo.as_ring([[0, 0], [np.inf, 0], [0, 1]], "wall_xy")
+    with pytest.raises(InputError, match="has 2 distinct nodes: at least 3"):
+        geo.as_ring([[0, 0], [1, 0], [0, 0]], "ring")
+
+
+def test_validate_polygon_refuses_a_ring_touching_itself_at_a_node():
+    # Two triangles meeting at (1, 1): no proper crossing, but not a simple polygon.
+    eight = [[0, 0], [1, 1], [2, 0], [2, 2], [1, 1], [0, 2]]
+    with pytest.raises(InputError, match="self-"):
+        geo.validate_polygon(eight)
+
+
+def test_orient_ccw_conventions():
+    cw = geo.round_section(50.0, 8)[::-1]
+    kept = geo.orient_ccw(cw)
+    assert np.array_equal(kept[0], cw[0]) and geo.signed_area(kept) > 0
+    whole = geo.orient_ccw(cw, keep_first=False)
+    assert np.array_equal(whole, cw[::-1])
+    ccw = geo.validate_polygon(cw, orient=False)
+    assert geo.signed_area(ccw) < 0  # orientation left to the caller
+
+
+def test_convex_hull_and_calipers():
+    from stent_pymunk.geometry.calipers import caliper_diameters, convex_hull
+
+    rect = np.array([[0, 0], [4, 0], [4, 3], [0, 3], [2, 1], [1, 2]], float)  # 2 inner points
+    h = convex_hull(rect)
+    assert len(h) == 4 and geo.signed_area(h) == pytest.approx(12.0)
+    assert caliper_diameters(rect) == pytest.approx((3.0, 5.0))
+    line = convex_hull([[0, 0], [1, 1], [2, 2]])
+    assert len(line) == 2  # collinear: the two ends
+    assert caliper_diameters([[0, 0], [1, 1], [2, 2]]) == pytest.approx((0.0, math.sqrt(8)))
+
+
+def test_nearest_on_ring():
+    square = np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)
+    d, edge, t, length = geo.nearest_on_ring([[1.0, -1.0], [3.0, 1.5], [1.0, 1.0]], square)
+    np.testing.assert_allclose(d, [1.0, 1.0, 1.0])
+    assert edge[0] == 0 and t[0] == pytest.approx(0.5) and length[0] == pytest.approx(2.0)
+    assert edge[1] == 1 and t[1] == pytest.approx(0.75)

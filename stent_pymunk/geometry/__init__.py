@@ -2,8 +2,10 @@
 
 from .points_io import read_points, write_points
 from .polygon import (
+    as_ring,
     centroid,
     edge_lengths,
+    nearest_on_ring,
     orient_ccw,
     perimeter,
     points_inside,
@@ -16,12 +18,14 @@ from .shapes import SHAPES, blob, egg, ellipse, make, rectangle, round_section, 
 
 __all__ = [
     "SHAPES",
+    "as_ring",
     "blob",
     "centroid",
     "edge_lengths",
     "egg",
     "ellipse",
     "make",
+    "nearest_on_ring",
     "orient_ccw",
     "perimeter",
     "points_inside",
