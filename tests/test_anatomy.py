@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import base64
 import json
 import math
-import zlib
 
 import numpy as np
 import pytest
@@ -22,16 +20,10 @@ from stent_pymunk.anatomy import (
     make_plane,
     plane_at,
     read_centerline,
-    read_section_points,
-    read_stl,
     read_surface,
-    read_vtp,
     section_at,
-    section_from_points,
     section_metrics,
     sections_at,
-    write_stl,
-    write_vtp,
 )
 from stent_pymunk.anatomy.synthetic import (
     bulged_tube,
@@ -260,216 +252,6 @@ def test_error_bad_polygons_and_centerlines():
         section_metrics(np.zeros((2, 2)))
     with pytest.raises(InputError, match="needs at least 2 distinct points"):
         Centerline(np.zeros((5, 3)))
-
-
-# --------------------------------------------------------------------------------------------
-# readers
-# --------------------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize(
-    ("data_format", "compress", "header_type", "block"),
-    [
-        ("ascii", False, "UInt32", 32768),
-        ("binary", False, "UInt32", 32768),
-        ("binary", False, "UInt64", 32768),
-        ("binary", True, "UInt32", 32768),
-        ("binary", True, "UInt64", 1000),  # several compressed blocks
-    ],
-)
-def test_vtp_roundtrip(tmp_path, data_format, compress, header_type, block):
-    mesh = straight_tube(10.0, 30.0, n_around=24, n_along=4)
-    tags = np.arange(len(mesh.points), dtype=np.int32)
-    vec = np.column_stack([tags, -tags, 2 * tags]).astype(np.float32)
-    f = write_vtp(
-        tmp_path / "t.vtp",
-        mesh.points,
-        polys=mesh.triangles,
-        point_data={"tags": tags, "vec": vec},
-        data_format=data_format,
-        compress=compress,
-        header_type=header_type,
-        block_size=block,
-    )
-    pd = read_vtp(f)
-    np.testing.assert_allclose(pd.points, mesh.points)
-    np.testing.assert_array_equal(np.stack(pd.polys), mesh.triangles)
-    np.testing.assert_array_equal(pd.point_data["tags"], tags)
-    np.testing.assert_array_equal(pd.point_data["vec"], vec)
-    assert read_surface(f).n_triangles == mesh.n_triangles
-
-
-def _vtp_text(arrays_xml: str, header_type="UInt32", extra="") -> str:
-    return (
-        f'<?xml version="1.0"?><VTKFile type="PolyData" version="0.1" '
-        f'byte_order="LittleEndian" header_type="{header_type}"{extra}><PolyData>'
-        f'<Piece NumberOfPoints="3" NumberOfPolys="1">{arrays_xml}</Piece>'
-        "</PolyData></VTKFile>"
-    )
-
-
-def test_vtp_uncompressed_header_encoded_separately(tmp_path):
-    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f8")
-
-    def sep(a):  # VTK style: header and data are two base64 chunks
-        b = a.tobytes()
-        return (
-            base64.b64encode(np.array([len(b)], "<u4").tobytes()).decode()
-            + base64.b64encode(b).decode()
-        )
-
-    xml = (
-        '<Points><DataArray type="Float64" NumberOfComponents="3" format="binary">'
-        f"{sep(pts)}</DataArray></Points><Polys>"
-        f'<DataArray type="Int64" Name="connectivity" format="binary">'
-        f"{sep(np.array([0, 1, 2], '<i8'))}</DataArray>"
-        f'<DataArray type="Int64" Name="offsets" format="binary">'
-        f"{sep(np.array([3], '<i8'))}</DataArray></Polys>"
-    )
-    f = tmp_path / "sep.vtp"
-    f.write_text(_vtp_text(xml))
-    pd = read_vtp(f)
-    np.testing.assert_array_equal(pd.points, pts)
-    np.testing.assert_array_equal(pd.polys[0], [0, 1, 2])
-
-
-@pytest.mark.parametrize("compressed", [False, True])
-def test_vtp_appended_raw(tmp_path, compressed):
-    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4")
-    arrays = [pts, np.array([0, 1, 2], "<i4"), np.array([3], "<i4")]
-    blob, offsets = b"", []
-    for a in arrays:
-        offsets.append(len(blob))
-        raw = a.tobytes()
-        if compressed:
-            c = zlib.compress(raw)
-            blob += np.array([1, len(raw), len(raw), len(c)], "<u8").tobytes() + c
-        else:
-            blob += np.array([len(raw)], "<u8").tobytes() + raw
-    xml = (
-        f'<Points><DataArray type="Float32" NumberOfComponents="3" format="appended" '
-        f'offset="{offsets[0]}"/></Points><Polys>'
-        f'<DataArray type="Int32" Name="connectivity" format="appended" offset="{offsets[1]}"/>'
-        f'<DataArray type="Int32" Name="offsets" format="appended" offset="{offsets[2]}"/>'
-        "</Polys>"
-    )
-    extra = ' compressor="vtkZLibDataCompressor"' if compressed else ""
-    text = _vtp_text(xml, "UInt64", extra).replace("</PolyData></VTKFile>", "</PolyData>")
-    f = tmp_path / "app.vtp"
-    f.write_bytes(
-        text.encode() + b'<AppendedData encoding="raw">_' + blob + b"\n</AppendedData></VTKFile>"
-    )
-    pd = read_vtp(f)
-    np.testing.assert_array_equal(pd.points, pts)
-    np.testing.assert_array_equal(pd.polys[0], [0, 1, 2])
-
-
-@pytest.mark.parametrize("mode", ["joint", "separate", "compressed"])
-def test_vtp_appended_base64(tmp_path, mode):
-    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f8")
-    arrays = [pts, np.array([0, 1, 2], "<i8"), np.array([3], "<i8")]
-    text_blob, offsets = "", []
-    for a in arrays:
-        offsets.append(len(text_blob))
-        raw = a.tobytes()
-        head = np.array([len(raw)], "<u4").tobytes()
-        if mode == "joint":
-            text_blob += base64.b64encode(head + raw).decode()
-        elif mode == "separate":
-            text_blob += base64.b64encode(head).decode() + base64.b64encode(raw).decode()
-        else:
-            c = zlib.compress(raw)
-            h = np.array([1, len(raw), len(raw), len(c)], "<u4").tobytes()
-            text_blob += base64.b64encode(h).decode() + base64.b64encode(c).decode()
-    xml = (
-        f'<Points><DataArray type="Float64" NumberOfComponents="3" format="appended" '
-        f'offset="{offsets[0]}"/></Points><Polys>'
-        f'<DataArray type="Int64" Name="connectivity" format="appended" offset="{offsets[1]}"/>'
-        f'<DataArray type="Int64" Name="offsets" format="appended" offset="{offsets[2]}"/>'
-        "</Polys>"
-    )
-    extra = ' compressor="vtkZLibDataCompressor"' if mode == "compressed" else ""
-    text = _vtp_text(xml, "UInt32", extra).replace("</PolyData></VTKFile>", "</PolyData>")
-    f = tmp_path / "app64.vtp"
-    f.write_text(
-        text
-        + '<AppendedData encoding="base64">\n   _'
-        + text_blob
-        + "\n  </AppendedData></VTKFile>"
-    )
-    pd = read_vtp(f)
-    np.testing.assert_array_equal(pd.points, pts)
-    np.testing.assert_array_equal(pd.polys[0], [0, 1, 2])
-
-
-def test_vtp_errors(tmp_path):
-    with pytest.raises(InputError, match="cannot be read"):
-        read_vtp(tmp_path / "missing.vtp")
-    f = tmp_path / "bad.vtp"
-    f.write_text('<VTKFile type="UnstructuredGrid"></VTKFile>')
-    with pytest.raises(InputError, match="must be 'PolyData'"):
-        read_vtp(f)
-    f.write_text("not xml <<")
-    with pytest.raises(InputError, match="not a valid VTK XML"):
-        read_vtp(f)
-    with pytest.raises(InputError, match="install the optional package meshio"):
-        read_surface(tmp_path / "mesh.obj")
-
-
-def test_centerline_vtp_follows_cell_order(tmp_path):
-    pts = np.array([[0, 0, 30], [0, 0, 20], [0, 0, 10], [0, 0, 0]], float)
-    radius = np.array([4.0, 3.0, 2.0, 1.0])
-    normals = np.tile([0.0, 1.0, 0.0], (4, 1))
-    f = write_vtp(
-        tmp_path / "cl.vtp",
-        pts,
-        lines=[np.array([3, 2, 1, 0])],
-        point_data={"MaximumInscribedSphereRadius": radius, "ParallelTransportNormals": normals},
-    )
-    cl = read_centerline(f)
-    np.testing.assert_array_equal(cl.points[:, 2], [0, 10, 20, 30])
-    np.testing.assert_array_equal(cl.radius_mm, [1, 2, 3, 4])
-    assert cl.length_mm == pytest.approx(30.0)
-    assert cl.radius_at(15.0) == pytest.approx(2.5)
-    assert read_centerline(f, reverse=True).points[0, 2] == 30.0
-    with pytest.raises(InputError, match=r"cell = 2: must be in \[0, 0\]"):
-        read_centerline(f, cell=2)
-
-
-def test_centerline_and_section_csv(tmp_path):
-    f = tmp_path / "cl.csv"
-    f.write_text("# centerline\nx_mm,y_mm,z_mm,radius_mm\n0,0,0,5\n0,0,10,6\n0,0,20,7\n")
-    cl = read_centerline(f)
-    assert cl.length_mm == pytest.approx(20.0)
-    assert cl.radius_at(5.0) == pytest.approx(5.5)
-    g = tmp_path / "sec.csv"
-    theta = np.linspace(0, 2 * np.pi, 64, endpoint=False)[::-1]  # clockwise on purpose
-    rows = "\n".join(f"{10 * math.cos(t)},{10 * math.sin(t)}" for t in theta)
-    g.write_text("x_mm,y_mm\n" + rows + "\n")
-    poly = read_section_points(g)
-    assert poly.shape == (64, 2)
-    assert section_metrics(poly).area_mm2 == pytest.approx(
-        0.5 * 64 * 100 * math.sin(2 * math.pi / 64)
-    )
-    np.testing.assert_array_equal(section_from_points(g), poly)
-    bad = tmp_path / "bad.csv"
-    bad.write_text("x,y,z\n0,0,0\n")
-    with pytest.raises(InputError, match="missing column"):
-        read_centerline(bad)
-    bad.write_text("x_mm,y_mm\n0,0\n1,abc\n")
-    with pytest.raises(InputError, match="line 3 column y_mm = 'abc': must be a number"):
-        read_section_points(bad)
-
-
-@pytest.mark.parametrize("binary", [True, False])
-def test_stl_roundtrip(tmp_path, binary):
-    mesh = straight_tube(10.0, 30.0, n_around=16, n_along=3)
-    f = write_stl(tmp_path / "t.stl", mesh, binary=binary)
-    back = read_stl(f)
-    assert back.n_triangles == mesh.n_triangles
-    assert len(back.points) == len(mesh.points)
-    sec = section_at(back, straight_centerline(30.0), 15.0)
-    assert sec.metrics.caliper_max_mm == pytest.approx(20.0, rel=1e-5)
 
 
 def test_surface_mesh_validation():

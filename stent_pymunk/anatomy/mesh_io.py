@@ -1,38 +1,49 @@
-"""Readers (and small writers) for 3D anatomy: surfaces, centerlines and section point files.
+"""Readers (and small writers) for 3D anatomy: surfaces, label maps, centerlines, sections.
 
-Everything here is plain numpy + :mod:`zlib` + :mod:`base64` + :mod:`xml.etree`; no VTK.
+Surfaces and centerlines are read with VTK [VTK]_ (the ``vtk`` wheel, imported on first use),
+label maps with nibabel [nibabel]_ (NIfTI) and pynrrd [pynrrd]_ (NRRD); no hand-written
+binary parsing. See ``docs/references.md`` (``## Input and output``) for the sources.
 
 Formats
 -------
-VTK XML PolyData (``.vtp``)
-    ``format="ascii"``, ``format="binary"`` (inline base64, with or without
-    ``compressor="vtkZLibDataCompressor"``, ``header_type="UInt32"`` or ``"UInt64"``) and
-    ``<AppendedData>`` with ``encoding="raw"`` or ``"base64"``. Points, ``Polys`` and ``Lines``
-    (``connectivity`` + ``offsets``), point and cell data arrays. ``byte_order`` little or big.
-STL
-    Binary and ASCII, triangles only. Duplicate vertices are merged exactly (same coordinates).
-Centerline CSV
-    Header ``x_mm,y_mm,z_mm`` and optionally ``radius_mm``; ``#`` starts a comment line.
+Surfaces (:func:`read_surface`)
+    ``.vtp`` (VTK XML PolyData: ascii, binary, appended raw/base64; uncompressed or zlib, LZ4,
+    LZMA compressed), ``.vtk`` (legacy VTK, any dataset: POLYDATA as Slicer writes it, or an
+    unstructured grid whose outer surface is taken), ``.vtu``, ``.stl`` (binary, ASCII),
+    ``.obj``, ``.ply``. Polygons and strips are triangulated; exactly coincident points are
+    merged (STL and OBJ store each corner separately).
+Label maps (:func:`read_label_map`, :func:`surface_from_label`, and :func:`read_surface`)
+    ``.nii``, ``.nii.gz`` (nibabel), ``.nrrd``, ``.nhdr``, ``.seg.nrrd`` (pynrrd; a Slicer
+    segmentation with several layers is read by its segment's label value). The chosen label
+    becomes a lumen surface by marching cubes (VTK's flying edges) in world millimetres.
+Centerlines (:func:`read_centerline`)
+    A ``.vtp``/``.vtk`` polyline (vmtk's arrays ``MaximumInscribedSphereRadius`` and
+    ``ParallelTransportNormals`` are used when present; one cell = one branch) or a CSV with
+    header ``x_mm,y_mm,z_mm`` and optionally ``radius_mm`` (``#`` starts a comment line).
 Section points CSV
     Header ``x_mm,y_mm``: one closed cross-section polygon, in plane coordinates.
 
-Other formats (``.vtk`` legacy, ``.obj``, ``.ply``, ...) are read through ``meshio`` if it is
-installed (optional dependency, imported only when needed).
+Without VTK (it is a core dependency, so only in a broken install) the CSV centerline and
+section readers still work; every mesh format then gives an :class:`InputError` that says
+how to install it.
 
-All coordinates are millimetres, in the file's own (world) frame.
+Frames: meshes and centerlines keep the file's own coordinates. Label maps are placed in the
+LPS world frame (x to the patient's left, y posterior, z superior), the frame of DICOM and of
+the models 3D Slicer saves; a NIfTI affine (RAS) is converted to it. All lengths are mm.
+
+Limits (refused with :class:`InputError` before anything is inflated): a file of at most
+:data:`MAX_FILE_BYTES`; at most :data:`MAX_POINTS` points and :data:`MAX_CELLS` cells declared
+in a VTK XML file; at most :data:`MAX_VOXELS` voxels in a label map.
 """
 
 from __future__ import annotations
 
-import base64
 import csv
+import functools
 import re
-import struct
-import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from xml.etree import ElementTree
 
 import numpy as np
 
@@ -42,34 +53,46 @@ __all__ = [
     "SurfaceMesh",
     "Centerline",
     "PolyData",
+    "LabelMap",
+    "MAX_FILE_BYTES",
+    "MAX_POINTS",
+    "MAX_CELLS",
+    "MAX_VOXELS",
+    "SURFACE_SUFFIXES",
+    "LABEL_SUFFIXES",
     "read_vtp",
     "write_vtp",
     "read_stl",
     "write_stl",
+    "write_surface",
     "read_surface",
+    "read_label_map",
+    "surface_from_label",
     "read_centerline",
+    "write_centerline",
+    "centerline_branches",
     "read_centerline_csv",
     "read_section_points",
 ]
-
-_VTK_DTYPES = {
-    "Int8": "i1",
-    "UInt8": "u1",
-    "Int16": "i2",
-    "UInt16": "u2",
-    "Int32": "i4",
-    "UInt32": "u4",
-    "Int64": "i8",
-    "UInt64": "u8",
-    "Float32": "f4",
-    "Float64": "f8",
-}
-_NUMPY_TO_VTK = {np.dtype(v).newbyteorder("<").str[1:]: k for k, v in _VTK_DTYPES.items()}
 
 #: Name of the centerline radius array written by vmtk.
 VMTK_RADIUS_ARRAY = "MaximumInscribedSphereRadius"
 #: Name of the centerline in-plane reference normals written by vmtk.
 VMTK_NORMALS_ARRAY = "ParallelTransportNormals"
+
+#: Largest input file read, bytes (1 GiB).
+MAX_FILE_BYTES = 1 << 30
+#: Largest number of points a VTK XML file may declare (a 52k-point aorta is typical).
+MAX_POINTS = 10_000_000
+#: Largest number of cells of one kind a VTK XML file may declare.
+MAX_CELLS = 20_000_000
+#: Largest label map, voxels (a 512 x 512 x 320 CT is 84 million).
+MAX_VOXELS = 600_000_000
+
+#: Surface formats, by lower-case suffix.
+SURFACE_SUFFIXES = (".vtp", ".vtk", ".vtu", ".stl", ".obj", ".ply")
+#: Label-map formats, by lower-case suffix (``.nii.gz`` and ``.seg.nrrd`` are double suffixes).
+LABEL_SUFFIXES = (".nii", ".nii.gz", ".nrrd", ".nhdr", ".seg.nrrd")
 
 
 # --------------------------------------------------------------------------------------------
@@ -231,233 +254,292 @@ class PolyData:
     cell_data: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
+@dataclass(frozen=True, eq=False)
+class LabelMap:
+    """A label volume and its voxel-to-world transform.
+
+    Attributes
+    ----------
+    data : numpy.ndarray
+        (ni, nj, nk) integer array of labels, indexed (i, j, k).
+    affine : numpy.ndarray
+        (4, 4) voxel index -> LPS world mm transform.
+    source : str
+        The file it came from.
+    """
+
+    data: np.ndarray
+    affine: np.ndarray
+    source: str = ""
+
+    @property
+    def spacing_mm(self) -> np.ndarray:
+        """(3,) voxel size along i, j, k, mm."""
+        return np.linalg.norm(self.affine[:3, :3], axis=0)
+
+    @property
+    def labels(self) -> list[int]:
+        """The nonzero label values present."""
+        return [int(v) for v in np.unique(self.data) if v != 0]
+
+
 # --------------------------------------------------------------------------------------------
-# VTK XML PolyData
+# VTK plumbing
 # --------------------------------------------------------------------------------------------
 
 
-def _b64_len(n_bytes: int) -> int:
-    """Number of base64 characters that encode ``n_bytes`` bytes (with padding)."""
-    return 4 * ((n_bytes + 2) // 3)
+@functools.cache
+def _vtk():
+    """Import the VTK modules used here; ``vtk`` costs ~0.5 s, so only when a mesh is read."""
+    import importlib
+    import types
 
-
-class _VtpDecoder:
-    """Decode DataArray payloads of one VTK XML file (inline or appended)."""
-
-    def __init__(self, root: ElementTree.Element, appended: bytes | None, enc: str, path: str):
-        self.path = path
-        bo = root.get("byte_order", "LittleEndian")
-        if bo not in ("LittleEndian", "BigEndian"):
-            raise InputError(f"{path}: byte_order = {bo!r}: must be LittleEndian or BigEndian")
-        self.endian = "<" if bo == "LittleEndian" else ">"
-        ht = root.get("header_type", "UInt32")
-        if ht not in ("UInt32", "UInt64"):
-            raise InputError(f"{path}: header_type = {ht!r}: must be UInt32 or UInt64")
-        self.header = np.dtype(self.endian + _VTK_DTYPES[ht])
-        comp = root.get("compressor")
-        if comp not in (None, "", "vtkZLibDataCompressor"):
-            raise InputError(
-                f"{path}: compressor = {comp!r}: only vtkZLibDataCompressor (or none) is supported"
-            )
-        self.compressed = bool(comp)
-        self.appended = appended
-        self.appended_encoding = enc
-
-    def _payload(self, raw: bytes) -> bytes:
-        """Return the uncompressed data bytes from header+data bytes ``raw``."""
-        hs = self.header.itemsize
-        if not self.compressed:
-            n = int(np.frombuffer(raw[:hs], self.header)[0])
-            return raw[hs : hs + n]
-        nb = int(np.frombuffer(raw[:hs], self.header)[0])
-        head = np.frombuffer(raw[: hs * (3 + nb)], self.header)
-        sizes = head[3:].astype(np.int64)
-        pos = hs * (3 + nb)
-        out = []
-        for sz in sizes:
-            out.append(zlib.decompress(raw[pos : pos + sz]))
-            pos += int(sz)
-        return b"".join(out)
-
-    def _inline_binary(self, text: str) -> bytes:
-        s = "".join(text.split())
-        hs = self.header.itemsize
-        if not self.compressed:
-            # VTK may encode header and data as one base64 stream or as two; a '=' before the
-            # end can only be the padding of a separately encoded header.
-            hl = _b64_len(hs)
-            if "=" in s.rstrip("="):
-                n = int(np.frombuffer(base64.b64decode(s[:hl])[:hs], self.header)[0])
-                return base64.b64decode(s[hl:])[:n]
-            return self._payload(base64.b64decode(s))
-        # compressed: the header (nblocks, blocksize, lastsize, sizes...) is always its own chunk
-        nb = int(np.frombuffer(base64.b64decode(s[: _b64_len(hs)])[:hs], self.header)[0])
-        hl = _b64_len(hs * (3 + nb))
-        head = base64.b64decode(s[:hl])[: hs * (3 + nb)]
-        return self._payload(head + base64.b64decode(s[hl:]))
-
-    def _appended(self, offset: int) -> bytes:
-        assert self.appended is not None
-        hs = self.header.itemsize
-        buf = self.appended
-        if self.appended_encoding == "raw":
-            return self._payload(buf[offset:])
-        s = buf[offset:].decode("ascii")
-        if not self.compressed:
-            hl = _b64_len(hs)
-            n = int(np.frombuffer(base64.b64decode(s[:hl])[:hs], self.header)[0])
-            if s[hl - 1] == "=":  # header padded: encoded as its own chunk
-                return base64.b64decode(s[hl : hl + _b64_len(n)])[:n]
-            return base64.b64decode(s[: _b64_len(hs + n)])[hs : hs + n]
-        # compressed: the header is always its own chunk
-        nb = int(np.frombuffer(base64.b64decode(s[: _b64_len(hs)])[:hs], self.header)[0])
-        hl = _b64_len(hs * (3 + nb))
-        head = base64.b64decode(s[:hl])[: hs * (3 + nb)]
-        total = int(np.frombuffer(head, self.header)[3:].astype(np.int64).sum())
-        return self._payload(head + base64.b64decode(s[hl : hl + _b64_len(total)])[:total])
-
-    def array(self, el: ElementTree.Element) -> np.ndarray:
-        """Decode one ``<DataArray>`` to a numpy array of shape (n,) or (n, n_components)."""
-        name = el.get("Name", "?")
-        vtype = el.get("type")
-        if vtype not in _VTK_DTYPES:
-            raise InputError(
-                f"{self.path}: DataArray {name!r} type = {vtype!r}: must be one of "
-                f"{', '.join(_VTK_DTYPES)}"
-            )
-        dt = np.dtype(self.endian + _VTK_DTYPES[vtype])
-        fmt = el.get("format", "ascii")
-        try:
-            if fmt == "ascii":
-                a = np.array((el.text or "").split(), dtype=float).astype(dt.newbyteorder("="))
-            elif fmt == "binary":
-                a = np.frombuffer(self._inline_binary(el.text or ""), dt)
-            elif fmt == "appended":
-                if self.appended is None:
-                    raise InputError(f"{self.path}: DataArray {name!r} is appended but no data")
-                a = np.frombuffer(self._appended(int(el.get("offset", "0"))), dt)
-            else:
-                raise InputError(
-                    f"{self.path}: DataArray {name!r} format = {fmt!r}: "
-                    "must be ascii, binary or appended"
-                )
-        except (ValueError, zlib.error, struct.error, IndexError, UnicodeDecodeError) as exc:
-            raise InputError(
-                f"{self.path}: DataArray {name!r} ({fmt}) cannot be decoded: {exc}"
-            ) from None
-        a = a.astype(dt.newbyteorder("="), copy=False)
-        nc = int(el.get("NumberOfComponents", "1"))
-        if nc > 1:
-            if a.size % nc:
-                raise InputError(
-                    f"{self.path}: DataArray {name!r} has {a.size} values: "
-                    f"not a multiple of NumberOfComponents = {nc}"
-                )
-            a = a.reshape(-1, nc)
-        return a
-
-
-def _split_appended(raw: bytes) -> tuple[bytes, bytes | None, str]:
-    """Cut an ``<AppendedData>`` block (possibly raw binary, not XML) out of the file bytes."""
-    i = raw.find(b"<AppendedData")
-    if i < 0:
-        return raw, None, ""
-    j = raw.find(b">", i)
-    tag = raw[i : j + 1].decode("ascii", "replace")
-    m = re.search(r'encoding\s*=\s*"(\w+)"', tag)
-    enc = m.group(1) if m else "raw"
-    us = raw.find(b"_", j)
-    end = raw.rfind(b"</AppendedData>")
-    data = raw[us + 1 : end if end > us else len(raw)]
-    if enc == "base64":
-        data = b"".join(data.split())
-    # a raw block is followed by a newline and indentation before the closing tag; offsets
-    # count from just after '_', so those trailing bytes are never read.
-    # VTK writes <AppendedData> after </PolyData>, so closing the root is enough
-    xml = raw[:i] + b"</VTKFile>"
-    return xml, data, enc
-
-
-def _cells(dec: _VtpDecoder, el: ElementTree.Element | None) -> tuple[np.ndarray, ...]:
-    if el is None:
-        return ()
-    arrays = {a.get("Name"): a for a in el.findall("DataArray")}
-    if "connectivity" not in arrays or "offsets" not in arrays:
-        return ()
-    conn = dec.array(arrays["connectivity"]).astype(np.int64)
-    offs = dec.array(arrays["offsets"]).astype(np.int64)
-    if offs.size == 0:
-        return ()
-    starts = np.concatenate([[0], offs[:-1]])
-    if offs[-1] != conn.size or np.any(offs < starts):
+    names = ("CommonCore", "CommonDataModel", "FiltersCore", "FiltersGeometry", "IOGeometry")
+    names += ("IOLegacy", "IOPLY", "IOXML", "ImagingGeneral")
+    try:
+        mods = [importlib.import_module(f"vtkmodules.vtk{n}") for n in names]
+        from vtkmodules.util import numpy_support
+    except ImportError:  # pragma: no cover - vtk is a core dependency
         raise InputError(
-            f"{dec.path}: {el.tag} offsets end at {offs[-1]}: must be non-decreasing and end at "
-            f"the connectivity length {conn.size}"
+            "reading meshes needs the vtk package, which is missing: pip install vtk"
+        ) from None
+    # VTK's errors become InputError messages (see _run_vtk); its logger would print them
+    # to stderr as well, in colour, so it is silenced (for this process).
+    mods[0].vtkLogger.SetStderrVerbosity(mods[0].vtkLogger.VERBOSITY_OFF)
+    ns = types.SimpleNamespace()
+    for mod in mods:
+        for name in dir(mod):
+            if name.startswith("vtk"):
+                setattr(ns, name, getattr(mod, name))
+    ns.np = numpy_support
+    return ns
+
+
+def _run_vtk(alg, what: str) -> None:
+    """``alg.Update()`` with VTK's messages captured; an error becomes one :class:`InputError`."""
+    v = _vtk()
+    window = v.vtkStringOutputWindow()
+    previous = v.vtkOutputWindow.GetInstance()
+    v.vtkOutputWindow.SetInstance(window)
+    try:
+        alg.Update()
+    finally:
+        v.vtkOutputWindow.SetInstance(previous)
+    text = window.GetOutput() or ""
+    if isinstance(text, bytes):  # VTK hands back bytes when the message is not UTF-8
+        text = text.decode("utf-8", "replace")
+    if "ERROR" in text or alg.GetErrorCode():
+        lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+        detail = next(
+            (ln for ln in reversed(lines) if not ln.startswith(("ERROR", "Algorithm"))), ""
         )
-    return tuple(conn[a:b] for a, b in zip(starts, offs, strict=True))
+        raise InputError(f"{what}: VTK cannot read it ({detail[:200] or 'unreadable file'})")
+
+
+def _check_file(p: Path) -> None:
+    """The file exists, is a regular file, and is not larger than :data:`MAX_FILE_BYTES`."""
+    try:
+        size = p.stat().st_size
+    except OSError as exc:
+        raise InputError(f"path = {str(p)!r}: cannot be read ({exc.strerror})") from None
+    if not p.is_file():
+        raise InputError(f"path = {str(p)!r}: not a regular file")
+    if size > MAX_FILE_BYTES:
+        raise InputError(
+            f"{p}: size {size} bytes: must be at most {MAX_FILE_BYTES} bytes (MAX_FILE_BYTES)"
+        )
+
+
+_DECLARED = re.compile(
+    rb'Number(?:Of)?(Points|Polys|Lines|Strips|Verts|Cells|Tuples)\s*=\s*"(\d+)"'
+)
+
+
+def _check_xml_declared_sizes(p: Path) -> None:
+    """Refuse a VTK XML file that declares more points or cells than the limits.
+
+    VTK allocates and inflates what the file declares, so this check comes before VTK reads
+    anything (a small compressed file cannot expand to gigabytes behind it).
+    """
+    raw = p.read_bytes()
+    if not raw.lstrip().startswith((b"<?xml", b"<VTKFile")):
+        raise InputError(f"{p}: not a valid VTK XML file (no <VTKFile> root element)")
+    head = raw.split(b"<AppendedData", 1)[0]
+    m = re.search(rb'<VTKFile[^>]*\stype\s*=\s*"(\w+)"', head)
+    if m is None:
+        raise InputError(f"{p}: not a valid VTK XML file (no <VTKFile type=...> element)")
+    for kind, n in _DECLARED.findall(head):
+        limit = MAX_POINTS if kind in (b"Points", b"Tuples") else MAX_CELLS
+        if int(n) > limit:
+            raise InputError(
+                f"{p}: Number{kind.decode()} = {int(n)}: must be at most {limit} "
+                "(MAX_POINTS / MAX_CELLS)"
+            )
+
+
+def _xml_type(p: Path) -> str:
+    m = re.search(rb'<VTKFile[^>]*\stype\s*=\s*"(\w+)"', p.read_bytes()[:4096])
+    return m.group(1).decode() if m else ""
+
+
+def _cells(v, cell_array) -> tuple[np.ndarray, ...]:
+    """Split a vtkCellArray into one point-id array per cell."""
+    if cell_array is None or cell_array.GetNumberOfCells() == 0:
+        return ()
+    conn = np.asarray(cell_array.GetConnectivityArray()).astype(np.int64)
+    offs = np.asarray(cell_array.GetOffsetsArray()).astype(np.int64)
+    return tuple(conn[offs[i] : offs[i + 1]] for i in range(len(offs) - 1))
+
+
+def _arrays(v, data) -> dict[str, np.ndarray]:
+    out = {}
+    for i in range(data.GetNumberOfArrays()):
+        arr = data.GetArray(i)
+        if arr is None:  # string or other non-numeric arrays
+            continue
+        out[arr.GetName() or f"array{i}"] = np.array(arr)
+    return out
+
+
+def _to_polydata_record(v, pd) -> PolyData:
+    pts = pd.GetPoints()
+    points = np.zeros((0, 3)) if pts is None else np.array(pts.GetData(), float)
+    return PolyData(
+        points=points,
+        polys=_cells(v, pd.GetPolys()),
+        lines=_cells(v, pd.GetLines()),
+        point_data=_arrays(v, pd.GetPointData()),
+        cell_data=_arrays(v, pd.GetCellData()),
+    )
+
+
+def _suffix(p: Path) -> str:
+    """Lower-case suffix, with ``.nii.gz`` and ``.seg.nrrd`` kept whole."""
+    name = p.name.lower()
+    for double in (".nii.gz", ".seg.nrrd"):
+        if name.endswith(double):
+            return double
+    return p.suffix.lower()
+
+
+def _read_vtk_polydata(p: Path):
+    """Read any VTK-readable surface file into a vtkPolyData (not yet triangulated)."""
+    v = _vtk()
+    _check_file(p)
+    ext = _suffix(p)
+    if ext in (".vtp", ".vtu"):
+        _check_xml_declared_sizes(p)
+        want = {".vtp": "PolyData", ".vtu": "UnstructuredGrid"}[ext]
+        got = _xml_type(p)
+        if got != want:
+            raise InputError(f"{p}: VTKFile type = {got!r}: must be {want!r} for {ext}")
+        reader = v.vtkXMLPolyDataReader() if ext == ".vtp" else v.vtkXMLUnstructuredGridReader()
+    elif ext == ".vtk":
+        reader = v.vtkDataSetReader()
+        reader.ReadAllScalarsOn()
+        reader.ReadAllVectorsOn()
+    elif ext == ".stl":
+        reader = v.vtkSTLReader()
+    elif ext == ".obj":
+        reader = v.vtkOBJReader()
+    elif ext == ".ply":
+        reader = v.vtkPLYReader()
+    else:
+        raise InputError(
+            f"path = {str(p)!r}: format {ext or '(no suffix)'!r} is not a surface; allowed: "
+            f"{', '.join(SURFACE_SUFFIXES)} (surfaces), {', '.join(LABEL_SUFFIXES)} (label maps)"
+        )
+    if ext == ".vtk":
+        head = p.read_bytes()[:256]
+        if not head.startswith(b"# vtk DataFile"):
+            raise InputError(f"{p}: not a legacy VTK file (no '# vtk DataFile' header)")
+    reader.SetFileName(str(p))
+    _run_vtk(reader, str(p))
+    out = reader.GetOutput()
+    if out is None:
+        raise InputError(f"{p}: VTK read no data set")
+    if not out.IsA("vtkPolyData"):
+        geom = v.vtkGeometryFilter()
+        geom.SetInputData(out)
+        _run_vtk(geom, str(p))
+        out = geom.GetOutput()
+    if out.GetNumberOfPoints() > MAX_POINTS:
+        raise InputError(
+            f"{p}: {out.GetNumberOfPoints()} points: must be at most {MAX_POINTS} (MAX_POINTS)"
+        )
+    return out
 
 
 def read_vtp(path: str | Path) -> PolyData:
-    """Read a VTK XML PolyData file (first piece).
+    """Read a VTK XML PolyData file (every encoding and compressor VTK writes).
 
     Parameters
     ----------
     path : str or Path
-        A ``.vtp`` file, ascii, inline binary (optionally zlib compressed) or appended.
+        The ``.vtp`` file.
 
     Returns
     -------
     PolyData
-        Points, polygon and line cells, point and cell data.
-
-    Raises
-    ------
-    InputError
-        If the file is missing, is not PolyData, or an array cannot be decoded.
+        Points, polygon and line cells (in the file's cell order) and the data arrays.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"path = {str(p)!r}: cannot be read ({exc.strerror})") from None
-    xml, appended, enc = _split_appended(raw)
-    try:
-        root = ElementTree.fromstring(xml)
-    except ElementTree.ParseError as exc:
-        raise InputError(f"{p}: not a valid VTK XML file ({exc})") from None
-    if root.tag != "VTKFile" or root.get("type") != "PolyData":
-        raise InputError(
-            f"{p}: VTKFile type = {root.get('type')!r}: must be 'PolyData' (a .vtp file)"
-        )
-    dec = _VtpDecoder(root, appended, enc, str(p))
-    piece = root.find("PolyData/Piece")
-    if piece is None:
-        raise InputError(f"{p}: no <PolyData><Piece> element")
-    pts_el = piece.find("Points/DataArray")
-    if pts_el is None:
-        raise InputError(f"{p}: no <Points> DataArray")
-    pts = dec.array(pts_el).astype(float).reshape(-1, 3)
-    npts = int(piece.get("NumberOfPoints", len(pts)))
-    if npts != len(pts):
-        raise InputError(f"{p}: NumberOfPoints = {npts} but the Points array has {len(pts)}")
+    if _suffix(p) != ".vtp":
+        p_type = ".vtp"
+        raise InputError(f"path = {str(p)!r}: must end in {p_type}")
+    return _to_polydata_record(_vtk(), _read_vtk_polydata(p))
 
-    def _data(tag: str) -> dict[str, np.ndarray]:
-        el = piece.find(tag)
-        if el is None:
-            return {}
-        return {
-            a.get("Name", f"array{i}"): dec.array(a)
-            for i, a in enumerate(el)
-            if a.tag == "DataArray"
-        }
 
-    return PolyData(
-        points=pts,
-        polys=_cells(dec, piece.find("Polys")),
-        lines=_cells(dec, piece.find("Lines")),
-        point_data=_data("PointData"),
-        cell_data=_data("CellData"),
+def _to_vtk_polydata(points, *, polys=None, lines=None, point_data=None):
+    v = _vtk()
+    pd = v.vtkPolyData()
+    pts = v.vtkPoints()
+    pts.SetData(
+        v.np.numpy_to_vtk(np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3), deep=True)
     )
+    pd.SetPoints(pts)
+
+    def cell_array(cells):
+        cells = [np.asarray(c, np.int64) for c in cells]
+        conn = np.concatenate(cells) if cells else np.zeros(0, np.int64)
+        offs = np.concatenate([[0], np.cumsum([len(c) for c in cells])]).astype(np.int64)
+        ca = v.vtkCellArray()
+        ca.SetData(
+            v.np.numpy_to_vtkIdTypeArray(offs, deep=True),
+            v.np.numpy_to_vtkIdTypeArray(conn, deep=True),
+        )
+        return ca
+
+    if polys is not None and len(polys):
+        pd.SetPolys(cell_array(list(np.asarray(polys, np.int64))))
+    if lines:
+        pd.SetLines(cell_array(lines))
+    for name, arr in (point_data or {}).items():
+        a = np.ascontiguousarray(arr)
+        va = v.np.numpy_to_vtk(a, deep=True)
+        va.SetName(name)
+        pd.GetPointData().AddArray(va)
+    return pd
+
+
+def _write_vtk(writer, path: Path) -> Path:
+    from stent_pymunk._io import atomic_path
+
+    with atomic_path(path) as tmp:
+        writer.SetFileName(str(tmp))
+        if writer.Write() != 1:
+            raise InputError(f"{path}: VTK could not write it")
+    return path
+
+
+_COMPRESSORS = {
+    False: "None",
+    None: "None",
+    True: "ZLib",
+    "zlib": "ZLib",
+    "lz4": "LZ4",
+    "lzma": "LZMA",
+}
 
 
 def write_vtp(
@@ -468,16 +550,16 @@ def write_vtp(
     lines: list[np.ndarray] | None = None,
     point_data: Mapping[str, np.ndarray] | None = None,
     data_format: str = "binary",
-    compress: bool = True,
+    compress: bool | str = True,
     header_type: str = "UInt32",
     block_size: int = 32768,
 ) -> Path:
-    """Write a VTK XML PolyData file (used by the tests and to export sections).
+    """Write a VTK XML PolyData file with VTK's own writer.
 
     Parameters
     ----------
     path : str or Path
-        Output file.
+        Output file (written atomically).
     points : numpy.ndarray
         (n, 3) float array.
     polys : numpy.ndarray, optional
@@ -486,10 +568,10 @@ def write_vtp(
         Polyline cells (point id arrays).
     point_data : Mapping[str, numpy.ndarray], optional
         Per-point arrays (n,) or (n, c).
-    data_format : {"binary", "ascii"}
-        Inline base64 binary or ascii.
-    compress : bool
-        zlib-compress binary arrays (``vtkZLibDataCompressor``).
+    data_format : {"binary", "ascii", "appended", "appended-base64"}
+        Inline base64, ascii, or an ``<AppendedData>`` block (raw or base64).
+    compress : bool or {"zlib", "lz4", "lzma"}
+        Compressor of binary and appended data (True means zlib).
     header_type : {"UInt32", "UInt64"}
         Binary header integer type.
     block_size : int
@@ -500,224 +582,374 @@ def write_vtp(
     Path
         The written path.
     """
-    if data_format not in ("binary", "ascii"):
-        raise InputError(f"data_format = {data_format!r}: must be 'binary' or 'ascii'")
+    if data_format not in ("binary", "ascii", "appended", "appended-base64"):
+        raise InputError(
+            f"data_format = {data_format!r}: must be 'binary', 'ascii', 'appended' or "
+            "'appended-base64'"
+        )
     if header_type not in ("UInt32", "UInt64"):
         raise InputError(f"header_type = {header_type!r}: must be 'UInt32' or 'UInt64'")
-    hdt = np.dtype("<" + _VTK_DTYPES[header_type])
-    compress = compress and data_format == "binary"
-
-    def enc(a: np.ndarray) -> str:
-        a = np.ascontiguousarray(a)
-        if data_format == "ascii":
-            return " ".join(
-                repr(float(x)) if a.dtype.kind == "f" else str(int(x)) for x in a.ravel()
-            )
-        data = a.astype(a.dtype.newbyteorder("<")).tobytes()
-        if not compress:
-            return base64.b64encode(np.array([len(data)], hdt).tobytes() + data).decode()
-        blocks = [data[i : i + block_size] for i in range(0, len(data), block_size)] or [b""]
-        comp = [zlib.compress(b) for b in blocks]
-        head = [len(blocks), block_size, len(blocks[-1])] + [len(c) for c in comp]
-        return (
-            base64.b64encode(np.array(head, hdt).tobytes()).decode()
-            + base64.b64encode(b"".join(comp)).decode()
-        )
-
-    def da(name: str, a: np.ndarray) -> str:
-        a = np.asarray(a)
-        vt = _NUMPY_TO_VTK[a.dtype.newbyteorder("<").str[1:]]
-        nc = a.shape[1] if a.ndim == 2 else 1
-        return (
-            f'<DataArray type="{vt}" Name="{name}" NumberOfComponents="{nc}" '
-            f'format="{data_format}">{enc(a)}</DataArray>\n'
-        )
-
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    out = ['<?xml version="1.0"?>\n']
-    comp_attr = ' compressor="vtkZLibDataCompressor"' if compress else ""
-    out.append(
-        f'<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" '
-        f'header_type="{header_type}"{comp_attr}>\n<PolyData>\n'
-    )
-    npolys = 0 if polys is None else len(polys)
-    nlines = 0 if lines is None else len(lines)
-    out.append(
-        f'<Piece NumberOfPoints="{len(pts)}" NumberOfLines="{nlines}" '
-        f'NumberOfPolys="{npolys}">\n<PointData>\n'
-    )
-    for k, v in (point_data or {}).items():
-        out.append(da(k, np.asarray(v)))
-    out.append("</PointData>\n<Points>\n" + da("Points", pts) + "</Points>\n")
-    if lines:
-        conn = np.concatenate([np.asarray(c, np.int64) for c in lines])
-        offs = np.cumsum([len(c) for c in lines]).astype(np.int64)
-        out.append("<Lines>\n" + da("connectivity", conn) + da("offsets", offs) + "</Lines>\n")
-    if polys is not None and len(polys):
-        pl = np.asarray(polys, np.int64)
-        offs = np.arange(1, len(pl) + 1, dtype=np.int64) * pl.shape[1]
-        out.append(
-            "<Polys>\n" + da("connectivity", pl.ravel()) + da("offsets", offs) + "</Polys>\n"
-        )
-    out.append("</Piece>\n</PolyData>\n</VTKFile>\n")
-    p = Path(path)
-    p.write_text("".join(out), encoding="ascii")
-    return p
+    key = compress.lower() if isinstance(compress, str) else compress
+    if key not in _COMPRESSORS:
+        raise InputError(f"compress = {compress!r}: must be a bool or 'zlib', 'lz4', 'lzma'")
+    v = _vtk()
+    w = v.vtkXMLPolyDataWriter()
+    w.SetInputData(_to_vtk_polydata(points, polys=polys, lines=lines, point_data=point_data))
+    if data_format == "ascii":
+        w.SetDataModeToAscii()
+    elif data_format == "binary":
+        w.SetDataModeToBinary()
+    else:
+        w.SetDataModeToAppended()
+        w.SetEncodeAppendedData(data_format == "appended-base64")
+    getattr(w, f"SetHeaderTypeTo{header_type}")()
+    getattr(w, f"SetCompressorTypeTo{_COMPRESSORS[key]}")()
+    w.SetBlockSize(int(block_size))
+    return _write_vtk(w, Path(path))
 
 
 # --------------------------------------------------------------------------------------------
-# STL
+# surfaces
 # --------------------------------------------------------------------------------------------
 
 
-def _merge_vertices(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Merge exactly equal corner coordinates; (3m, 3) -> points, (m, 3) triangles."""
-    pts, inv = np.unique(corners, axis=0, return_inverse=True)
-    return pts, inv.reshape(-1, 3)
+def _merge_coincident(points: np.ndarray, tris: np.ndarray, pdata: dict) -> tuple:
+    """Merge exactly coincident points (STL and OBJ store every corner), keeping first order."""
+    if len(points) == 0:
+        return points, tris, pdata
+    uniq, first, inv = np.unique(points, axis=0, return_index=True, return_inverse=True)
+    if len(uniq) == len(points):
+        return points, tris, pdata
+    order = np.argsort(first)
+    rank = np.empty(len(uniq), np.int64)
+    rank[order] = np.arange(len(uniq))
+    keep = first[order]
+    return points[keep], rank[inv.ravel()][tris], {k: a[keep] for k, a in pdata.items()}
+
+
+def _triangulated_mesh(pd, source: str) -> SurfaceMesh:
+    """Triangulate polygons and strips, merge exactly coincident points, drop lines/verts."""
+    v = _vtk()
+    tri = v.vtkTriangleFilter()
+    tri.SetInputData(pd)
+    tri.PassLinesOff()
+    tri.PassVertsOff()
+    _run_vtk(tri, source)
+    rec = _to_polydata_record(v, tri.GetOutput())
+    tris = np.array(rec.polys, np.int64).reshape(-1, 3) if rec.polys else np.zeros((0, 3), np.int64)
+    n = len(rec.points)
+    pdata = {k: a for k, a in rec.point_data.items() if len(a) == n and k != "Normals"}
+    points, tris, pdata = _merge_coincident(rec.points, tris, pdata)
+    return SurfaceMesh(points, tris, point_data=pdata, source=source)
 
 
 def read_stl(path: str | Path) -> SurfaceMesh:
-    """Read a binary or ASCII STL file.
+    """Read a binary or ASCII STL file (coincident corners merged into shared points)."""
+    p = Path(path)
+    if _suffix(p) != ".stl":
+        raise InputError(f"path = {str(p)!r}: must end in .stl")
+    return read_surface(p)
+
+
+def write_surface(path: str | Path, mesh: SurfaceMesh, *, binary: bool = True) -> Path:
+    """Write a triangle surface in the format its suffix names (VTK's writers).
 
     Parameters
     ----------
     path : str or Path
-        The STL file. Binary is detected by its size (84 + 50 bytes per facet).
+        ``.vtp``, ``.vtk`` (legacy POLYDATA), ``.stl``, ``.obj`` or ``.ply``; written atomically.
+    mesh : SurfaceMesh
+        The surface; its point data go to ``.vtp``, ``.vtk`` and ``.ply``.
+    binary : bool
+        Binary or ASCII, for the formats that have both (``.vtk``, ``.stl``, ``.ply``).
 
     Returns
     -------
-    SurfaceMesh
-        Triangles with exactly coincident corners merged into shared points.
+    Path
+        The written path.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"path = {str(p)!r}: cannot be read ({exc.strerror})") from None
-    if len(raw) >= 84:
-        n = struct.unpack("<I", raw[80:84])[0]
-        if len(raw) == 84 + 50 * n:
-            rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
-            facets = np.frombuffer(raw, rec, count=n, offset=84)
-            corners = facets["v"].reshape(-1, 3).astype(float)
-            pts, tri = _merge_vertices(corners)
-            return SurfaceMesh(pts, tri, source=str(p))
-    text = raw.decode("ascii", "replace")
-    if not text.lstrip().lower().startswith("solid"):
-        raise InputError(f"{p}: not an STL file (neither binary size nor 'solid' header)")
-    vals = re.findall(r"vertex\s+(\S+)\s+(\S+)\s+(\S+)", text)
-    if not vals or len(vals) % 3:
-        raise InputError(f"{p}: ASCII STL has {len(vals)} vertices: must be a multiple of 3 > 0")
-    try:
-        corners = np.array(vals, dtype=float)
-    except ValueError as exc:
-        raise InputError(f"{p}: ASCII STL vertex is not a number ({exc})") from None
-    pts, tri = _merge_vertices(corners)
-    return SurfaceMesh(pts, tri, source=str(p))
+    ext = _suffix(p)
+    if ext == ".vtp":
+        return write_vtp(
+            p,
+            mesh.points,
+            polys=mesh.triangles,
+            point_data=mesh.point_data,
+            data_format="binary" if binary else "ascii",
+        )
+    v = _vtk()
+    pd = _to_vtk_polydata(mesh.points, polys=mesh.triangles, point_data=mesh.point_data)
+    if ext == ".vtk":
+        w = v.vtkPolyDataWriter()
+        w.SetFileTypeToBinary() if binary else w.SetFileTypeToASCII()
+    elif ext == ".stl":
+        w = v.vtkSTLWriter()
+        w.SetFileTypeToBinary() if binary else w.SetFileTypeToASCII()
+    elif ext == ".obj":
+        w = v.vtkOBJWriter()
+    elif ext == ".ply":
+        w = v.vtkPLYWriter()
+        w.SetFileTypeToBinary() if binary else w.SetFileTypeToASCII()
+    else:
+        raise InputError(
+            f"path = {str(p)!r}: format {ext!r} cannot be written; allowed: .vtp, .vtk, .stl, "
+            ".obj, .ply"
+        )
+    w.SetInputData(pd)
+    return _write_vtk(w, p)
 
 
 def write_stl(path: str | Path, mesh: SurfaceMesh, *, binary: bool = True) -> Path:
-    """Write a surface as binary or ASCII STL (normals from the corner order)."""
-    v = mesh.points[mesh.triangles]
-    nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
-    ln = np.linalg.norm(nrm, axis=1, keepdims=True)
-    nrm = np.divide(nrm, ln, out=np.zeros_like(nrm), where=ln > 0)
-    p = Path(path)
-    if binary:
-        rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
-        arr = np.zeros(len(v), rec)
-        arr["n"] = nrm
-        arr["v"] = v
-        p.write_bytes(b"stent_pymunk".ljust(80, b" ") + struct.pack("<I", len(v)) + arr.tobytes())
-    else:
-        lines = ["solid stent_pymunk"]
-        for n_, tri in zip(nrm, v, strict=True):
-            lines.append(f"facet normal {n_[0]:.9g} {n_[1]:.9g} {n_[2]:.9g}\nouter loop")
-            lines += [f"vertex {c[0]:.9g} {c[1]:.9g} {c[2]:.9g}" for c in tri]
-            lines.append("endloop\nendfacet")
-        lines.append("endsolid stent_pymunk\n")
-        p.write_text("\n".join(lines), encoding="ascii")
-    return p
+    """Write a surface as binary or ASCII STL."""
+    return write_surface(path, mesh, binary=binary)
 
 
-# --------------------------------------------------------------------------------------------
-# surfaces and centerlines
-# --------------------------------------------------------------------------------------------
-
-
-def _triangulate(polys: tuple[np.ndarray, ...]) -> np.ndarray:
-    """Fan-triangulate polygon cells; cells with fewer than 3 points are dropped."""
-    if not polys:
-        return np.zeros((0, 3), np.int64)
-    sizes = np.array([len(c) for c in polys])
-    if np.all(sizes == 3):
-        return np.stack(polys)
-    tris = []
-    for c in polys:
-        for k in range(1, len(c) - 1):
-            tris.append((c[0], c[k], c[k + 1]))
-    return np.array(tris, np.int64).reshape(-1, 3)
-
-
-def read_surface(path: str | Path) -> SurfaceMesh:
-    """Read a triangle surface from ``.vtp`` or ``.stl`` (others through optional meshio).
+def read_surface(path: str | Path, *, label: int | None = None) -> SurfaceMesh:
+    """Read a triangle surface, or make one from a label map.
 
     Parameters
     ----------
     path : str or Path
-        The surface file, coordinates in mm.
+        A surface (:data:`SURFACE_SUFFIXES`) or a label map (:data:`LABEL_SUFFIXES`), mm.
+    label : int, optional
+        For a label map: the label value that is the lumen (default: every nonzero voxel).
 
     Returns
     -------
     SurfaceMesh
-        Polygons with more than 3 corners are fan-triangulated.
+        Polygons and strips triangulated, coincident points merged.
 
     Raises
     ------
     InputError
-        If the file cannot be read, has no triangles, or the format needs meshio and it is
-        not installed.
+        If the file cannot be read, exceeds the limits, or has no triangles.
     """
     p = Path(path)
-    ext = p.suffix.lower()
-    if ext == ".vtp":
-        pd = read_vtp(p)
-        tri = _triangulate(pd.polys)
-        mesh = SurfaceMesh(pd.points, tri, point_data=pd.point_data, source=str(p))
-    elif ext == ".stl":
-        mesh = read_stl(p)
-    else:
-        try:
-            import meshio  # optional dependency
-        except ImportError:
-            raise InputError(
-                f"path = {str(p)!r}: format {ext!r} is not built in (allowed: .vtp, .stl); "
-                "install the optional package meshio to read it"
-            ) from None
-        try:
-            m = meshio.read(p)
-        except Exception as exc:  # meshio raises many types
-            raise InputError(f"{p}: meshio cannot read it ({exc})") from None
-        tri = np.concatenate(
-            [c.data for c in m.cells if c.type == "triangle"] or [np.zeros((0, 3), int)]
-        )
-        mesh = SurfaceMesh(m.points[:, :3], tri, source=str(p))
+    if _suffix(p) in LABEL_SUFFIXES:
+        return surface_from_label(read_label_map(p), label=label)
+    if label is not None:
+        raise InputError(f"label = {label}: applies to label maps only, not to {p.name}")
+    mesh = _triangulated_mesh(_read_vtk_polydata(p), str(p))
     if mesh.n_triangles == 0:
         raise InputError(f"{p}: contains no triangles: a surface mesh is required")
     return mesh
 
 
-def read_centerline(path: str | Path, *, cell: int = 0, reverse: bool = False) -> Centerline:
-    """Read a centerline from a ``.vtp`` polyline or a ``.csv`` of points.
+# --------------------------------------------------------------------------------------------
+# label maps
+# --------------------------------------------------------------------------------------------
+
+#: RAS <-> LPS: flip x and y.
+_RAS_TO_LPS = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def _check_voxels(p: Path, shape) -> None:
+    n = int(np.prod([int(s) for s in shape]))
+    if n > MAX_VOXELS:
+        raise InputError(
+            f"{p}: {n} voxels (shape {tuple(int(s) for s in shape)}): must be at most "
+            f"{MAX_VOXELS} (MAX_VOXELS)"
+        )
+
+
+def _read_nifti(p: Path) -> LabelMap:
+    import nibabel
+
+    try:
+        img = nibabel.load(str(p))
+        _check_voxels(p, img.shape)
+        if len(img.shape) != 3:
+            raise InputError(f"{p}: image shape {img.shape}: a label map must be 3D")
+        data = np.asanyarray(img.dataobj)
+    except InputError:
+        raise
+    except Exception as exc:  # nibabel raises many types for a broken file
+        raise InputError(f"{p}: nibabel cannot read it ({exc})") from None
+    return LabelMap(data, _RAS_TO_LPS @ np.asarray(img.affine, float), str(p))
+
+
+def _read_nrrd(p: Path) -> LabelMap:
+    import nrrd
+
+    try:
+        header = nrrd.read_header(str(p))
+        sizes = [int(s) for s in header.get("sizes", [])]
+        _check_voxels(p, sizes)
+        data, header = nrrd.read(str(p))
+    except InputError:
+        raise
+    except Exception as exc:  # pynrrd raises many types for a broken file
+        raise InputError(f"{p}: pynrrd cannot read it ({exc})") from None
+    directions = np.asarray(header.get("space directions", np.eye(3)), dtype=object)
+    if data.ndim == 4:  # Slicer segmentation with layers: first axis is the layer
+        layer_rows = [i for i, r in enumerate(directions) if r is None or _is_nan_row(r)]
+        if len(layer_rows) != 1 or layer_rows[0] != 0:
+            raise InputError(f"{p}: a 4D NRRD must have its layer axis first (Slicer .seg.nrrd)")
+        data = _merge_seg_layers(data, header)
+        directions = directions[1:]
+    if data.ndim != 3:
+        raise InputError(f"{p}: image has {data.ndim} dimensions: a label map must be 3D")
+    dirs = np.array([np.asarray(r, float) for r in directions])  # rows: axis i, j, k
+    origin = np.asarray(header.get("space origin", np.zeros(3)), float)
+    affine = np.eye(4)
+    affine[:3, :3] = dirs.T
+    affine[:3, 3] = origin
+    space = str(header.get("space", "left-posterior-superior")).lower()
+    if space in ("right-anterior-superior", "ras"):
+        affine = _RAS_TO_LPS @ affine
+    return LabelMap(np.asarray(data), affine, str(p))
+
+
+def _is_nan_row(r) -> bool:
+    try:
+        return bool(np.all(np.isnan(np.asarray(r, float))))
+    except (TypeError, ValueError):
+        return True
+
+
+def _merge_seg_layers(data: np.ndarray, header: Mapping) -> np.ndarray:
+    """Flatten a layered Slicer segmentation to one 3D label volume (later layers win)."""
+    out = np.zeros(data.shape[1:], dtype=data.dtype)
+    for layer in range(data.shape[0]):
+        sl = data[layer]
+        out[sl != 0] = sl[sl != 0]
+    return out
+
+
+def read_label_map(path: str | Path) -> LabelMap:
+    """Read a label map from NIfTI (nibabel) or NRRD (pynrrd), placed in LPS world mm.
 
     Parameters
     ----------
     path : str or Path
-        ``.vtp`` (one or more line cells; vmtk arrays ``MaximumInscribedSphereRadius`` and
-        ``ParallelTransportNormals`` are used when present) or ``.csv`` (see
-        :func:`read_centerline_csv`).
+        ``.nii``, ``.nii.gz``, ``.nrrd``, ``.nhdr`` or ``.seg.nrrd``.
+
+    Returns
+    -------
+    LabelMap
+        The voxels and the voxel-index -> LPS world transform.
+    """
+    p = Path(path)
+    _check_file(p)
+    ext = _suffix(p)
+    if ext in (".nii", ".nii.gz"):
+        return _read_nifti(p)
+    if ext in (".nrrd", ".nhdr", ".seg.nrrd"):
+        return _read_nrrd(p)
+    raise InputError(f"path = {str(p)!r}: format {ext!r}: allowed {', '.join(LABEL_SUFFIXES)}")
+
+
+def surface_from_label(
+    labels: LabelMap, *, label: int | None = None, smooth_sigma_vox: float = 1.0
+) -> SurfaceMesh:
+    """The lumen surface of one label: marching cubes (VTK flying edges) in world mm.
+
+    The label's mask is blurred with a Gaussian of ``smooth_sigma_vox`` voxels (removes the
+    voxel staircase; 0 disables it) and contoured at 0.5, half way between inside and outside
+    voxel centres [Lorensen1987]_; vertices are mapped to world mm with the label map's affine.
+
+    Parameters
+    ----------
+    labels : LabelMap
+        The volume.
+    label : int, optional
+        The lumen's label value (default: every nonzero voxel).
+    smooth_sigma_vox : float
+        Gaussian blur of the mask, voxels.
+
+    Returns
+    -------
+    SurfaceMesh
+        A closed triangle surface (open only where the label touches the volume's edge).
+    """
+    if label is None:
+        mask = labels.data != 0
+    else:
+        present = labels.labels
+        if label not in present:
+            raise InputError(
+                f"label = {label}: not in {labels.source or 'the label map'}; labels present: "
+                f"{present or 'none'}"
+            )
+        mask = labels.data == label
+    if not mask.any():
+        raise InputError(f"{labels.source or 'label map'}: has no nonzero voxel: nothing to mesh")
+    if not (np.isfinite(smooth_sigma_vox) and 0.0 <= smooth_sigma_vox <= 5.0):
+        raise InputError(f"smooth_sigma_vox = {smooth_sigma_vox}: must be in [0, 5] voxels")
+    pad = 2 + int(np.ceil(3 * smooth_sigma_vox))
+    lo = []
+    crop = []
+    for ax in range(3):
+        any_ax = np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax)))
+        lo.append(int(any_ax[0]))
+        crop.append(slice(any_ax[0], any_ax[-1] + 1))
+    sub = np.pad(mask[tuple(crop)].astype(np.float32), pad)
+    v = _vtk()
+    img = v.vtkImageData()
+    img.SetDimensions(*sub.shape)
+    scal = v.np.numpy_to_vtk(np.ascontiguousarray(sub.ravel(order="F")), deep=True)
+    img.GetPointData().SetScalars(scal)
+    source = labels.source or "label map"
+    if smooth_sigma_vox > 0:
+        blur = v.vtkImageGaussianSmooth()
+        blur.SetInputData(img)
+        blur.SetStandardDeviations(smooth_sigma_vox, smooth_sigma_vox, smooth_sigma_vox)
+        blur.SetRadiusFactors(3.0, 3.0, 3.0)
+        blur.SetDimensionality(3)
+        _run_vtk(blur, source)
+        img = blur.GetOutput()
+    fe = v.vtkFlyingEdges3D()
+    fe.SetInputData(img)
+    fe.SetValue(0, 0.5)
+    fe.ComputeNormalsOff()
+    fe.ComputeGradientsOff()
+    fe.ComputeScalarsOff()
+    _run_vtk(fe, source)
+    rec = _to_polydata_record(v, fe.GetOutput())
+    ijk = rec.points + (np.array(lo, float) - pad)
+    world = ijk @ labels.affine[:3, :3].T + labels.affine[:3, 3]
+    tris = np.array(rec.polys, np.int64).reshape(-1, 3)
+    return SurfaceMesh(world, tris, source=f"{source} (label {label or 'nonzero'})")
+
+
+# --------------------------------------------------------------------------------------------
+# centerlines
+# --------------------------------------------------------------------------------------------
+
+
+def _centerline_polydata(p: Path) -> PolyData:
+    ext = _suffix(p)
+    if ext not in (".vtp", ".vtk"):
+        raise InputError(f"path = {str(p)!r}: a centerline must be .vtp, .vtk or .csv")
+    rec = _to_polydata_record(_vtk(), _read_vtk_polydata(p))
+    if not rec.lines:
+        raise InputError(f"{p}: has no line cells: a centerline {ext} needs a polyline")
+    for c in rec.lines:
+        if len(c) and (c.min() < 0 or c.max() >= len(rec.points)):
+            raise InputError(
+                f"{p}: a line cell refers to points outside [0, {len(rec.points) - 1}]"
+            )
+    return rec
+
+
+def centerline_branches(path: str | Path) -> list[float]:
+    """Length (mm) of each line cell (branch) of a centerline file, in cell order."""
+    rec = _centerline_polydata(Path(path))
+    return [float(np.linalg.norm(np.diff(rec.points[c], axis=0), axis=1).sum()) for c in rec.lines]
+
+
+def read_centerline(path: str | Path, *, cell: int = 0, reverse: bool = False) -> Centerline:
+    """Read a centerline from a ``.vtp``/``.vtk`` polyline or a ``.csv`` of points.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.vtp`` or ``.vtk`` (one or more line cells, each a branch; vmtk arrays
+        ``MaximumInscribedSphereRadius`` and ``ParallelTransportNormals`` are used when
+        present) or ``.csv`` (see :func:`read_centerline_csv`).
     cell : int
-        Which line cell of a ``.vtp`` to use. Points follow the cell's connectivity order,
+        Which line cell (branch) to use. Points follow the cell's connectivity order,
         which is the vmtk ``Abscissas`` order, not the point id order.
     reverse : bool
         Reverse the direction (arc length 0 at the other end).
@@ -728,28 +960,38 @@ def read_centerline(path: str | Path, *, cell: int = 0, reverse: bool = False) -
         The ordered polyline.
     """
     p = Path(path)
-    if p.suffix.lower() == ".csv":
+    if _suffix(p) == ".csv":
+        if cell != 0:
+            raise InputError(f"cell = {cell}: a CSV centerline has one branch; must be 0")
         cl = read_centerline_csv(p)
         if not reverse:
             return cl
         return Centerline(
             cl.points[::-1], None if cl.radius_mm is None else cl.radius_mm[::-1], source=cl.source
         )
-    pd = read_vtp(p)
-    if not pd.lines:
-        raise InputError(f"{p}: has no line cells: a centerline .vtp needs a polyline")
+    pd = _centerline_polydata(p)
     if not 0 <= cell < len(pd.lines):
         raise InputError(f"cell = {cell}: must be in [0, {len(pd.lines) - 1}] for {p}")
     ids = pd.lines[cell]
     if reverse:
         ids = ids[::-1]
     npts = len(pd.points)
-    pdata = {k: np.asarray(v)[ids] for k, v in pd.point_data.items() if len(v) == npts}
+    pdata = {k: np.asarray(a)[ids] for k, a in pd.point_data.items() if len(a) == npts}
     radius = pdata.get(VMTK_RADIUS_ARRAY)
     normals = pdata.get(VMTK_NORMALS_ARRAY)
     if normals is not None and normals.shape[1:] != (3,):
         normals = None
     return Centerline(pd.points[ids], radius, normals, pdata, source=str(p))
+
+
+def write_centerline(path: str | Path, centerline: Centerline) -> Path:
+    """Write a centerline as a one-cell ``.vtp`` polyline (with its radius, if known)."""
+    data = {k: np.asarray(a) for k, a in centerline.point_data.items()}
+    if centerline.radius_mm is not None:
+        data[VMTK_RADIUS_ARRAY] = centerline.radius_mm
+    n = len(centerline.points)
+    data = {k: a for k, a in data.items() if len(a) == n and a.dtype.kind in "iuf"}
+    return write_vtp(path, centerline.points, lines=[np.arange(n)], point_data=data)
 
 
 def _read_csv_columns(path: Path, required: tuple[str, ...], optional: tuple[str, ...]):
