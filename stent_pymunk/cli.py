@@ -48,6 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
     sel = sub.add_parser("select", help="rank catalog devices on a patient's landing zone")
     selection.add_select_arguments(sel)
 
+    from . import centerline
+
+    cl = sub.add_parser("centerline", help="compute a centerline from a surface with VMTK")
+    centerline.add_centerline_arguments(cl)
+
     from . import explore
 
     e = sub.add_parser("explore", help="interactive 2D test environment (report 5.1)")
@@ -158,6 +163,12 @@ def _cmd_explore(args) -> int:
     return run_explore_command(args)
 
 
+def _cmd_centerline(args) -> int:
+    from .centerline import run_centerline_command
+
+    return run_centerline_command(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
@@ -169,6 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         "criteria": _cmd_criteria,
         "select": run_select_command,
         "explore": _cmd_explore,
+        "centerline": _cmd_centerline,
     }
     try:
         return handlers[args.command](args)

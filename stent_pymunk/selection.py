@@ -791,8 +791,12 @@ def write_selection_outputs(result: SelectionResult, out_dir: str | Path) -> dic
 def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the options of ``stent-pymunk select`` to ``parser``; returns it."""
     g = parser.add_argument_group("landing zone from a mesh")
-    g.add_argument("--mesh", help="lumen surface (.vtp or .stl), mm")
-    g.add_argument("--centerline", help="centerline (.vtp polyline or .csv x_mm,y_mm,z_mm)")
+    g.add_argument("--mesh", help="lumen surface (.vtp .vtk .stl .obj .ply) or label map, mm")
+    g.add_argument(
+        "--centerline",
+        help="centerline (.vtp/.vtk polyline or .csv x_mm,y_mm,z_mm); default: computed with VMTK",
+    )
+    g.add_argument("--centerline-branch", type=int, default=0, help="line cell to use (default 0)")
     g.add_argument("--proximal", type=float, help="arc length of the proximal plane, mm")
     g.add_argument("--distal", type=float, help="arc length of the distal plane, mm")
     g.add_argument(
@@ -888,18 +892,22 @@ def run_select_command(args: argparse.Namespace) -> int:
     sections = {}
     mesh = cl = None
     if mesh_mode:
-        missing = [k for k in ("mesh", "centerline", "proximal") if getattr(args, k) is None]
+        missing = [k for k in ("mesh", "proximal") if getattr(args, k) is None]
         if missing:
             raise InputError(
                 "select: mesh input needs " + ", ".join(f"--{k}" for k in missing) + " as well"
             )
         if args.distal_section is not None:
             raise InputError("select: --distal-section goes with --section; use --distal S_MM")
-        from .anatomy import read_centerline, read_surface, section_at
+        from .anatomy import read_surface, section_at
+        from .centerline import resolve_centerline
 
         mesh = read_surface(_require_file("--mesh", args.mesh))
-        cl = read_centerline(
-            _require_file("--centerline", args.centerline), reverse=args.reverse_centerline
+        cl = resolve_centerline(  # computed with VMTK when --centerline is not given
+            mesh,
+            args.centerline and _require_file("--centerline", args.centerline),
+            branch=args.centerline_branch,
+            reverse=args.reverse_centerline,
         )
         marks = {"proximal": args.proximal}
         if args.distal is not None:
@@ -920,7 +928,8 @@ def run_select_command(args: argparse.Namespace) -> int:
             stent_length = abs(args.distal - args.proximal)
         extra["input"] = {
             "mesh": str(args.mesh),
-            "centerline": str(args.centerline),
+            "centerline": str(args.centerline) if args.centerline else cl.source,
+            "centerline_branch": args.centerline_branch,
             "centerline_length_mm": cl.length_mm,
             "reverse_centerline": bool(args.reverse_centerline),
             "proximal_s_mm": args.proximal,

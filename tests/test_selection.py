@@ -164,8 +164,10 @@ def test_cli_bad_inputs_raise_input_error(tube_files, argv, message):
 def test_cli_needs_a_landing_zone():
     with pytest.raises(InputError, match="give --mesh"):
         selection.run_select_command(_parser().parse_args([]))
-    with pytest.raises(InputError, match="--centerline"):
-        selection.run_select_command(_parser().parse_args(["--mesh", "m.stl", "--proximal", "1"]))
+    with pytest.raises(InputError, match="--mesh"):
+        selection.run_select_command(
+            _parser().parse_args(["--centerline", "c.csv", "--proximal", "1"])
+        )
 
 
 def test_cli_mesh_input_writes_every_output(tube_files, tmp_path, capsys):

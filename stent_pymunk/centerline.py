@@ -1,0 +1,342 @@
+"""Centerlines computed from a lumen surface with VMTK's ``vmtkCenterlines`` [Antiga2008]_.
+
+The surface's open ends (boundary loops) are the seeds: VMTK caps them, and the centerline
+runs from the *source* end to each *target* end along the path of maximal inscribed spheres
+(the Voronoi diagram of the surface). One line cell per target; cell 0 goes to the widest
+target, so for an aorta it is the main vessel, not a side branch.
+
+VMTK is an optional extra (``pip install -e ".[centerline]"``, wheels for Python 3.12); without
+it :func:`compute_centerline` raises one :class:`InputError` line saying so. VMTK is imported
+only here, so everything else works without it.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stent_pymunk.anatomy.mesh_io import (
+    VMTK_RADIUS_ARRAY,
+    Centerline,
+    SurfaceMesh,
+    _run_vtk,
+    _to_polydata_record,
+    _to_vtk_polydata,
+    _vtk,
+    read_centerline,
+    read_surface,
+    write_vtp,
+)
+from stent_pymunk.errors import InputError
+
+__all__ = [
+    "OpenEnd",
+    "open_ends",
+    "compute_centerlines",
+    "compute_centerline",
+    "resolve_centerline",
+    "vmtk_available",
+]
+
+#: Step of the resampled centerline, mm.
+RESAMPLING_STEP_MM = 0.5
+
+
+@dataclass(frozen=True)
+class OpenEnd:
+    """One open boundary loop of a surface.
+
+    Attributes
+    ----------
+    center_mm : numpy.ndarray
+        (3,) barycentre of the loop's points, mm.
+    radius_mm : float
+        Mean distance of the loop's points from the barycentre, mm.
+    n_points : int
+        Points on the loop.
+    """
+
+    center_mm: np.ndarray
+    radius_mm: float
+    n_points: int
+
+
+def open_ends(mesh: SurfaceMesh) -> list[OpenEnd]:
+    """The open boundary loops of a triangle surface (edges used by one triangle), widest first."""
+    tri = mesh.triangles
+    edges = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
+    uniq, counts = np.unique(edges, axis=0, return_counts=True)
+    boundary = uniq[counts == 1]
+    if len(boundary) == 0:
+        return []
+    # connected components of the boundary edges (union-find on their points)
+    nodes, inv = np.unique(boundary, return_inverse=True)
+    inv = inv.reshape(-1, 2)
+    parent = np.arange(len(nodes))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in inv:
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    roots = np.array([find(i) for i in range(len(nodes))])
+    ends = []
+    for r in np.unique(roots):
+        pts = mesh.points[nodes[roots == r]]
+        c = pts.mean(axis=0)
+        ends.append(OpenEnd(c, float(np.linalg.norm(pts - c, axis=1).mean()), len(pts)))
+    return sorted(ends, key=lambda e: -e.radius_mm)
+
+
+def vmtk_available() -> bool:
+    """Whether the optional ``vmtk`` package can be imported."""
+    try:
+        import vmtk.vtkvmtk  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _import_vmtk():
+    try:
+        from vmtk import vmtkscripts, vtkvmtk
+    except ImportError:
+        raise InputError(
+            "centerline: computing a centerline needs VMTK, which is not installed: "
+            'pip install -e ".[centerline]" (or pip install vmtk; Python 3.12), or give '
+            "--centerline FILE"
+        ) from None
+    return vmtkscripts, vtkvmtk
+
+
+def _nearest_end(ends: list[OpenEnd], point, what: str) -> int:
+    p = np.asarray(point, float).reshape(3)
+    d = [float(np.linalg.norm(e.center_mm - p)) for e in ends]
+    i = int(np.argmin(d))
+    if d[i] > 3.0 * ends[i].radius_mm + 10.0:
+        raise InputError(
+            f"{what} = ({p[0]:g}, {p[1]:g}, {p[2]:g}): no open end of the surface near it "
+            f"(nearest {d[i]:.1f} mm away, at {np.round(ends[i].center_mm, 1).tolist()})"
+        )
+    return i
+
+
+def compute_centerlines(
+    mesh: SurfaceMesh,
+    *,
+    source_point=None,
+    target_points=None,
+    step_mm: float = RESAMPLING_STEP_MM,
+) -> list[Centerline]:
+    """Centerlines of a surface from one open end to the others, with ``vmtkCenterlines``.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+        The lumen surface, open at the vessel's ends (at least two open ends).
+    source_point : array_like, optional
+        (3,) a point near the open end where the centerlines start (arc length 0). Default:
+        the widest open end.
+    target_points : sequence of array_like, optional
+        Points near the open ends where they stop. Default: every other open end.
+    step_mm : float
+        Resampling step of the result, mm.
+
+    Returns
+    -------
+    list of Centerline
+        One per target, from the source; the first goes to the widest target. Each carries
+        VMTK's ``MaximumInscribedSphereRadius``.
+
+    Raises
+    ------
+    InputError
+        VMTK is not installed, the surface has fewer than two open ends, a seed point is far
+        from every open end, or VMTK finds no path.
+    """
+    vmtkscripts, vtkvmtk = _import_vmtk()
+    if not (np.isfinite(step_mm) and 0.05 <= step_mm <= 10.0):
+        raise InputError(f"step_mm = {step_mm}: must be in [0.05, 10] mm")
+    ends = open_ends(mesh)
+    if len(ends) < 2:
+        raise InputError(
+            f"{mesh.source or 'surface'}: has {len(ends)} open end(s); a centerline needs the "
+            "vessel's ends open (at least 2), or give --centerline FILE"
+        )
+    src = 0 if source_point is None else _nearest_end(ends, source_point, "source point")
+    if target_points is None:
+        targets = [i for i in range(len(ends)) if i != src]
+    else:
+        targets = [_nearest_end(ends, t, "target point") for t in target_points]
+        if src in targets or len(set(targets)) != len(targets):
+            raise InputError("target points: must name distinct open ends, not the source's")
+    v = _vtk()
+    surface = _to_vtk_polydata(mesh.points, polys=mesh.triangles)
+    # cap the ends as vmtkCenterlines will, to learn which cap (profile id) is which end
+    capper = vtkvmtk.vtkvmtkCapPolyData()
+    capper.SetInputData(surface)
+    capper.SetDisplacement(0.0)
+    capper.SetInPlaneDisplacement(0.0)
+    _run_vtk(capper, "centerline: capping the open ends")
+    capped = capper.GetOutput()
+    cap_ids = capper.GetCapCenterIds()
+    caps = np.array([capped.GetPoint(cap_ids.GetId(i)) for i in range(cap_ids.GetNumberOfIds())])
+    profile_of_end = [int(np.argmin(np.linalg.norm(caps - e.center_mm, axis=1))) for e in ends]
+    script = vmtkscripts.vmtkCenterlines()
+    script.Surface = surface
+    script.SeedSelectorName = "profileidlist"
+    script.SourceIds = [profile_of_end[src]]
+    script.TargetIds = [profile_of_end[t] for t in targets]
+    script.AppendEndPoints = 1
+    script.Resampling = 1
+    script.ResamplingStepLength = float(step_mm)
+    script.CheckNonManifold = 0
+    script.OutputStream = io.StringIO()  # VMTK's log, kept out of the terminal
+    script.ExitOnError = 0  # raise RuntimeError instead of sys.exit()
+    try:
+        script.Execute()
+    except RuntimeError as exc:  # pypes reports errors by raising RuntimeError
+        raise InputError(f"centerline: VMTK failed ({str(exc).strip()[:200]})") from None
+    out = script.Centerlines
+    if out is None or out.GetNumberOfCells() == 0:
+        raise InputError(f"centerline: VMTK found no path through {mesh.source or 'the surface'}")
+    rec = _to_polydata_record(v, out)
+    radius = rec.point_data.get(VMTK_RADIUS_ARRAY)
+    lines = []
+    for ids in rec.lines:
+        r = None if radius is None else radius[ids]
+        lines.append(
+            Centerline(rec.points[ids], r, source=f"vmtkCenterlines of {mesh.source or 'surface'}")
+        )
+    # each branch must run from the source's end to a target's end (a degenerate surface, e.g.
+    # a perfectly regular cylinder, can make VMTK return a stub); widest target first
+    radius_at_end = []
+    for cl in lines:
+        i = int(np.argmin([np.linalg.norm(e.center_mm - cl.points[-1]) for e in ends]))
+        start_gap = float(np.linalg.norm(cl.points[0] - ends[src].center_mm))
+        end_gap = float(np.linalg.norm(cl.points[-1] - ends[i].center_mm))
+        if i not in targets or start_gap > ends[src].radius_mm or end_gap > ends[i].radius_mm:
+            raise InputError(
+                f"centerline: VMTK's path ({cl.length_mm:.1f} mm) does not run from the source "
+                "end to a target end; the surface may be degenerate or not watertight between "
+                "its open ends"
+            )
+        radius_at_end.append(-ends[i].radius_mm)
+    return [lines[i] for i in np.argsort(radius_at_end, kind="stable")]
+
+
+def compute_centerline(mesh: SurfaceMesh, *, branch: int = 0, **kwargs) -> Centerline:
+    """One branch of :func:`compute_centerlines` (0: to the widest target end)."""
+    lines = compute_centerlines(mesh, **kwargs)
+    if not 0 <= branch < len(lines):
+        raise InputError(f"branch = {branch}: must be in [0, {len(lines) - 1}]")
+    return lines[branch]
+
+
+def write_centerlines(path: str | Path, lines: list[Centerline]) -> Path:
+    """Write centerlines as one ``.vtp`` with one line cell per branch (atomically)."""
+    pts = np.concatenate([cl.points for cl in lines])
+    starts = np.cumsum([0] + [len(cl.points) for cl in lines])
+    cells = [np.arange(starts[i], starts[i + 1]) for i in range(len(lines))]
+    data = {}
+    if all(cl.radius_mm is not None for cl in lines):
+        data[VMTK_RADIUS_ARRAY] = np.concatenate([cl.radius_mm for cl in lines])
+    return write_vtp(path, pts, lines=cells, point_data=data)
+
+
+def resolve_centerline(
+    mesh: SurfaceMesh, path: str | Path | None, *, branch: int = 0, reverse: bool = False
+) -> Centerline:
+    """The centerline ``select --mesh`` uses: read from ``path``, or computed with VMTK.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+        The surface (used only when ``path`` is None).
+    path : str or Path or None
+        A centerline file, or None to compute one from the surface's open ends.
+    branch : int
+        Which line cell (branch) of the file or of the computed centerlines.
+    reverse : bool
+        Run the centerline the other way (arc length 0 at the other end).
+    """
+    if path is not None:
+        return read_centerline(path, cell=branch, reverse=reverse)
+    cl = compute_centerline(mesh, branch=branch)
+    if reverse:
+        cl = Centerline(
+            cl.points[::-1], None if cl.radius_mm is None else cl.radius_mm[::-1], source=cl.source
+        )
+    return cl
+
+
+def run_centerline_command(args) -> int:
+    """``stent-pymunk centerline SURFACE --out cl.vtp``: compute and write the centerlines."""
+    import time
+
+    from stent_pymunk._io import prepare_output_dir
+
+    out = Path(args.out)
+    prepare_output_dir(out.parent if str(out.parent) else Path("."), option="--out")
+    mesh = read_surface(args.surface, label=args.label)
+    t0 = time.perf_counter()
+    lines = compute_centerlines(
+        mesh,
+        source_point=args.source,
+        target_points=None
+        if not args.target
+        else [args.target[i] for i in range(len(args.target))],
+        step_mm=args.step,
+    )
+    wall = time.perf_counter() - t0
+    write_centerlines(out, lines)
+    for i, cl in enumerate(lines):
+        print(
+            f"branch {i}: {cl.length_mm:.1f} mm, {len(cl.points)} points, from "
+            f"{np.round(cl.points[0], 1).tolist()} to {np.round(cl.points[-1], 1).tolist()}"
+        )
+    print(f"centerline: {out} ({len(lines)} branch(es), VMTK {wall:.1f} s)")
+    return 0
+
+
+def add_centerline_arguments(parser) -> None:
+    """Arguments of ``stent-pymunk centerline``."""
+    parser.add_argument("surface", help="lumen surface (.vtp .vtk .stl .obj .ply) or label map")
+    parser.add_argument("--out", required=True, help="output centerline .vtp (one cell/branch)")
+    parser.add_argument(
+        "--source",
+        type=_point,
+        metavar="X,Y,Z",
+        help="a point near the open end to start from, mm (default: the widest open end)",
+    )
+    parser.add_argument(
+        "--target",
+        type=_point,
+        action="append",
+        metavar="X,Y,Z",
+        help="a point near an open end to reach (repeat; default: every other open end)",
+    )
+    parser.add_argument(
+        "--label", type=int, help="label value of the lumen in a label map (default: nonzero)"
+    )
+    parser.add_argument(
+        "--step", type=float, default=RESAMPLING_STEP_MM, help="resampling step, mm (default 0.5)"
+    )
+
+
+def _point(text: str) -> tuple[float, float, float]:
+    try:
+        vals = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != 3 or not all(np.isfinite(vals)):
+        raise InputError(f"point = {text!r}: must be three finite numbers X,Y,Z in mm")
+    return vals
