@@ -53,6 +53,8 @@ __all__ = [
     "safe_name",
     "default_out_dir",
     "install_signal_handlers",
+    "Terminated",
+    "git_commit",
     "provenance",
     "sha256_file",
 ]
@@ -236,17 +238,30 @@ def clean_stale_temps(folder: str | Path) -> list[Path]:
     return removed
 
 
-def prepare_output_dir(folder: str | Path, *, option: str = "--out") -> Path:
+def prepare_output_dir(
+    folder: str | Path, *, option: str = "--out", root: str | Path | None = None
+) -> Path:
     """Create ``folder`` if needed, prove it is writable, and clean stale temporary files.
 
     Called before any work starts, so an unusable output folder is reported at once.
 
+    Parameters
+    ----------
+    folder : str or Path
+        The output folder.
+    option : str
+        The flag that named it, for the message.
+    root : str or Path, optional
+        ``folder`` must resolve inside it (a symlink there cannot lead elsewhere).
+
     Raises
     ------
     OutputError
-        The folder cannot be created or written (``option`` names the flag in the message).
+        The folder cannot be created or written, or escapes ``root``.
     """
     out = Path(folder)
+    if root is not None:
+        _check_inside(out / "x", Path(root))
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -283,7 +298,7 @@ def default_out_dir(name: str, base: str | Path = "out") -> Path:
     return Path(base) / safe_name(name)
 
 
-class _Terminated(SystemExit):
+class Terminated(SystemExit):
     """Raised in the main thread on SIGTERM, so ``finally`` blocks remove temporary files."""
 
 
@@ -294,7 +309,7 @@ def install_signal_handlers() -> None:
     """
 
     def _on_term(signum, frame):  # noqa: ARG001 - signal handler signature
-        raise _Terminated(128 + signal.SIGTERM)
+        raise Terminated(128 + signal.SIGTERM)
 
     with contextlib.suppress(ValueError):  # not the main thread
         signal.signal(signal.SIGTERM, _on_term)
@@ -323,7 +338,7 @@ def _version(dist: str) -> str | None:
         return None
 
 
-def _git_commit() -> str | None:
+def git_commit() -> str | None:
     """The package's git commit (with ``-dirty`` when the work tree has changes), if known."""
     here = Path(__file__).resolve().parent.parent
     if not (here / ".git").exists():
@@ -401,7 +416,7 @@ def provenance(
     return {
         "software": software,
         "date_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(),
         "command_line": list(sys.argv if argv is None else argv),
         "inputs": files,
     }

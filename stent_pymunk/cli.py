@@ -1,7 +1,7 @@
 """Command-line interface: a thin argparse layer over importable functions.
 
-Exit codes: 0 success, 2 bad input (one line on stderr), 3 the simulation became
-unstable (nothing is written).
+Exit codes: 0 success, 2 bad input or an output that cannot be written (one line on stderr),
+3 the simulation became unstable (nothing is written), 130 Ctrl-C, 143 SIGTERM.
 """
 
 from __future__ import annotations
@@ -11,11 +11,13 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from . import _io
 from .errors import InputError, SimulationUnstable
 
 __all__ = ["main", "build_parser"]
 
 EXIT_OK, EXIT_INPUT, EXIT_UNSTABLE = 0, 2, 3
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
 
 
 class _Parser(argparse.ArgumentParser):
@@ -23,9 +25,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"stent-pymunk: error: {message}\n")
 
 
+def _version_line() -> str:
+    from importlib import metadata
+
+    from . import __version__
+
+    try:
+        v = metadata.version("stent_pymunk")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        v = __version__
+    commit = _io.git_commit()
+    git = f" (git {commit[:12]}{'-dirty' if commit.endswith('-dirty') else ''})" if commit else ""
+    return f"stent-pymunk {v}{git}, Python {sys.version.split()[0]}"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``stent-pymunk``."""
     p = _Parser(prog="stent-pymunk", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=_version_line())
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="simulate a scene; write result.json and final.png")
@@ -94,7 +111,10 @@ def _cmd_run(args) -> int:
     from .simulation import simulate, write_outputs
 
     scene = _scene_with_overrides(args)
-    out = Path(args.out) if args.out else Path("out") / scene.name
+    if args.out:
+        out = _io.prepare_output_dir(args.out)
+    else:  # out/<sanitised scene name>, and it must stay inside out/ (no symlink out of it)
+        out = _io.prepare_output_dir(_io.default_out_dir(scene.name), root="out")
     result = simulate(scene, record=args.gif)
     paths = write_outputs(result, out, picture=not args.no_picture, gif=args.gif)
     if not args.quiet:
@@ -172,6 +192,7 @@ def _cmd_centerline(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
+    _io.install_signal_handlers()  # SIGTERM unwinds, so temporary files are removed
     from .selection import run_select_command
 
     handlers = {
@@ -193,6 +214,12 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"stent-pymunk: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("stent-pymunk: interrupted (Ctrl-C); earlier outputs are intact", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except _io.Terminated:
+        print("stent-pymunk: terminated (SIGTERM); earlier outputs are intact", file=sys.stderr)
+        return EXIT_TERMINATED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from stent_pymunk import _io
 from stent_pymunk.errors import InputError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -322,7 +323,7 @@ def plot_final(
         dpi=dpi,
         figsize=figsize,
     )
-    fig.savefig(out, dpi=dpi)
+    _io.savefig(fig, out, dpi=dpi)  # atomic, umask modes
     fig.clear()
     return out
 
@@ -409,7 +410,7 @@ def plot_poses_side_by_side(
     """
     out = _output_path(path, "poses.png")
     fig, _ = _render_side_by_side(cases, title=title, ncols=ncols, panel_size=panel_size, dpi=dpi)
-    fig.savefig(out, dpi=dpi)
+    _io.savefig(fig, out, dpi=dpi)  # atomic, umask modes
     fig.clear()
     return out
 
@@ -541,7 +542,14 @@ def write_animation(
     frame_ms = 1000.0 / fps
     durations = [int(round(frame_ms))] * len(images)
     durations[-1] = int(round(frame_ms + 1000.0 * hold_last_seconds))
-    images[0].save(
-        out, save_all=True, append_images=images[1:], duration=durations, loop=0, optimize=False
-    )
+    with _io.atomic_path(out) as tmp:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=durations,
+            loop=0,
+            optimize=False,
+        )
     return out

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _io
 from .anatomy.sections import SectionMetrics, section_from_points, section_metrics
 from .catalog import Catalog, Device, Selection, candidates, load_catalog
 from .errors import InputError, SimulationUnstable
@@ -751,7 +752,7 @@ def write_selection_outputs(result: SelectionResult, out_dir: str | Path) -> dic
     paths: dict[str, Path] = {}
     text = json.dumps(result.to_dict(), indent=1, allow_nan=False)
     p = out / "selection.json"
-    p.write_text(text + "\n", encoding="utf-8")
+    _io.write_text(p, text + "\n")  # atomic: a full disk leaves the old file intact
     paths["selection"] = p
     cases = []
     has_distal = result.distal_metrics is not None
@@ -948,6 +949,7 @@ def run_select_command(args: argparse.Namespace) -> int:
         extra["input"] = {"section": str(args.section), "distal_section": args.distal_section}
     extra["input"]["landing_length_mm"] = args.landing_length
     extra["input"]["stent_length_mm"] = stent_length
+    _io.prepare_output_dir(out)  # before the runs: an unusable --out fails now, not after
     result = select_devices(
         prox_poly,
         distal_polygon_mm=dist_poly,

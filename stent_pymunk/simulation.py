@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import platform
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -243,15 +241,9 @@ def analyse(
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    from ._io import write_bytes  # temp file + fsync + rename, umask modes, no symlink follow
+
+    write_bytes(path, data)
 
 
 def write_outputs(
@@ -276,8 +268,9 @@ def write_outputs(
     staged: list[tuple[Path, bytes]] = [(out / "result.json", text.encode())]
     if picture or gif:
         from . import render
+        from ._io import temp_dir  # named so a run after SIGKILL cleans it
 
-        with tempfile.TemporaryDirectory(dir=out) as tmp:
+        with temp_dir(out) as tmp:
             if picture:
                 png = render.plot_final(
                     Path(tmp) / "final.png",
