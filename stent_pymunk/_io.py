@@ -57,6 +57,7 @@ __all__ = [
     "git_commit",
     "provenance",
     "sha256_file",
+    "set_command_line",
 ]
 
 #: Every temporary file or folder this module makes starts with this (then the target name,
@@ -363,6 +364,15 @@ def git_commit() -> str | None:
     return sha + ("-dirty" if dirty else "") if sha else None
 
 
+_COMMAND_LINE: list[str] | None = None
+
+
+def set_command_line(args: list[str]) -> None:
+    """Record the command line for :func:`provenance` (the CLI calls this with its argv)."""
+    global _COMMAND_LINE
+    _COMMAND_LINE = list(args)
+
+
 def provenance(
     inputs: Mapping[str, str | Path | None] | Iterable[str | Path] = (),
     *,
@@ -375,7 +385,8 @@ def provenance(
     inputs : mapping of role -> path, or iterable of paths
         Input files; each existing one is hashed (SHA-256). ``None`` values are skipped.
     argv : list of str, optional
-        The command line (default: ``sys.argv``).
+        The command line (default: the one :func:`set_command_line` recorded, else
+        ``sys.argv``).
 
     Returns
     -------
@@ -417,6 +428,6 @@ def provenance(
         "software": software,
         "date_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "git_commit": git_commit(),
-        "command_line": list(sys.argv if argv is None else argv),
+        "command_line": list(argv if argv is not None else _COMMAND_LINE or sys.argv),
         "inputs": files,
     }

@@ -116,6 +116,7 @@ def _cmd_run(args) -> int:
     else:  # out/<sanitised scene name>, and it must stay inside out/ (no symlink out of it)
         out = _io.prepare_output_dir(_io.default_out_dir(scene.name), root="out")
     result = simulate(scene, record=args.gif)
+    result.extra["provenance"] = _io.provenance(_run_inputs(args.scene, scene))
     paths = write_outputs(result, out, picture=not args.no_picture, gif=args.gif)
     if not args.quiet:
         seal = result.seal.to_dict() if result.seal is not None else {}
@@ -130,6 +131,18 @@ def _cmd_run(args) -> int:
         for key, path in paths.items():
             print(f"{key}: {path}")
     return EXIT_OK
+
+
+def _run_inputs(source: str, scene) -> dict:
+    """The input files of a run: the scene file and the aorta's points file, if any."""
+    inputs: dict = {"scene": source if Path(source).is_file() else None}
+    pf = scene.aorta.points_file
+    if pf:
+        p = Path(pf)
+        inputs["aorta_points"] = (
+            p if p.is_absolute() or not scene.base_dir else Path(scene.base_dir) / p
+        )
+    return inputs
 
 
 def _cmd_scenes(_args) -> int:
@@ -193,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
     _io.install_signal_handlers()  # SIGTERM unwinds, so temporary files are removed
+    _io.set_command_line(["stent-pymunk", *(sys.argv[1:] if argv is None else argv)])
     from .selection import run_select_command
 
     handlers = {

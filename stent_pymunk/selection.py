@@ -950,6 +950,12 @@ def run_select_command(args: argparse.Namespace) -> int:
     extra["input"]["landing_length_mm"] = args.landing_length
     extra["input"]["stent_length_mm"] = stent_length
     _io.prepare_output_dir(out)  # before the runs: an unusable --out fails now, not after
+    extra["provenance"] = _io.provenance(
+        {
+            k: getattr(args, k)
+            for k in ("mesh", "centerline", "section", "distal_section", "catalog")
+        }
+    )
     result = select_devices(
         prox_poly,
         distal_polygon_mm=dist_poly,

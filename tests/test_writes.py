@@ -48,6 +48,7 @@ def test_an_error_while_writing_keeps_the_old_file(tmp_path):
     assert _temps(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_run_outputs_are_0644_under_umask_022(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     old = os.umask(0o022)
@@ -160,7 +161,6 @@ def _child(out: Path, sig: str) -> subprocess.CompletedProcess:
     )
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("sig", ["SIGKILL", "SIGTERM"])
 def test_killed_mid_write_keeps_earlier_results(tmp_path, sig, capsys):
     out = tmp_path / "o"
@@ -251,3 +251,54 @@ def test_full_disk_one_line_exit_2_previous_intact(tiny_disk, capsys):
     assert len(err.strip().splitlines()) == 1 and "the disk is full" in err
     assert (out / "result.json").read_bytes() == before
     assert _temps(out) == []
+
+
+# --------------------------------------------------------------------------------------------
+# provenance: one block in every record
+# --------------------------------------------------------------------------------------------
+
+
+def test_run_record_carries_provenance(tmp_path, capsys):
+    import hashlib
+
+    scene = REPO / "scenarios" / "round.toml"
+    out = tmp_path / "o"
+    assert main(["run", str(scene), "--quality", "fast", "--no-picture", "--out", str(out)]) == 0
+    capsys.readouterr()
+    prov = json.loads((out / "result.json").read_text())["provenance"]
+    assert set(prov["software"]) >= {"stent_pymunk", "python", "numpy", "pymunk", "shapely"}
+    assert prov["software"]["python"] == sys.version.split()[0]
+    assert prov["date_utc"].endswith("Z") and prov["date_utc"][:2] == "20"
+    assert prov["command_line"][:3] == ["stent-pymunk", "run", str(scene)]
+    assert prov["inputs"]["scene"]["sha256"] == hashlib.sha256(scene.read_bytes()).hexdigest()
+    commit = prov["git_commit"]
+    if (REPO / ".git").exists():
+        assert commit is not None and len(commit.split("-")[0]) == 40
+
+
+@pytest.mark.slow
+def test_select_record_carries_provenance_with_vtk(tmp_path, capsys):
+    from stent_pymunk.anatomy import write_stl
+    from stent_pymunk.anatomy.synthetic import straight_centerline, straight_tube
+
+    stl = write_stl(tmp_path / "tube.stl", straight_tube(12.0, 60.0))
+    cl = tmp_path / "cl.csv"
+    pts = straight_centerline(60.0).points
+    cl.write_text("x_mm,y_mm,z_mm\n" + "\n".join(",".join(map(repr, p)) for p in pts.tolist()))
+    out = tmp_path / "sel"
+    argv = ["select", "--mesh", str(stl), "--centerline", str(cl), "--proximal", "30"]
+    argv += ["--family", "endurant-ii", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    prov = json.loads((out / "selection.json").read_text())["provenance"]
+    assert set(prov["inputs"]) == {"mesh", "centerline"}
+    assert prov["software"]["vtk"]
+    assert stat.S_IMODE((out / "selection.json").stat().st_mode) & 0o044 == 0o044
+
+
+def test_version_flag(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("stent-pymunk ") and f"Python {sys.version.split()[0]}" in line
