@@ -560,3 +560,33 @@ def test_saitta_label_map_sections_match_the_mesh():
         d_mesh = section_at(mesh, cl, s).metrics.diameter_area_eq_mm
         d_label = section_at(lumen, cl_lps, s).metrics.diameter_area_eq_mm
         assert abs(d_label - d_mesh) <= LABEL_VS_MESH_TOL_MM, (s, d_mesh, d_label)
+
+
+@pytest.mark.parametrize("where", ["inline", "appended-raw", "appended-base64"])
+def test_compressed_block_headers_are_capped_before_inflating(tmp_path, where):
+    # 3 points declared, but a block header claiming 400 MB uncompressed (a zip bomb's shape)
+    c = zlib.compress(b"\0" * 1000)
+    head = np.array([1, 400_000_000, 400_000_000, len(c)], "<u4").tobytes()
+    polys = (
+        '<Polys><DataArray type="Int32" Name="connectivity" format="ascii">0 1 2</DataArray>'
+        '<DataArray type="Int32" Name="offsets" format="ascii">3</DataArray></Polys>'
+    )
+    if where == "inline":
+        pts = '<DataArray type="Float32" NumberOfComponents="3" format="binary">'
+        pts += base64.b64encode(head).decode() + base64.b64encode(c).decode() + "</DataArray>"
+        tail = b""
+    else:
+        pts = '<DataArray type="Float32" NumberOfComponents="3" format="appended" offset="0"/>'
+        enc = where.split("-")[1]
+        blob = head + c if enc == "raw" else (base64.b64encode(head) + base64.b64encode(c))
+        tail = f'<AppendedData encoding="{enc}">_'.encode() + blob + b"</AppendedData>"
+    xml = (
+        '<?xml version="1.0"?><VTKFile type="PolyData" version="0.1" byte_order="LittleEndian" '
+        'header_type="UInt32" compressor="vtkZLibDataCompressor"><PolyData>'
+        f'<Piece NumberOfPoints="3" NumberOfPolys="1"><Points>{pts}</Points>{polys}</Piece>'
+        "</PolyData>"
+    ).encode()
+    f = tmp_path / "bomb.vtp"
+    f.write_bytes(xml + tail + b"</VTKFile>")
+    with pytest.raises(InputError, match=r"would inflate to 400000000 bytes: must be at most"):
+        read_surface(f)

@@ -86,6 +86,10 @@ MAX_FILE_BYTES = 1 << 30
 MAX_POINTS = 10_000_000
 #: Largest number of cells of one kind a VTK XML file may declare.
 MAX_CELLS = 20_000_000
+#: A compressed VTK XML file may inflate to at most this many times its own size ...
+MAX_INFLATE_RATIO = 100
+#: ... or to this many bytes, whichever is larger (64 MiB).
+MIN_INFLATE_LIMIT_BYTES = 64 << 20
 #: Largest label map, voxels (a 512 x 512 x 320 CT is 84 million).
 MAX_VOXELS = 600_000_000
 
@@ -375,6 +379,65 @@ def _check_xml_declared_sizes(p: Path) -> None:
                 f"{p}: Number{kind.decode()} = {int(n)}: must be at most {limit} "
                 "(MAX_POINTS / MAX_CELLS)"
             )
+    if re.search(rb'<VTKFile[^>]*\scompressor\s*=\s*"\w+', head):
+        inflated = _declared_inflated_bytes(raw, head, p)
+        limit = max(MIN_INFLATE_LIMIT_BYTES, MAX_INFLATE_RATIO * len(raw))
+        if inflated > limit:
+            raise InputError(
+                f"{p}: its compressed arrays would inflate to {inflated} bytes: must be at most "
+                f"{limit} ({MAX_INFLATE_RATIO} x the file size, at least "
+                f"{MIN_INFLATE_LIMIT_BYTES}; MAX_INFLATE_RATIO)"
+            )
+
+
+def _declared_inflated_bytes(raw: bytes, head: bytes, p: Path) -> int:
+    """Sum of the uncompressed sizes that the compressed arrays' block headers declare.
+
+    The header of a compressed array is ``[n_blocks, block_size, last_block_size,
+    compressed sizes...]`` in ``header_type`` integers; VTK writes it as its own base64 chunk
+    (inline ``binary`` and appended ``base64``) or as raw bytes (appended ``raw``).
+    """
+    import base64
+
+    root = re.search(rb"<VTKFile[^>]*>", head).group(0)
+    big = b'byte_order="BigEndian"' in root
+    wide = b'header_type="UInt64"' in root
+    word = np.dtype((">" if big else "<") + ("u8" if wide else "u4"))
+    hs = word.itemsize
+
+    def b64len(n: int) -> int:
+        return 4 * ((n + 2) // 3)
+
+    def size_of(words: np.ndarray) -> int:
+        nb, block, last = (int(x) for x in words[:3])
+        return max(nb - 1, 0) * block + (last if last else block) * (nb > 0)
+
+    def from_b64(text: bytes) -> int:
+        text = b"".join(text.split())
+        first = np.frombuffer(base64.b64decode(text[: b64len(hs)])[:hs], word)
+        n_head = hs * (3 + int(first[0]))
+        head_bytes = base64.b64decode(text[: b64len(n_head)])[:n_head]
+        return size_of(np.frombuffer(head_bytes[: 3 * hs], word))
+
+    total = 0
+    try:
+        for m in re.finditer(rb'<DataArray[^>]*format="binary"[^>]*>([^<]{0,4096})', head):
+            total += from_b64(m.group(1))
+        start = raw.find(b"<AppendedData")
+        if start >= 0:
+            tag_end = raw.find(b">", start)
+            encoding = b'encoding="base64"' in raw[start:tag_end]
+            data = raw[raw.find(b"_", tag_end) + 1 :]
+            for m in re.finditer(rb'<DataArray[^>]*format="appended"[^>]*>', head):
+                off = re.search(rb'offset="(\d+)"', m.group(0))
+                at = int(off.group(1)) if off else 0
+                if encoding:
+                    total += from_b64(data[at : at + 4096])
+                else:
+                    total += size_of(np.frombuffer(data[at : at + 3 * hs], word))
+    except (ValueError, TypeError, IndexError) as exc:  # binascii.Error is a ValueError
+        raise InputError(f"{p}: a compressed array header is unreadable ({exc})") from None
+    return total
 
 
 def _xml_type(p: Path) -> str:
