@@ -590,3 +590,20 @@ def test_compressed_block_headers_are_capped_before_inflating(tmp_path, where):
     f.write_bytes(xml + tail + b"</VTKFile>")
     with pytest.raises(InputError, match=r"would inflate to 400000000 bytes: must be at most"):
         read_surface(f)
+
+
+def test_nrrd_stream_beyond_its_header_is_refused(tmp_path):
+    import gzip
+
+    import nrrd
+
+    vol = np.zeros((4, 4, 4), np.uint8)
+    vol[1:3, 1:3, 1:3] = 1
+    f = tmp_path / "a.nrrd"
+    nrrd.write(str(f), vol, {"encoding": "gzip"})
+    assert read_label_map(f).labels == [1]
+    raw = f.read_bytes()
+    cut = raw.find(b"\n\n")
+    f.write_bytes(raw[: cut + 2] + gzip.compress(b"\0" * (4 << 20)))  # 4 MiB for 64 voxels
+    with pytest.raises(InputError, match="inflate beyond the 64 values the header declares"):
+        read_label_map(f)

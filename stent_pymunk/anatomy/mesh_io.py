@@ -839,6 +839,7 @@ def _read_nrrd(p: Path) -> LabelMap:
         header = nrrd.read_header(str(p))
         sizes = [int(s) for s in header.get("sizes", [])]
         _check_voxels(p, sizes)
+        _check_nrrd_inflation(p, header, int(np.prod(sizes)))
         data, header = nrrd.read(str(p))
     except InputError:
         raise
@@ -862,6 +863,65 @@ def _read_nrrd(p: Path) -> LabelMap:
     if space in ("right-anterior-superior", "ras"):
         affine = _RAS_TO_LPS @ affine
     return LabelMap(np.asarray(data), affine, str(p))
+
+
+def _check_nrrd_inflation(p: Path, header: Mapping, n_values: int) -> None:
+    """A compressed NRRD must not inflate beyond what its header declares.
+
+    pynrrd inflates the whole stream before it compares sizes, so the stream is first
+    inflated here in bounded pieces and counted (``max_length``), and refused past the
+    declared size.
+    """
+    import bz2
+    import zlib
+
+    encoding = str(header.get("encoding", "raw")).lower()
+    if encoding not in ("gzip", "gz", "bzip2", "bz2") or "data file" in header:
+        return
+    raw = p.read_bytes()
+    cut = raw.find(b"\n\n")
+    if cut < 0:
+        return  # pynrrd will report the broken header
+    itemsize = _nrrd_itemsize(str(header.get("type", "uint8")))
+    limit = n_values * itemsize + (1 << 20)
+    dec = zlib.decompressobj(zlib.MAX_WBITS | 16) if encoding in ("gzip", "gz") else None
+    bdec = bz2.BZ2Decompressor() if dec is None else None
+    data, total = raw[cut + 2 :], 0
+    try:
+        if dec is not None:
+            chunk = dec.decompress(data, 1 << 24)
+            while chunk:
+                total += len(chunk)
+                if total > limit:
+                    break
+                chunk = dec.decompress(dec.unconsumed_tail, 1 << 24)
+        else:
+            chunk = bdec.decompress(data, 1 << 24)
+            while chunk:
+                total += len(chunk)
+                if total > limit or bdec.eof:
+                    break
+                chunk = bdec.decompress(b"", 1 << 24)
+    except (zlib.error, OSError, EOFError) as exc:
+        raise InputError(f"{p}: compressed data cannot be inflated ({exc})") from None
+    if total > limit:
+        raise InputError(
+            f"{p}: compressed data inflate beyond the {n_values} values the header declares: "
+            "refused before reading"
+        )
+
+
+def _nrrd_itemsize(kind: str) -> int:
+    """Bytes per value of an NRRD ``type`` (8 for unknown kinds, the widest)."""
+    k = kind.lower().replace("unsigned ", "u").replace("signed ", "")
+    for names, size in (
+        (("int8", "uint8", "char", "uchar", "int8_t", "uint8_t"), 1),
+        (("short", "ushort", "int16", "uint16", "short int", "int16_t", "uint16_t"), 2),
+        (("int", "uint", "int32", "uint32", "float", "int32_t", "uint32_t"), 4),
+    ):
+        if k in names:
+            return size
+    return 8
 
 
 def _is_nan_row(r) -> bool:
