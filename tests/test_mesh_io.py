@@ -607,3 +607,35 @@ def test_nrrd_stream_beyond_its_header_is_refused(tmp_path):
     f.write_bytes(raw[: cut + 2] + gzip.compress(b"\0" * (4 << 20)))  # 4 MiB for 64 voxels
     with pytest.raises(InputError, match="inflate beyond the 64 values the header declares"):
         read_label_map(f)
+
+
+def test_without_vtk_csv_still_reads_and_meshes_say_what_to_install(tmp_path, monkeypatch):
+    import builtins
+    import importlib
+
+    from stent_pymunk.anatomy import mesh_io
+
+    real_import = builtins.__import__
+    real_module = importlib.import_module
+
+    def no_vtk(name, *args, **kwargs):
+        if name.startswith("vtkmodules"):
+            raise ImportError("no vtk")
+        return real_import(name, *args, **kwargs)
+
+    def no_vtk_module(name, *args, **kwargs):
+        if name.startswith("vtkmodules"):
+            raise ImportError("no vtk")
+        return real_module(name, *args, **kwargs)
+
+    mesh_io._vtk.cache_clear()
+    monkeypatch.setattr(builtins, "__import__", no_vtk)
+    monkeypatch.setattr(importlib, "import_module", no_vtk_module)
+    try:
+        (tmp_path / "m.stl").write_bytes(b"solid x\nendsolid x\n")
+        with pytest.raises(InputError, match="needs the vtk package, which is missing"):
+            read_surface(tmp_path / "m.stl")
+        (tmp_path / "cl.csv").write_text("x_mm,y_mm,z_mm\n0,0,0\n0,0,5\n")
+        assert read_centerline(tmp_path / "cl.csv").length_mm == 5.0
+    finally:
+        mesh_io._vtk.cache_clear()

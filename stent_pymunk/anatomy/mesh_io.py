@@ -303,7 +303,7 @@ def _vtk():
     try:
         mods = [importlib.import_module(f"vtkmodules.vtk{n}") for n in names]
         from vtkmodules.util import numpy_support
-    except ImportError:  # pragma: no cover - vtk is a core dependency
+    except ImportError:  # vtk is a core dependency; a broken install still gets one line
         raise InputError(
             "reading meshes needs the vtk package, which is missing: pip install vtk"
         ) from None
