@@ -39,10 +39,21 @@ def _version_line() -> str:
     return f"stent-pymunk {v}{git}, Python {sys.version.split()[0]}"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``, computed only when asked (it runs git for the commit)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(_version_line())
+        parser.exit(EXIT_OK)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``stent-pymunk``."""
     p = _Parser(prog="stent-pymunk", description=__doc__.splitlines()[0])
-    p.add_argument("--version", action="version", version=_version_line())
+    p.add_argument("--version", action=_VersionAction, help="print the version and exit")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="simulate a scene; write result.json and final.png")
