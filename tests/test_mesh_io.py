@@ -38,6 +38,9 @@ from stent_pymunk.anatomy.mesh_io import (
 from stent_pymunk.anatomy.synthetic import elliptic_tube, straight_centerline, straight_tube
 from stent_pymunk.errors import InputError
 
+#: pynrrd's writer (used here to make test files) calls datetime.utcnow(); not our code
+pytestmark = pytest.mark.filterwarnings("ignore:datetime.datetime.utcnow:DeprecationWarning")
+
 # --------------------------------------------------------------------------------------------
 # VTK XML details: hand-made files in every encoding, read by VTK
 # --------------------------------------------------------------------------------------------
