@@ -32,6 +32,7 @@ from stent_pymunk.anatomy.mesh_io import (
     centerline_branches,
     read_label_map,
     surface_from_label,
+    transform_centerline,
     write_centerline,
     write_surface,
 )
@@ -551,13 +552,7 @@ def test_saitta_label_map_sections_match_the_mesh():
     # The surface's frame is (i * sx, j * sy, (nk - 1 - k) * sz) of the label's voxels (the
     # data's PROVENANCE.md: index x spacing, +z inferior); map the centerline into the label's
     # LPS world frame with the same voxel indices.
-    sp, nk = lm.spacing_mm, lm.data.shape[2]
-    to_ijk = np.diag(1.0 / sp)
-    to_ijk[2, 2] *= -1.0
-    lin = lm.affine[:3, :3] @ to_ijk
-    shift = lm.affine[:3, :3] @ np.array([0.0, 0.0, nk - 1.0]) + lm.affine[:3, 3]
-    rot = lin / np.linalg.norm(lin, axis=0)
-    cl_lps = Centerline(cl.points @ lin.T + shift, cl.radius_mm, cl.normals @ rot.T)
+    cl_lps = transform_centerline(cl, lm.from_scaled_index(flip=(False, False, True)))
     lumen = read_surface(files[2])
     for s in (0.0, 40.0, 80.0, 140.0, 180.0, 260.0, 360.0):
         d_mesh = section_at(mesh, cl, s).metrics.diameter_area_eq_mm
@@ -642,3 +637,15 @@ def test_without_vtk_csv_still_reads_and_meshes_say_what_to_install(tmp_path, mo
         assert read_centerline(tmp_path / "cl.csv").length_mm == 5.0
     finally:
         mesh_io._vtk.cache_clear()
+
+
+def test_scaled_index_frame_and_centerline_transform():
+    lm = LabelMap(np.zeros((10, 20, 30), np.uint8), _affine_lps())
+    m = lm.from_scaled_index(flip=(False, False, True))
+    # scaled index (i*sx, j*sy, (29 - k)*sz) of voxel (2, 3, 4) -> that voxel's world point
+    p = np.array([2 * SPACING[0], 3 * SPACING[1], (29 - 4) * SPACING[2], 1.0])
+    np.testing.assert_allclose(m @ p, _affine_lps() @ np.array([2, 3, 4, 1.0]), atol=1e-12)
+    cl = Centerline(np.array([[0, 0, 0], [0, 0, 10.0]]), normals=np.array([[1.0, 0, 0]] * 2))
+    moved = transform_centerline(cl, m)
+    assert moved.length_mm == pytest.approx(10.0 / SPACING[2] * SPACING[2])
+    np.testing.assert_allclose(np.linalg.norm(moved.normals, axis=1), 1.0)

@@ -70,6 +70,7 @@ __all__ = [
     "surface_from_label",
     "read_centerline",
     "write_centerline",
+    "transform_centerline",
     "centerline_branches",
     "read_centerline_csv",
     "read_section_points",
@@ -285,6 +286,21 @@ class LabelMap:
     def labels(self) -> list[int]:
         """The nonzero label values present."""
         return [int(v) for v in np.unique(self.data) if v != 0]
+
+    def from_scaled_index(
+        self, flip: tuple[bool, bool, bool] = (False, False, False)
+    ) -> np.ndarray:
+        """(4, 4) transform from "voxel index x spacing" coordinates to this map's world frame.
+
+        Meshes made from a bare voxel array with a spacing (no origin, no direction) are in
+        that frame; ``flip[a]`` says the array's axis ``a`` was stored reversed.
+        """
+        shape = np.array(self.data.shape[:3], float)
+        to_ijk = np.eye(4)
+        for a in range(3):
+            to_ijk[a, a] = (-1.0 if flip[a] else 1.0) / self.spacing_mm[a]
+            to_ijk[a, 3] = shape[a] - 1.0 if flip[a] else 0.0
+        return self.affine @ to_ijk
 
 
 # --------------------------------------------------------------------------------------------
@@ -1105,6 +1121,28 @@ def read_centerline(path: str | Path, *, cell: int = 0, reverse: bool = False) -
     if normals is not None and normals.shape[1:] != (3,):
         normals = None
     return Centerline(pd.points[ids], radius, normals, pdata, source=str(p))
+
+
+def transform_centerline(centerline: Centerline, matrix: np.ndarray) -> Centerline:
+    """The centerline moved by a (4, 4) rigid transform (a reflection allowed); normals rotated.
+
+    Parameters
+    ----------
+    centerline : Centerline
+        The polyline.
+    matrix : numpy.ndarray
+        (4, 4) transform whose linear part is a rotation or reflection times a scale per axis
+        (its columns' lengths are divided out for the normals).
+    """
+    m = np.asarray(matrix, float)
+    if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+        raise InputError(f"matrix.shape = {m.shape}: must be a finite (4, 4) transform")
+    lin = m[:3, :3]
+    pts = centerline.points @ lin.T + m[:3, 3]
+    normals = None
+    if centerline.normals is not None:
+        normals = centerline.normals @ (lin / np.linalg.norm(lin, axis=0)).T
+    return Centerline(pts, centerline.radius_mm, normals, source=centerline.source)
 
 
 def write_centerline(path: str | Path, centerline: Centerline) -> Path:
