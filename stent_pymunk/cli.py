@@ -1,7 +1,7 @@
 """Command-line interface: a thin argparse layer over importable functions.
 
-Exit codes: 0 success, 2 bad input (one line on stderr), 3 the simulation became
-unstable (nothing is written).
+Exit codes: 0 success, 2 bad input or an output that cannot be written (one line on stderr),
+3 the simulation became unstable (nothing is written), 130 Ctrl-C, 143 SIGTERM.
 """
 
 from __future__ import annotations
@@ -11,11 +11,13 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from . import _io
 from .errors import InputError, SimulationUnstable
 
 __all__ = ["main", "build_parser"]
 
 EXIT_OK, EXIT_INPUT, EXIT_UNSTABLE = 0, 2, 3
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
 
 
 class _Parser(argparse.ArgumentParser):
@@ -23,9 +25,35 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"stent-pymunk: error: {message}\n")
 
 
+def _version_line() -> str:
+    from importlib import metadata
+
+    from . import __version__
+
+    try:
+        v = metadata.version("stent_pymunk")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        v = __version__
+    commit = _io.git_commit()
+    git = f" (git {commit[:12]}{'-dirty' if commit.endswith('-dirty') else ''})" if commit else ""
+    return f"stent-pymunk {v}{git}, Python {sys.version.split()[0]}"
+
+
+class _VersionAction(argparse.Action):
+    """``--version``, computed only when asked (it runs git for the commit)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(_version_line())
+        parser.exit(EXIT_OK)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``stent-pymunk``."""
     p = _Parser(prog="stent-pymunk", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action=_VersionAction, help="print the version and exit")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="simulate a scene; write result.json and final.png")
@@ -47,6 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sel = sub.add_parser("select", help="rank catalog devices on a patient's landing zone")
     selection.add_select_arguments(sel)
+
+    from . import centerline
+
+    cl = sub.add_parser("centerline", help="compute a centerline from a surface with VMTK")
+    centerline.add_centerline_arguments(cl)
 
     from . import explore
 
@@ -89,8 +122,12 @@ def _cmd_run(args) -> int:
     from .simulation import simulate, write_outputs
 
     scene = _scene_with_overrides(args)
-    out = Path(args.out) if args.out else Path("out") / scene.name
+    if args.out:
+        out = _io.prepare_output_dir(args.out)
+    else:  # out/<sanitised scene name>, and it must stay inside out/ (no symlink out of it)
+        out = _io.prepare_output_dir(_io.default_out_dir(scene.name), root="out")
     result = simulate(scene, record=args.gif)
+    result.extra["provenance"] = _io.provenance(_run_inputs(args.scene, scene))
     paths = write_outputs(result, out, picture=not args.no_picture, gif=args.gif)
     if not args.quiet:
         seal = result.seal.to_dict() if result.seal is not None else {}
@@ -105,6 +142,18 @@ def _cmd_run(args) -> int:
         for key, path in paths.items():
             print(f"{key}: {path}")
     return EXIT_OK
+
+
+def _run_inputs(source: str, scene) -> dict:
+    """The input files of a run: the scene file and the aorta's points file, if any."""
+    inputs: dict = {"scene": source if Path(source).is_file() else None}
+    pf = scene.aorta.points_file
+    if pf:
+        p = Path(pf)
+        inputs["aorta_points"] = (
+            p if p.is_absolute() or not scene.base_dir else Path(scene.base_dir) / p
+        )
+    return inputs
 
 
 def _cmd_scenes(_args) -> int:
@@ -158,9 +207,17 @@ def _cmd_explore(args) -> int:
     return run_explore_command(args)
 
 
+def _cmd_centerline(args) -> int:
+    from .centerline import run_centerline_command
+
+    return run_centerline_command(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
+    _io.install_signal_handlers()  # SIGTERM unwinds, so temporary files are removed
+    _io.set_command_line(["stent-pymunk", *(sys.argv[1:] if argv is None else argv)])
     from .selection import run_select_command
 
     handlers = {
@@ -169,6 +226,7 @@ def main(argv: list[str] | None = None) -> int:
         "criteria": _cmd_criteria,
         "select": run_select_command,
         "explore": _cmd_explore,
+        "centerline": _cmd_centerline,
     }
     try:
         return handlers[args.command](args)
@@ -181,6 +239,12 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"stent-pymunk: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("stent-pymunk: interrupted (Ctrl-C); earlier outputs are intact", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except _io.Terminated:
+        print("stent-pymunk: terminated (SIGTERM); earlier outputs are intact", file=sys.stderr)
+        return EXIT_TERMINATED
 
 
 if __name__ == "__main__":  # pragma: no cover
