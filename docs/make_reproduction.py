@@ -17,26 +17,28 @@ from pathlib import Path
 if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stent_pymunk.criteria import (  # noqa: E402
+from stent_pymunk.laws.aorta import EP_PRESETS  # noqa: E402
+from stent_pymunk.laws.ring import (  # noqa: E402
+    DEFAULT_SLICE_HEIGHT_MM,
+    hoop_edge_stiffness_from_ep,
+)
+from stent_pymunk.laws.stent import (  # noqa: E402
+    REPORT_STENT_DIAMETER_MM,
+    REPORT_STENT_LAW_POINTS,
+    TABLE_2_1,
+    report_stent_law,
+)
+from stent_pymunk.sizing.formulas import (  # noqa: E402
     BLOOD_DENSITY_KG_M3,
     REPORT_A0_M2,
     REPORT_C_MAX_M_S,
     REPORT_PRINTED_BLOOD_DENSITY,
-    REPORT_STENT_DIAMETER_MM,
-    REPORT_STENT_LAW_POINTS,
-    TABLE_2_1,
     bramwell_hill_wave_speed,
     ep_from_wave_speed,
     equivalent_diameter_mm,
     moens_korteweg_pressure,
-    report_stent_law,
     rigid_tube_pressure,
     stent_ep_rigid_tube,
-)
-from stent_pymunk.physio import (  # noqa: E402
-    DEFAULT_SLICE_HEIGHT_MM,
-    EP_PRESETS,
-    hoop_edge_stiffness_from_ep,
 )
 from stent_pymunk.units import (  # noqa: E402
     m2_to_mm2,

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from stent_pymunk.errors import InputError
+from stent_pymunk.sizing.verdicts import OVERSIZE_GREEN
 
 __all__ = [
     "CONFIDENCE_TAGS",
@@ -40,9 +41,8 @@ DEFAULT_CATALOG_PATH: Path = Path(__file__).resolve().parent / "data" / "devices
 CONFIDENCE_TAGS: tuple[str, ...] = ("V", "V-peer", "R", "D")
 #: Where the IFU measures the vessel diameter.
 CONVENTIONS: tuple[str, ...] = ("inner", "outer", "unknown")
-#: Oversizing window considered safe: 10-20 % (van Prehn et al., EJVES 2009, 23 studies,
-#: 8,415 patients; domain-references section 2.1 [V]).
-OVERSIZING_WINDOW: tuple[float, float] = (0.10, 0.20)
+#: The green band of the oversizing light (its one home: :mod:`stent_pymunk.sizing.verdicts`).
+OVERSIZING_WINDOW: tuple[float, float] = OVERSIZE_GREEN
 
 _FAMILY_REQUIRED = ("key", "manufacturer", "name", "measurement_convention", "source", "confidence")
 _FAMILY_OPTIONAL = ("min_neck_length_mm", "notes", "size")
@@ -342,7 +342,7 @@ class Candidate:
         ``device.proximal_diameter_mm / neck_diameter_mm - 1`` with the measured (unrounded)
         neck.
     in_oversizing_window : bool
-        ``oversizing`` within :data:`OVERSIZING_WINDOW` (10-20 %).
+        ``oversizing`` within :data:`OVERSIZING_WINDOW` (10-25 %).
     neck_length_ok : bool or None
         Landing length >= the IFU minimum neck length; None if either is unknown.
     lengths_fitting_mm : tuple of float

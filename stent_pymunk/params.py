@@ -11,6 +11,7 @@ physically meaningless values (negative, NaN, inf, zero mass) raise :class:`Inpu
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass, field, fields
 
@@ -189,6 +190,7 @@ class AortaSpec:
     blob_width_mm: float = 14.0
     blob_angle_deg: float = 90.0
     points_file: str | None = None
+    points_mm: tuple[tuple[float, float], ...] | None = None
     resample: bool = True
     rigid: bool = False
 
@@ -197,8 +199,14 @@ class AortaSpec:
         shapes = ("round", "ellipse", "egg", "blob", "triangle", "rectangle", "points")
         if self.shape not in shapes:
             errors.append(f"shape = {self.shape!r}: must be one of {list(shapes)}")
-        if self.shape == "points" and not self.points_file:
-            errors.append("shape = 'points' needs points_file (CSV x_mm,y_mm or JSON)")
+        if self.points_mm is not None:
+            pts = _points_tuple(self.points_mm, errors)
+            if pts is not None:
+                object.__setattr__(self, "points_mm", pts)
+            if self.points_file:
+                errors.append("give points_file or points_mm, not both")
+        if self.shape == "points" and not self.points_file and self.points_mm is None:
+            errors.append("shape = 'points' needs points_file (CSV x_mm,y_mm or JSON) or points_mm")
         _check_number(errors, "circumference_mm", self.circumference_mm, positive=True)
         _check_int(errors, "n_nodes", self.n_nodes)
         for name in ("axis_ratio", "aspect", "blob_width_mm"):
@@ -214,8 +222,24 @@ class AortaSpec:
         _raise(errors, "aorta")
 
     def to_dict(self) -> dict:
-        """Plain dict, ``None`` entries dropped."""
-        return {k: v for k, v in asdict(self).items() if v is not None}
+        """Plain dict, ``None`` entries dropped (``points_mm`` as a list of [x, y])."""
+        d = {k: v for k, v in asdict(self).items() if v is not None}
+        if self.points_mm is not None:
+            d["points_mm"] = [list(p) for p in self.points_mm]
+        return d
+
+
+def _points_tuple(points, errors: list[str]) -> tuple[tuple[float, float], ...] | None:
+    """``points_mm`` as a tuple of finite (x, y) pairs, at least 3; else an error message."""
+    try:
+        pts = tuple((float(x), float(y)) for x, y in points)
+    except (TypeError, ValueError):
+        errors.append("points_mm: must be a sequence of [x, y] pairs, mm")
+        return None
+    if len(pts) < 3 or not all(math.isfinite(v) for p in pts for v in p):
+        errors.append(f"points_mm: {len(pts)} points; must be >= 3 finite [x, y] pairs")
+        return None
+    return pts
 
 
 def _check_int(errors: list[str], name: str, v, minimum: int = 3) -> None:
@@ -328,6 +352,91 @@ class Scene:
     params: ModelParams = field(default_factory=ModelParams)
     simulation: SimSettings = field(default_factory=SimSettings)
     base_dir: str | None = None  # folder that relative points files are read from
+
+    def replace(self, **changes) -> Scene:
+        """A copy with fields changed; nested records take a dict of their own fields.
+
+        ``scene.replace(stent={"circumference_mm": 80.0}, name="x")`` changes one stent field
+        and the name, keeping every other value (no nested ``dataclasses.replace``).
+
+        Parameters
+        ----------
+        **changes
+            Scene fields; ``aorta``, ``stent``, ``params`` and ``simulation`` accept either a
+            record or a dict of that record's fields to change.
+
+        Returns
+        -------
+        Scene
+            The new (validated) scene.
+
+        Raises
+        ------
+        InputError
+            An unknown field, or a value the record refuses.
+        """
+        names = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise InputError(f"Scene.replace: unknown field(s) {unknown}; known: {sorted(names)}")
+        out = {}
+        for k, v in changes.items():
+            cur = getattr(self, k)
+            if isinstance(v, dict) and dataclasses.is_dataclass(cur):
+                known = {f.name for f in fields(cur)}
+                bad = sorted(set(v) - known)
+                if bad:
+                    raise InputError(f"Scene.replace: {k} has no field(s) {bad}")
+                v = dataclasses.replace(cur, **v)
+            out[k] = v
+        return dataclasses.replace(self, **out)
+
+    @classmethod
+    def from_section(
+        cls,
+        xy,
+        *,
+        stent_diameter_mm: float,
+        n_wall_nodes: int = 40,
+        n_stent_nodes: int = 10,
+        name: str = "section",
+        **changes,
+    ) -> Scene:
+        """A scene of one stent in an in-memory aorta cross-section (no file).
+
+        The stent is centred on the section's area centroid.
+
+        Parameters
+        ----------
+        xy : array_like
+            The wall polygon, (N, 2) mm, either orientation.
+        stent_diameter_mm : float
+            Free (nominal) stent diameter, mm; its circumference is ``pi`` times it.
+        n_wall_nodes, n_stent_nodes : int, optional
+            Ring discretisation (the wall is resampled to ``n_wall_nodes``).
+        name : str, optional
+            Scene name.
+        **changes
+            Further fields, as for :meth:`replace` (e.g. ``simulation={"engine": "pymunk"}``).
+
+        Returns
+        -------
+        Scene
+            The scene.
+        """
+        errors: list[str] = []
+        _check_number(errors, "stent_diameter_mm", stent_diameter_mm, positive=True)
+        _raise(errors, "Scene.from_section")
+        aorta = AortaSpec(shape="points", points_mm=xy, n_nodes=n_wall_nodes, resample=True)
+        from . import geometry as geo
+
+        cx, cy = (float(v) for v in geo.centroid(geo.validate_polygon(aorta.points_mm, "section")))
+        stent = StentSpec(
+            circumference_mm=math.pi * float(stent_diameter_mm),
+            n_nodes=n_stent_nodes,
+            center_mm=(cx, cy),
+        )
+        return cls(name=name, aorta=aorta, stent=stent).replace(**changes)
 
     def to_dict(self) -> dict:
         """Plain nested dict that :func:`stent_pymunk.scenario.scene_from_dict` reads back."""

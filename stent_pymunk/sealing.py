@@ -1,4 +1,4 @@
-"""Seal analysis of a final stent/aorta pose: gaps, apposition, infolding and a risk score.
+"""Seal analysis of a final stent/aorta pose: gaps, apposition and infolding.
 
 Section 5.4 of the report asks whether a stent "seals" the aorta once expanded (figures 5.3 and
 5.4: a 100 mm stent in a 96 mm aorta with an inward blob leaves a gap, a bigger stent does not).
@@ -7,9 +7,9 @@ combines the static and the dynamic solution. This module answers both on a 2D c
 
 * :func:`analyse_seal` turns a final wall polygon and a final stent ring into a :class:`SealResult`
   (gaps beyond a discretisation-aware tolerance, apposition, infolding);
-* :func:`seal_tolerance_mm` exposes the tolerance rule (chord sagitta + contact tolerance);
-* :func:`risk_score` turns a :class:`SealResult` and the oversizing into a :class:`RiskScore`
-  in [0, 1], 0 = best.
+* :func:`seal_tolerance_mm` exposes the tolerance rule (chord sagitta + contact tolerance).
+
+The score built on it lives in :mod:`stent_pymunk.risk`.
 
 All coordinates are (n, 2) numpy arrays in millimetres, world frame, closed polygons given without
 repeating the first point. The definitions and the numbers are in ``docs/sealing.md``.
@@ -31,12 +31,9 @@ __all__ = [
     "INFOLD_DEPTH_FRACTION",
     "Gap",
     "SealResult",
-    "RiskScore",
     "analyse_seal",
     "seal_tolerance_mm",
     "chord_sagitta_mm",
-    "oversize_penalty",
-    "risk_score",
 ]
 
 # Contact tolerance: a wall point closer than this to the stent's fabric counts as apposed.
@@ -54,15 +51,6 @@ INFOLD_DEPTH_FRACTION = 0.25
 # Wall densification step (mm) for distances and apposition; capped at perimeter / 400 so that
 # small vessels are sampled as finely as large ones.
 _WALL_STEP_MM = 0.25
-
-# Scales of the risk score (docs/sealing.md, "Risk score"). Judgements [D], not literature values.
-_RISK_GAP_AREA_MM2 = 10.0  # ~ a 1 mm channel along a tenth of a 96 mm circumference
-_RISK_GAP_WIDTH_MM = 2.0  # "the difference between observers regularly exceeded 2 mm" (sec. 2.4)
-_RISK_INFOLD = 0.9
-_RISK_STATIC_MISFIT = 0.5
-_OVERSIZE_LOW = 0.10  # 10-20 % window: van Prehn 2009, Sher 2017 (domain-references.md 2.1)
-_OVERSIZE_HIGH = 0.20
-_OVERSIZE_SEVERE = 0.30  # > 30 %: infolding, migration 14 % vs 0.9 % (Sternbergh 2004)
 
 
 # --------------------------------------------------------------------------------------------
@@ -666,152 +654,10 @@ def analyse_seal(
     )
 
 
-# --------------------------------------------------------------------------------------------
-# risk score
-# --------------------------------------------------------------------------------------------
+def __getattr__(name: str):
+    # Compatibility: the risk score moved to stent_pymunk.risk (imported lazily: no circle).
+    if name in ("RiskScore", "oversize_penalty", "risk_score"):
+        from . import risk
 
-
-def oversize_penalty(oversize_fraction: float) -> float:
-    r"""Penalty in [0, 1] for oversizing outside the clinical 10-20 % window.
-
-    With :math:`x` the oversize fraction ((D_stent - D_vessel) / D_vessel),
-
-    .. math::
-
-        p(x) = \begin{cases}
-            \min\left(1, u^2\right), & u = (0.10 - x) / 0.10, \quad x < 0.10 \\
-            0, & 0.10 \le x \le 0.20 \\
-            \min\left(1, \tfrac12 v^2 + \tfrac32 \max(0, v - 1)^2\right),
-                & v = (x - 0.20) / 0.10, \quad x > 0.20
-        \end{cases}
-
-    so 5 % gives 0.25, 0 % or less gives 1; 25 % gives 0.125, 30 % gives 0.5 and the slope
-    doubles beyond 30 % (infolding / migration, Sternbergh 2004), reaching 1 at about 34.5 %.
-
-    Parameters
-    ----------
-    oversize_fraction : float
-        Oversizing as a fraction (0.15 = 15 %).
-
-    Returns
-    -------
-    float
-        Penalty, non-increasing below 10 %, zero in the window, non-decreasing above 20 %.
-
-    Examples
-    --------
-    >>> [round(oversize_penalty(x), 3) for x in (0.0, 0.05, 0.15, 0.25, 0.30)]
-    [1.0, 0.25, 0.0, 0.125, 0.5]
-    """
-    x = float(oversize_fraction)
-    if not math.isfinite(x):
-        raise InputError(f"oversize_fraction = {oversize_fraction!r}: must be finite")
-    if x < _OVERSIZE_LOW:
-        u = (_OVERSIZE_LOW - x) / _OVERSIZE_LOW
-        return min(1.0, u * u)
-    if x <= _OVERSIZE_HIGH:
-        return 0.0
-    v = (x - _OVERSIZE_HIGH) / (_OVERSIZE_SEVERE - _OVERSIZE_HIGH)
-    return min(1.0, 0.5 * v * v + 1.5 * max(0.0, v - 1.0) ** 2)
-
-
-@dataclass(frozen=True)
-class RiskScore:
-    """Goodness-of-fit risk of one stent in one aorta (chapter 6 of the report), 0 = best.
-
-    ``value = 1 - (1 - seal_component)(1 - oversize_component)(1 - static_component)
-    (1 - infold_component)``: each component is a risk in [0, 1] and they combine like
-    independent failure probabilities, so the value is in [0, 1] and never decreases when a
-    component grows. See ``docs/sealing.md`` for the components.
-    """
-
-    value: float
-    seal_component: float
-    oversize_component: float
-    static_component: float
-    infold_component: float
-    dominant: str
-    sealed: bool
-    gap_area_mm2: float
-    max_gap_mm: float
-    infolded: bool
-    oversize_fraction: float | None
-    static_fits: bool | None
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dict."""
-        return {
-            "value": _f(self.value),
-            "seal_component": _f(self.seal_component),
-            "oversize_component": _f(self.oversize_component),
-            "static_component": _f(self.static_component),
-            "infold_component": _f(self.infold_component),
-            "dominant": self.dominant,
-            "sealed": bool(self.sealed),
-            "gap_area_mm2": _f(self.gap_area_mm2),
-            "max_gap_mm": _f(self.max_gap_mm),
-            "infolded": bool(self.infolded),
-            "oversize_fraction": _f(self.oversize_fraction),
-            "static_fits": None if self.static_fits is None else bool(self.static_fits),
-        }
-
-
-def risk_score(
-    seal: SealResult, oversize_fraction: float | None, *, static_fits: bool | None = None
-) -> RiskScore:
-    r"""Combine the dynamic seal, the oversizing and the static criterion into one risk in [0, 1].
-
-    Components (each in [0, 1]):
-
-    * seal: :math:`1 - \exp(-(A / 10\,\mathrm{mm^2} + w / 2\,\mathrm{mm}))`, with :math:`A` the
-      total leak area and :math:`w` the widest leak (both 0 when sealed);
-    * oversize: :func:`oversize_penalty` (0 in the 10-20 % window);
-    * static: 0.5 when the static criterion (chapters 2-3) says the stent does not fit, else 0;
-    * infold: 0.9 when the ring is infolded, 1.0 when it crosses itself.
-
-    Parameters
-    ----------
-    seal : SealResult
-        Result of :func:`analyse_seal` on the final pose.
-    oversize_fraction : float or None
-        (D_stent - D_vessel) / D_vessel; None skips the oversize component.
-    static_fits : bool, optional
-        Verdict of the static criterion; None skips the static component.
-
-    Returns
-    -------
-    RiskScore
-        The value and its components.
-    """
-    if not isinstance(seal, SealResult):
-        raise InputError(f"seal = {type(seal).__name__}: must be a SealResult from analyse_seal")
-    if static_fits is not None and not isinstance(static_fits, bool | np.bool_):
-        raise InputError(f"static_fits = {static_fits!r}: must be True, False or None")
-    area = max(0.0, seal.gap_area_mm2)
-    width = max(0.0, seal.max_gap_mm)
-    p_seal = 1.0 - math.exp(-(area / _RISK_GAP_AREA_MM2 + width / _RISK_GAP_WIDTH_MM))
-    p_os = 0.0 if oversize_fraction is None else oversize_penalty(oversize_fraction)
-    p_static = _RISK_STATIC_MISFIT if static_fits is False else 0.0
-    if seal.stent_self_intersects:
-        p_infold = 1.0
-    elif seal.infolded:
-        p_infold = _RISK_INFOLD
-    else:
-        p_infold = 0.0
-    comps = {"seal": p_seal, "oversize": p_os, "static": p_static, "infold": p_infold}
-    value = 1.0 - math.prod(1.0 - p for p in comps.values())
-    dominant = max(comps, key=comps.get) if max(comps.values()) > 0 else "none"
-    return RiskScore(
-        value=min(1.0, max(0.0, value)),
-        seal_component=p_seal,
-        oversize_component=p_os,
-        static_component=p_static,
-        infold_component=p_infold,
-        dominant=dominant,
-        sealed=seal.sealed,
-        gap_area_mm2=area,
-        max_gap_mm=width,
-        infolded=seal.infolded,
-        oversize_fraction=None if oversize_fraction is None else float(oversize_fraction),
-        static_fits=None if static_fits is None else bool(static_fits),
-    )
+        return getattr(risk, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

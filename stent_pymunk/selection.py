@@ -551,7 +551,7 @@ def select_devices(
         families=None if families is None else tuple(families),
     )
 
-    from .criteria import static_criteria
+    from .sizing.criteria import static_criteria
 
     statics = []
     tasks = []
@@ -605,7 +605,7 @@ def select_devices(
             in_oversizing_window=cand.in_oversizing_window,
             lengths_fitting_mm=cand.lengths_fitting_mm,
             static=st.to_dict(),
-            static_all_fit=bool(st.all_fit),
+            static_all_fit=bool(st.circumference.fits and st.oversizing.fits),
             proximal=runs[i]["proximal"],
             distal=runs[i].get("distal"),
         )

@@ -112,7 +112,7 @@ class SimulationResult:
             reasons.append(f"not fully expanded ({exp:.0%} of its rest circumference)")
         if self.risk is not None and self.risk.oversize_component > 0:
             reasons.append(
-                f"oversize {self.risk.oversize_fraction:+.0%} outside the 10-20 % window"
+                f"oversize {self.risk.oversize_fraction:+.0%} outside the 10-25 % green band"
             )
         return {"good": not reasons, "reasons": reasons, "expansion_fraction": float(exp)}
 
@@ -155,7 +155,7 @@ class SimulationResult:
 
 def _static_section(scene: Scene, model: Model):
     """Static criteria (chapters 2-3) on the initial wall; the scene's Ep if it gives one."""
-    from .criteria import static_criteria
+    from .sizing.criteria import static_criteria
 
     wall = model.aorta.init_xy
     kw = {} if scene.params.aorta_ep_pa is None else {"aorta_ep_pa": scene.params.aorta_ep_pa}
@@ -221,14 +221,14 @@ def analyse(
             f"not settled within t_max_s = {model.t_max:g} s (max node speed stayed above "
             f"{model.settle_speed:g} mm/s)"
         )
-    from .sealing import analyse_seal, risk_score
+    from .risk import risk_score
+    from .sealing import analyse_seal
 
     static = _static_section(scene, model)
     seal = analyse_seal(raw.aorta_xy, raw.stent_xy)
     d_aorta = geo.perimeter(model.aorta.init_xy) / math.pi
     oversize = scene.stent.circumference_mm / math.pi / d_aorta - 1.0
-    static_fits = getattr(static, "all_fit", None) if static is not None else None
-    risk = risk_score(seal, oversize, static_fits=static_fits)
+    risk = risk_score(seal, oversize)
     return SimulationResult(
         scene=scene,
         engine=engine,

@@ -98,7 +98,8 @@ def test_module_entry_point_and_usage_error():
 def test_criteria_table(capsys):
     assert main(["criteria", "round", "--stent-diameter", "34"]) == 0
     out = capsys.readouterr().out
-    assert "circumference" in out and "hemodynamic" in out
+    assert "circumference" in out and "oversizing" in out and "contact margin" in out
+    assert "hemodynamic (3.3)" not in out  # dropped as a sizing rule (issue 11 item 6)
 
 
 def test_same_scene_same_numbers(tmp_path):

@@ -1,4 +1,4 @@
-"""Tests of stent_pymunk.criteria: formulas against hand-computed values, law, criteria."""
+"""Tests of stent_pymunk.sizing and laws.stent: formulas by hand, the stent law, criteria."""
 
 from __future__ import annotations
 
@@ -12,29 +12,31 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stent_pymunk import criteria as cr
-from stent_pymunk.criteria import (
-    StentPressureLaw,
-    bramwell_hill_wave_speed,
+from stent_pymunk.errors import InputError
+from stent_pymunk.laws.stent import StentPressureLaw, default_stent_law, report_stent_law
+from stent_pymunk.sizing import verdicts as cr
+from stent_pymunk.sizing.criteria import (
     circumference_criterion,
-    default_stent_law,
+    contact_margin,
+    criteria_rows,
+    format_criteria_table,
+    oversizing_window,
+    round_tube_criterion,
+    static_criteria,
+)
+from stent_pymunk.sizing.formulas import (
+    bramwell_hill_wave_speed,
     ep_from_wave_speed,
     equivalent_diameter_mm,
-    format_criteria_table,
-    hemodynamic_criterion,
     laplace_wall_tension,
     moens_korteweg_area,
     moens_korteweg_pressure,
     moens_korteweg_wave_speed,
-    oversizing_window,
     pressure_strain_modulus,
-    report_stent_law,
     rigid_tube_pressure,
-    round_tube_criterion,
-    static_criteria,
     stent_ep_rigid_tube,
+    wave_speed_check,
 )
-from stent_pymunk.errors import InputError
 
 REL = 1e-12  # tolerance of closed-form formulas (pure floating point)
 MMHG = 101325.0 / 760.0
@@ -191,13 +193,18 @@ def test_equivalent_diameter():
 
 
 def test_doctests():
-    res = doctest.testmod(cr, optionflags=doctest.ELLIPSIS)
-    assert res.failed == 0 and res.attempted >= 5
+    from stent_pymunk import risk
+    from stent_pymunk.laws import stent
+    from stent_pymunk.sizing import criteria, formulas, verdicts
+
+    mods = (stent, criteria, formulas, verdicts, risk)
+    results = [doctest.testmod(m, optionflags=doctest.ELLIPSIS) for m in mods]
+    assert sum(r.failed for r in results) == 0 and sum(r.attempted for r in results) >= 5
 
 
 def test_no_heavy_imports():
     code = (
-        "import sys, stent_pymunk.criteria, stent_pymunk.physio; "
+        "import sys, stent_pymunk.sizing.criteria, stent_pymunk.laws.ring; "
         "print(sorted(m for m in ('pymunk', 'matplotlib', 'shapely') if m in sys.modules))"
     )
     root = Path(__file__).resolve().parents[1]
@@ -316,23 +323,25 @@ def test_circumference_criterion():
 
 
 @pytest.mark.parametrize(
-    "d_stent, category",
+    "d_stent, light",
     [
-        (20.0, "undersized"),
-        (26.0, "undersized"),  # 8.33 % (EVARSIZING's test value)
-        (26.4, "recommended"),  # exactly 10 %
-        (28.0, "recommended"),
-        (28.8, "recommended"),  # exactly 20 %
-        (29.0, "caution"),
-        (31.2, "caution"),  # exactly 30 %
-        (32.0, "excessive"),
+        (24.0, "red"),  # 0 %: no contact margin
+        (20.0, "red"),
+        (26.0, "amber"),  # 8.33 % (EVARSIZING's test value)
+        (26.4, "green"),  # exactly 10 %
+        (28.0, "green"),
+        (28.8, "green"),  # 20 %: green, no cliff at 20 % any more
+        (30.0, "green"),  # exactly 25 %
+        (30.1, "amber"),
+        (31.2, "amber"),  # exactly 30 %
+        (32.0, "red"),
     ],
 )
-def test_oversizing_window(d_stent, category):
+def test_oversizing_window(d_stent, light):
     v = oversizing_window(24.0, d_stent)
-    assert v.category == category
+    assert v.light == light
     assert v.oversize == pytest.approx(d_stent / 24.0 - 1)
-    assert v.fits == (category == "recommended")
+    assert v.fits == (light == "green")
     assert v.to_dict()["fits"] == v.fits
 
 
@@ -365,48 +374,48 @@ def test_round_tube_rejects():
         round_tube_criterion(24.0, default_stent_law(28.0), 0.0)
 
 
-def test_hemodynamic_report_mode_example_3_1():
-    # Report inputs: A0 = 100 mm^2, c = 25 m/s; a stent law giving ~10 mmHg at 17.84 mm.
-    law = StentPressureLaw((10.0, 17.84, 30.0), (3000.0, 10 * MMHG, 0.0))
-    printed = hemodynamic_criterion(
-        250.0, law, wave_speed_m_s=25.0, zero_pressure_area_mm2=100.0, blood_density_kg_m3=1.05
-    )
-    assert printed.aorta_pressure_mmhg == pytest.approx(4.5102, abs=1e-4)
-    assert printed.stent_pressure_mmhg == pytest.approx(10.0, abs=0.01)
-    assert printed.fits
-    si = hemodynamic_criterion(250.0, law, wave_speed_m_s=25.0, zero_pressure_area_mm2=100.0)
-    assert si.aorta_pressure_mmhg == pytest.approx(4510.24, abs=0.01)
-    assert not si.fits
+def test_wave_speed_check_flags_the_report_c_max():
+    # c = 25 m/s (report section 3.3) implies Ep = 2 rho c^2 = 1.3125 MPa: not an aorta
+    bad = wave_speed_check(ep_from_wave_speed(25.0))
+    assert bad.ep_pa == pytest.approx(2 * 1050 * 25.0**2)
+    assert not bad.plausible and "NO" in bad.message
+    ok = wave_speed_check(1.4e5)  # elderly preset: c = sqrt(1.4e5 / 2100) = 8.16 m/s
+    assert ok.wave_speed_m_s == pytest.approx(math.sqrt(1.4e5 / 2100.0))
+    assert ok.plausible
+    mixed = wave_speed_check(1.4e5, measured_wave_speed_m_s=15.0)
+    assert not mixed.plausible and mixed.ep_from_measured_pa == pytest.approx(2 * 1050 * 225.0)
+    with pytest.raises(InputError, match="measured_wave_speed_m_s = -1"):
+        wave_speed_check(1.4e5, -1)
 
 
-def test_hemodynamic_default_anchor():
-    law = default_stent_law(28.0)
-    area = math.pi * 12.0**2
-    v = hemodynamic_criterion(area, law)
-    assert v.aorta_pressure_pa == pytest.approx(80 * MMHG, rel=1e-9)
-    assert v.wave_speed_m_s == pytest.approx(math.sqrt(1.4e5 / 2100.0))
-    assert v.zero_pressure_area_mm2 == pytest.approx(
-        area * math.exp(-80 * MMHG / (1050 * v.wave_speed_m_s**2))
-    )
-    assert v.equivalent_diameter_mm == pytest.approx(24.0)
-    assert v.stent_pressure_pa == pytest.approx(law.pressure_pa(24.0))
-    assert v.fits == (v.stent_pressure_pa > v.aorta_pressure_pa)
+def test_contact_margin_by_hand():
+    # PP 40 mmHg over Ep 40 kPa: 5333/40000 = 13.3 %; at 313 kPa 1.7 %
+    pp = 40 * MMHG
+    m = contact_margin(0.15)
+    assert m.margin_worst == pytest.approx(0.15 - pp / 4.0e4)
+    assert m.margin_best == pytest.approx(0.15 - pp / 3.13e5)
+    assert m.light == "amber"  # 1.7 % worst-case margin: between 0 and 5 %
+    assert contact_margin(0.25).light == "green"
+    assert contact_margin(0.10).light == "red"
+    own = contact_margin(0.10, aorta_ep_pa=1.4e5)
+    assert own.ep_range_pa == (1.4e5, 1.4e5) and own.light == "green"  # 10 % - 3.8 % = 6.2 %
 
 
 def test_static_criteria_round_neck():
     ca, cs = math.pi * 24.0, math.pi * 28.0
     s = static_criteria(ca, math.pi * 144.0, cs)
     assert s.circumference.fits
-    assert s.oversizing.category == "recommended"
+    assert s.oversizing.light == "green"
     assert s.round_tube.fits
     assert s.stent_law.nominal_diameter_mm == pytest.approx(28.0)
     d = s.to_dict()
     text = json.dumps(d, allow_nan=False)
-    assert set(d) >= {"circumference", "oversizing", "round_tube", "hemodynamic", "all_fit"}
+    assert set(d) >= {"circumference", "oversizing", "round_tube", "contact_margin"}
+    assert "hemodynamic" not in d and "all_fit" not in d
     assert json.loads(text)["round_tube"]["fits"] is True
     table = format_criteria_table(s)
-    assert "circumference (3.2)" in table and "RECOMMENDED" in table
-    assert len(table.splitlines()) == 7
+    assert "circumference (3.2)" in table and "GREEN" in table
+    assert len(table.splitlines()) == 2 + len(criteria_rows(s)) + 1
 
 
 def test_static_criteria_given_law_and_checks():

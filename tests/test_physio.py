@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from stent_pymunk import physio
 from stent_pymunk.criteria import StentPressureLaw, bramwell_hill_wave_speed, default_stent_law
 from stent_pymunk.errors import InputError
 from stent_pymunk.physio import (
@@ -225,5 +224,8 @@ def test_edge_tension_law_vectorised_and_sign():
 
 
 def test_doctests():
-    res = doctest.testmod(physio)
+    from stent_pymunk.laws import aorta, ring
+
+    rs = [doctest.testmod(m) for m in (aorta, ring)]
+    res = doctest.TestResults(sum(r.failed for r in rs), sum(r.attempted for r in rs))
     assert res.failed == 0 and res.attempted >= 1

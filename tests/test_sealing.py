@@ -11,14 +11,12 @@ import numpy as np
 import pytest
 
 from stent_pymunk.errors import InputError
+from stent_pymunk.risk import RiskScore, oversize_penalty, risk_score
 from stent_pymunk.sealing import (
     DEFAULT_CONTACT_TOL_MM,
-    RiskScore,
     SealResult,
     analyse_seal,
     chord_sagitta_mm,
-    oversize_penalty,
-    risk_score,
     seal_tolerance_mm,
 )
 
@@ -318,22 +316,23 @@ def test_oversize_penalty_shape():
     xs = np.linspace(-0.1, 0.6, 141)
     p = np.array([oversize_penalty(x) for x in xs])
     assert np.all((p >= 0) & (p <= 1))
-    window = (xs >= 0.10 - 1e-12) & (xs <= 0.20 + 1e-12)
+    window = (xs >= 0.10 - 1e-12) & (xs <= 0.25 + 1e-12)  # the green band of verdicts
     assert np.all(p[window] == 0.0)
-    below, above = xs < 0.10, xs > 0.20
+    below, above = xs < 0.10, xs > 0.25
     assert np.all(np.diff(p[below]) <= 0.0)
     assert np.all(np.diff(p[above]) >= 0.0)
     assert oversize_penalty(0.05) == pytest.approx(0.25)
-    assert oversize_penalty(0.25) < 0.2 < oversize_penalty(0.30) == pytest.approx(0.5)
-    # strong above 30 %: steeper between 30 and 33 % than between 20 and 30 %
-    assert (oversize_penalty(0.33) - oversize_penalty(0.30)) / 0.03 > 0.5 / 0.10
+    assert oversize_penalty(0.275) == pytest.approx(0.125)
+    assert oversize_penalty(0.25) == 0.0 < 0.2 < oversize_penalty(0.30) == pytest.approx(0.5)
+    # strong above 30 %: steeper between 30 and 32 % than between 25 and 30 %
+    assert (oversize_penalty(0.32) - oversize_penalty(0.30)) / 0.02 > 0.5 / 0.05
     assert oversize_penalty(0.40) == 1.0 and oversize_penalty(-0.05) == 1.0
     with pytest.raises(InputError, match="oversize_fraction"):
         oversize_penalty(float("nan"))
 
 
 def test_risk_best_case_is_zero_and_components_listed(sealed_result):
-    r = risk_score(sealed_result, 0.15, static_fits=True)
+    r = risk_score(sealed_result, 0.15)
     assert isinstance(r, RiskScore)
     assert r.value == 0.0 and r.dominant == "none"
     d = r.to_dict()
@@ -342,19 +341,18 @@ def test_risk_best_case_is_zero_and_components_listed(sealed_result):
         "value",
         "seal_component",
         "oversize_component",
-        "static_component",
         "infold_component",
         "dominant",
         "oversize_fraction",
-        "static_fits",
     } <= set(d)
+    assert "static_component" not in d  # the 0.5 floor is gone (issue 11)
     assert risk_score(sealed_result, None).oversize_fraction is None
 
 
 def test_risk_penalties(sealed_result):
     base = risk_score(sealed_result, 0.15).value
-    assert risk_score(sealed_result, 0.15, static_fits=False).value > base
-    assert risk_score(sealed_result, 0.35).value > risk_score(sealed_result, 0.25).value > base
+    assert risk_score(sealed_result, 0.35).value > risk_score(sealed_result, 0.28).value > base
+    assert risk_score(sealed_result, 0.25).value == base
     assert risk_score(sealed_result, 0.02).value > risk_score(sealed_result, 0.08).value > base
 
 
@@ -376,8 +374,6 @@ def test_risk_orders_report_case(sealed_result):
 def test_risk_rejects_bad_inputs(sealed_result):
     with pytest.raises(InputError, match="seal"):
         risk_score({"sealed": True}, 0.1)
-    with pytest.raises(InputError, match="static_fits"):
-        risk_score(sealed_result, 0.1, static_fits="yes")
 
 
 @pytest.mark.parametrize("ratio", [0.77, 0.6])

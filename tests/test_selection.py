@@ -74,7 +74,7 @@ def test_24mm_neck_indicated_devices_are_candidates_and_ranked(neck24, tmp_path)
         assert c.proximal.ok and c.distal is None
         assert c.proximal.status in ("sealed", "not sealed")
         assert c.oversize == pytest.approx(c.nominal_diameter_mm / res.neck_diameter_mm - 1)
-        assert "circumference" in c.static and "all_fit" in c.static
+        assert "circumference" in c.static and "contact_margin" in c.static
         assert c.proximal.stent_xy.shape == (10, 2) and c.proximal.aorta_xy.shape == (40, 2)
     assert [d for d, _, _ in calls] == list(range(1, len(expected) + 1))
     assert {t for _, t, _ in calls} == {len(expected)}

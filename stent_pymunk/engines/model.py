@@ -101,6 +101,11 @@ class Model:
 def aorta_shape(scene: Scene) -> np.ndarray:
     """The aorta wall of a scene as an ``(n, 2)`` counter-clockwise array, mm."""
     a = scene.aorta
+    if a.shape == "points" and a.points_mm is not None:  # in-memory polygon (no file)
+        xy = geo.validate_polygon(np.asarray(a.points_mm, dtype=float), "aorta points_mm")
+        if a.resample:
+            xy = geo.validate_polygon(geo.resample_closed(xy, a.n_nodes), "aorta points_mm")
+        return xy
     if a.shape == "points":
         path = Path(a.points_file)
         if not path.is_absolute() and scene.base_dir:

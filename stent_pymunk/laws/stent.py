@@ -1,0 +1,410 @@
+"""The stent graft's pressure-diameter law (report section 2.2, Table 2.1, figure 2.2).
+
+:class:`StentPressureLaw` is a monotone cubic (PCHIP) through measured or assumed points;
+:func:`report_stent_law` is the law of the report's hand-built 46 mm stent graft and
+:func:`default_stent_law` scales it to another nominal diameter. Shared by the static sizing
+criteria (:mod:`stent_pymunk.sizing`) and the engines: this module imports neither.
+It is the report's stent, not any catalog device.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import arr as _arr
+from .._validate import num as _num
+from .._validate import out as _out
+from ..errors import InputError
+from ..units import mmhg_to_pa
+
+__all__ = [
+    "REPORT_STENT_DIAMETER_MM",
+    "Table21Row",
+    "TABLE_2_1",
+    "StentPressureLaw",
+    "REPORT_STENT_LAW_POINTS",
+    "report_stent_law",
+    "default_stent_law",
+]
+
+#: Initial (free) diameter of the report's stent, section 2.2, mm.
+REPORT_STENT_DIAMETER_MM: float = 46.0
+
+
+@dataclass(frozen=True)
+class Table21Row:
+    """One row of report Table 2.1 (rigid-tube compression test of the stent).
+
+    Attributes
+    ----------
+    deformation : float
+        Compression ``(D_i - D_t) / D_i`` as a fraction (the table prints percent).
+    length_m : float
+        Stent length, m.
+    force_n : float
+        Measured force, N.
+    ep_reported_n_per_cm2 : float
+        Ep printed in the table, N/cm^2.
+    """
+
+    deformation: float
+    length_m: float
+    force_n: float
+    ep_reported_n_per_cm2: float
+
+
+#: Report Table 2.1 (the metallic-stent value 0.87 N/cm^2 is a literature value, ref. [12]).
+TABLE_2_1: tuple[Table21Row, ...] = (
+    Table21Row(0.10, 0.12, 2.0, 2.1),
+    Table21Row(0.30, 0.12, 6.0, 2.9),
+    Table21Row(0.65, 0.12, 7.5, 2.4),
+)
+
+
+# --------------------------------------------------------------------------------------
+# Input checks
+# --------------------------------------------------------------------------------------
+
+
+def _pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Node derivatives of the Fritsch-Carlson monotone cubic (as scipy's PCHIP).
+
+    Interior: weighted harmonic mean of the neighbouring secants (zero where they
+    differ in sign). Ends: the one-sided three-point formula, limited so the end
+    interval stays monotone.
+    """
+    h = np.diff(x)
+    delta = np.diff(y) / h
+    n = x.size
+    if n == 2:
+        return np.array([delta[0], delta[0]])
+    d = np.zeros(n)
+    w1 = 2.0 * h[1:] + h[:-1]
+    w2 = h[1:] + 2.0 * h[:-1]
+    same = np.sign(delta[:-1]) * np.sign(delta[1:]) > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hm = (w1 + w2) / (w1 / delta[:-1] + w2 / delta[1:])
+    d[1:-1] = np.where(same, hm, 0.0)
+
+    def end(h0, h1, d0, d1):
+        s = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
+        if np.sign(s) != np.sign(d0):
+            return 0.0
+        if np.sign(d0) != np.sign(d1) and abs(s) > abs(3.0 * d0):
+            return 3.0 * d0
+        return s
+
+    d[0] = end(h[0], h[1], delta[0], delta[1])
+    d[-1] = end(h[-1], h[-2], delta[-1], delta[-2])
+    return d
+
+
+@dataclass(frozen=True)
+class StentPressureLaw:
+    """Pressure-diameter law of a self-expanding stent (graft), monotone.
+
+    ``P(D)`` is the outward pressure the stent exerts on a tube of diameter ``D``, i.e.
+    the external pressure that holds it at ``D``. Sign (as the report's figure 2.2 with
+    the axis flipped): ``P > 0`` when compressed below the nominal (free) diameter,
+    ``P = 0`` at the nominal diameter, ``P < 0`` past it (an internal pressure is
+    needed to over-expand it; the graft fabric is nearly inextensible, so steeply).
+
+    Between the points the law is the monotone piecewise cubic Hermite interpolant of
+    Fritsch and Carlson (PCHIP): it never overshoots the data, so it stays strictly
+    decreasing. Outside the points it continues linearly with the secant slope of
+    the end interval.
+
+    Parameters
+    ----------
+    diameters_mm : sequence of float
+        Diameters, mm, > 0, strictly increasing, at least 2.
+    pressures_pa : sequence of float
+        Pressures at those diameters, Pa, strictly decreasing; the first > 0 and the
+        last <= 0 so that the nominal diameter lies inside the points.
+    source : str, optional
+        Where the points come from.
+
+    Raises
+    ------
+    InputError
+        Fewer than 2 points, unequal lengths, non-finite values, diameters <= 0 or not
+        increasing, pressures not decreasing, or no zero crossing.
+    """
+
+    diameters_mm: tuple[float, ...]
+    pressures_pa: tuple[float, ...]
+    source: str = ""
+    _d: np.ndarray = field(init=False, repr=False, compare=False)
+    _p: np.ndarray = field(init=False, repr=False, compare=False)
+    _m: np.ndarray = field(init=False, repr=False, compare=False)
+    _nominal: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        try:
+            d = np.asarray(self.diameters_mm, dtype=float).ravel()
+            p = np.asarray(self.pressures_pa, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise InputError(
+                f"diameters_mm = {self.diameters_mm!r}, pressures_pa = {self.pressures_pa!r}: "
+                "must be sequences of numbers"
+            ) from None
+        if d.size < 2:
+            raise InputError(f"diameters_mm = {self.diameters_mm!r}: need at least 2 points")
+        if d.size != p.size:
+            raise InputError(
+                f"pressures_pa has {p.size} values, diameters_mm has {d.size}: must be equal"
+            )
+        for name, a in (("diameters_mm", d), ("pressures_pa", p)):
+            bad = np.flatnonzero(~np.isfinite(a))
+            if bad.size:
+                raise InputError(f"{name}[{bad[0]}] = {float(a[bad[0]])!r}: must be finite")
+        if d[0] <= 0.0:
+            raise InputError(f"diameters_mm[0] = {float(d[0])!r}: must be > 0")
+        bad = np.flatnonzero(np.diff(d) <= 0.0)
+        if bad.size:
+            i = bad[0] + 1
+            raise InputError(
+                f"diameters_mm[{i}] = {float(d[i])!r}: must be > "
+                f"diameters_mm[{i - 1}] = {float(d[i - 1])!r} "
+                "(strictly increasing)"
+            )
+        bad = np.flatnonzero(np.diff(p) >= 0.0)
+        if bad.size:
+            i = bad[0] + 1
+            raise InputError(
+                f"pressures_pa[{i}] = {float(p[i])!r}: must be < "
+                f"pressures_pa[{i - 1}] = {float(p[i - 1])!r} "
+                "(strictly decreasing with diameter: a monotone law)"
+            )
+        if not (p[0] > 0.0 >= p[-1]):
+            raise InputError(
+                f"pressures_pa = {tuple(p.tolist())!r}: must go from > 0 (compressed) to <= 0 "
+                "so that the nominal diameter (pressure 0) lies inside the points"
+            )
+        object.__setattr__(self, "diameters_mm", tuple(d.tolist()))
+        object.__setattr__(self, "pressures_pa", tuple(p.tolist()))
+        object.__setattr__(self, "_d", d)
+        object.__setattr__(self, "_p", p)
+        object.__setattr__(self, "_m", _pchip_slopes(d, p))
+        object.__setattr__(self, "_nominal", float(self._inverse(np.array(0.0))))
+
+    # -- evaluation ------------------------------------------------------------------
+
+    def _segments(self, x: np.ndarray):
+        d = self._d
+        i = np.clip(np.searchsorted(d, x, side="right") - 1, 0, d.size - 2)
+        h = d[i + 1] - d[i]
+        t = (x - d[i]) / h
+        return i, h, t
+
+    def _eval(self, x: np.ndarray) -> np.ndarray:
+        d, p, m = self._d, self._p, self._m
+        i, h, t = self._segments(x)
+        t2, t3 = t * t, t * t * t
+        y = (
+            (2 * t3 - 3 * t2 + 1) * p[i]
+            + (t3 - 2 * t2 + t) * h * m[i]
+            + (-2 * t3 + 3 * t2) * p[i + 1]
+            + (t3 - t2) * h * m[i + 1]
+        )
+        s_lo = (p[1] - p[0]) / (d[1] - d[0])
+        s_hi = (p[-1] - p[-2]) / (d[-1] - d[-2])
+        y = np.where(x < d[0], p[0] + s_lo * (x - d[0]), y)
+        return np.where(x > d[-1], p[-1] + s_hi * (x - d[-1]), y)
+
+    def _deriv(self, x: np.ndarray) -> np.ndarray:
+        d, p, m = self._d, self._p, self._m
+        i, h, t = self._segments(x)
+        t2 = t * t
+        dy = (
+            (6 * t2 - 6 * t) * p[i] / h
+            + (3 * t2 - 4 * t + 1) * m[i]
+            + (-6 * t2 + 6 * t) * p[i + 1] / h
+            + (3 * t2 - 2 * t) * m[i + 1]
+        )
+        s_lo = (p[1] - p[0]) / (d[1] - d[0])
+        s_hi = (p[-1] - p[-2]) / (d[-1] - d[-2])
+        dy = np.where(x < d[0], s_lo, dy)
+        return np.where(x > d[-1], s_hi, dy)
+
+    def _inverse(self, q: np.ndarray) -> np.ndarray:
+        d, p = self._d, self._p
+        s_lo = (p[1] - p[0]) / (d[1] - d[0])
+        s_hi = (p[-1] - p[-2]) / (d[-1] - d[-2])
+        lo = np.full(q.shape, d[0])
+        hi = np.full(q.shape, d[-1])
+        # Bisection on the strictly decreasing cubic: 60 halvings of <= 100 mm is 1e-16 mm.
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            above = self._eval(mid) > q
+            lo = np.where(above, mid, lo)
+            hi = np.where(above, hi, mid)
+        x = 0.5 * (lo + hi)
+        x = np.where(q > p[0], d[0] + (q - p[0]) / s_lo, x)
+        return np.where(q < p[-1], d[-1] + (q - p[-1]) / s_hi, x)
+
+    def pressure_pa(self, d_mm):
+        """Pressure the stent exerts at diameter ``d_mm``.
+
+        Parameters
+        ----------
+        d_mm : float or array_like
+            Diameter(s), mm, finite.
+
+        Returns
+        -------
+        float or ndarray
+            Pressure, Pa (> 0 compressed, 0 at nominal, < 0 over-expanded); same shape.
+        """
+        return _out(self._eval(_arr("d_mm", d_mm)))
+
+    def tangent_stiffness(self, d_mm):
+        """Slope ``dP/dD`` of the law at ``d_mm``, Pa/mm (negative: the law decreases).
+
+        Parameters
+        ----------
+        d_mm : float or array_like
+            Diameter(s), mm.
+
+        Returns
+        -------
+        float or ndarray
+            ``dP/dD`` in Pa/mm; its stent "Ep" at ``D`` is ``-D dP/dD``.
+        """
+        return _out(self._deriv(_arr("d_mm", d_mm)))
+
+    def diameter_at_pressure(self, p_pa):
+        """Diameter at which the stent exerts pressure ``p_pa`` (inverse of the law).
+
+        Parameters
+        ----------
+        p_pa : float or array_like
+            Pressure(s), Pa, finite.
+
+        Returns
+        -------
+        float or ndarray
+            Diameter(s), mm. Beyond the points the linear extension is inverted, which
+            can give a diameter <= 0 for pressures far above the data.
+        """
+        return _out(self._inverse(_arr("p_pa", p_pa)))
+
+    @property
+    def nominal_diameter_mm(self) -> float:
+        """Free (unloaded) diameter where the pressure is 0, mm."""
+        return self._nominal
+
+    @classmethod
+    def scaled_from(cls, law: StentPressureLaw, nominal_diameter_mm: float) -> StentPressureLaw:
+        """Scale a law to another nominal diameter (diameters by the ratio, pressures kept).
+
+        Assumes geometric similarity: the same pressure at the same relative compression
+        ``D / D_nom``. Real devices of one family differ in wire and fabric per size;
+        this is an assumption until device data replaces it.
+
+        Parameters
+        ----------
+        law : StentPressureLaw
+            Law to scale.
+        nominal_diameter_mm : float
+            New nominal diameter, mm, > 0.
+
+        Returns
+        -------
+        StentPressureLaw
+            The scaled law.
+        """
+        dn = _num("nominal_diameter_mm", nominal_diameter_mm, positive=True)
+        s = dn / law.nominal_diameter_mm
+        src = f"{law.source} (scaled to nominal {dn:g} mm)" if law.source else ""
+        return cls(tuple(x * s for x in law.diameters_mm), law.pressures_pa, src)
+
+    def scaled_to(self, nominal_diameter_mm: float) -> StentPressureLaw:
+        """Return this law scaled to ``nominal_diameter_mm`` (see :meth:`scaled_from`)."""
+        return type(self).scaled_from(self, nominal_diameter_mm)
+
+    def to_dict(self) -> dict:
+        """JSON-safe summary: the points, the nominal diameter and the source."""
+        return {
+            "diameters_mm": list(self.diameters_mm),
+            "pressures_pa": list(self.pressures_pa),
+            "nominal_diameter_mm": self.nominal_diameter_mm,
+            "source": self.source,
+        }
+
+
+def _table21_pressure(row: Table21Row) -> float:
+    # The pressure the report's own Ep implies: dP = Ep * eps (eq. 2.3 read backwards).
+    return row.ep_reported_n_per_cm2 * 1e4 * row.deformation
+
+
+#: Points of the default law of the report's 46 mm stent: (D mm, P Pa, provenance).
+REPORT_STENT_LAW_POINTS: tuple[tuple[float, float, str], ...] = (
+    (
+        0.15 * REPORT_STENT_DIAMETER_MM,
+        60000.0,
+        "assumed: 'fully collapsed' stiff limb (fig. 2.2 shape; Wang & Ravi-Chandar 2004), "
+        "slope ~10x the middle",
+    ),
+    *(
+        (
+            (1.0 - r.deformation) * REPORT_STENT_DIAMETER_MM,
+            _table21_pressure(r),
+            f"Table 2.1, {r.deformation:.0%} compression: P = Ep x eps = "
+            f"{r.ep_reported_n_per_cm2} N/cm^2 x {r.deformation:.2f}",
+        )
+        for r in reversed(TABLE_2_1)
+    ),
+    (REPORT_STENT_DIAMETER_MM, 0.0, "nominal 46 mm, P = 0 by definition (report section 2.2)"),
+    (
+        1.03 * REPORT_STENT_DIAMETER_MM,
+        -mmhg_to_pa(160.0),
+        "assumed: fabric nearly inextensible (section 2.2); -160 mmHg (the largest internal "
+        "pressure of Wang & Ravi-Chandar) at +3 %",
+    ),
+)
+
+
+def report_stent_law() -> StentPressureLaw:
+    """Default pressure-diameter law of the report's stent graft (nominal 46 mm).
+
+    Three points are data: Table 2.1 at 10/30/65 % compression, with the pressure the
+    report's own Ep implies (``P = Ep eps``: 2.1, 8.7 and 15.6 kPa). Nominal 46 mm at
+    ``P = 0`` is the definition. Two points are assumed from the *shape* of figure 2.2
+    (stiff near fully collapsed, stiff past nominal): 60 kPa at 15 % of nominal and
+    -160 mmHg at +3 %. See :data:`REPORT_STENT_LAW_POINTS`.
+
+    Returns
+    -------
+    StentPressureLaw
+        The law.
+    """
+    pts = REPORT_STENT_LAW_POINTS
+    return StentPressureLaw(
+        tuple(p[0] for p in pts),
+        tuple(p[1] for p in pts),
+        "report stent graft: Table 2.1 (3 points) + nominal + 2 assumed points from fig. 2.2",
+    )
+
+
+def default_stent_law(nominal_diameter_mm: float = REPORT_STENT_DIAMETER_MM) -> StentPressureLaw:
+    """The report's stent law scaled to ``nominal_diameter_mm`` (geometric similarity).
+
+    Parameters
+    ----------
+    nominal_diameter_mm : float, optional
+        Free diameter of the stent, mm (default 46).
+
+    Returns
+    -------
+    StentPressureLaw
+        The scaled law.
+    """
+    return report_stent_law().scaled_to(nominal_diameter_mm)
+
+
+# --------------------------------------------------------------------------------------
+# Verdict records
+# --------------------------------------------------------------------------------------
