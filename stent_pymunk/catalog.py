@@ -26,6 +26,8 @@ __all__ = [
     "DEFAULT_CATALOG_PATH",
     "CONVENTIONS",
     "OVERSIZING_WINDOW",
+    "REGIONS",
+    "Limb",
     "Device",
     "Catalog",
     "Candidate",
@@ -45,7 +47,34 @@ CONVENTIONS: tuple[str, ...] = ("inner", "outer", "unknown")
 OVERSIZING_WINDOW: tuple[float, float] = OVERSIZE_GREEN
 
 _FAMILY_REQUIRED = ("key", "manufacturer", "name", "measurement_convention", "source", "confidence")
-_FAMILY_OPTIONAL = ("min_neck_length_mm", "notes", "size")
+_FAMILY_OPTIONAL = (
+    "min_neck_length_mm",
+    "notes",
+    "size",
+    "region",
+    "max_infrarenal_angle_deg",
+    "max_suprarenal_angle_deg",
+    "long_neck_length_mm",
+    "long_neck_max_infrarenal_angle_deg",
+    "limits_source",
+    "iliac_min_mm",
+    "iliac_max_mm",
+    "min_iliac_seal_length_mm",
+    "iliac_source",
+    "limb",
+)
+_FAMILY_NUMBERS = (
+    "min_neck_length_mm",
+    "max_infrarenal_angle_deg",
+    "max_suprarenal_angle_deg",
+    "long_neck_length_mm",
+    "long_neck_max_infrarenal_angle_deg",
+    "iliac_min_mm",
+    "iliac_max_mm",
+    "min_iliac_seal_length_mm",
+)
+#: Anatomical regions a family is made for.
+REGIONS: tuple[str, ...] = ("abdominal", "thoracic")
 _SIZE_REQUIRED = ("proximal_diameter_mm", "neck_min_mm", "neck_max_mm")
 _SIZE_OPTIONAL = (
     "lengths_mm",
@@ -56,6 +85,23 @@ _SIZE_OPTIONAL = (
     "notes",
     "min_neck_length_mm",
 )
+
+
+@dataclass(frozen=True)
+class Limb:
+    """One iliac limb size of a family: treated iliac diameter band -> limb diameter.
+
+    Attributes
+    ----------
+    limb_diameter_mm : float
+        Distal limb diameter.
+    vessel_min_mm, vessel_max_mm : float
+        Treated iliac diameter band, inclusive, whole mm as printed.
+    """
+
+    limb_diameter_mm: float
+    vessel_min_mm: float
+    vessel_max_mm: float
 
 
 @dataclass(frozen=True)
@@ -88,6 +134,21 @@ class Device:
         Caveats (conflicts between sources, assumptions).
     catalogue_code : str or None
         Manufacturer catalogue code, if known.
+    region : str
+        ``"abdominal"`` or ``"thoracic"``.
+    max_infrarenal_angle_deg, max_suprarenal_angle_deg : float or None
+        IFU angulation limits, if the source gives them.
+    long_neck_length_mm, long_neck_max_infrarenal_angle_deg : float or None
+        Angle-conditional rule: with a neck of at least ``long_neck_length_mm`` the IFU
+        allows up to ``long_neck_max_infrarenal_angle_deg`` (Endurant: 15 mm, 75 deg).
+    limits_source : str
+        Source of the neck length / angle limits.
+    iliac_min_mm, iliac_max_mm, min_iliac_seal_length_mm : float or None
+        Iliac landing envelope, if the source gives it.
+    limbs : tuple of Limb
+        Iliac limb sizes, where a source lists them.
+    iliac_source : str
+        Source of the iliac envelope and limbs.
     """
 
     family_key: str
@@ -104,6 +165,17 @@ class Device:
     confidence: str = "R"
     notes: str = ""
     catalogue_code: str | None = None
+    region: str = "abdominal"
+    max_infrarenal_angle_deg: float | None = None
+    max_suprarenal_angle_deg: float | None = None
+    long_neck_length_mm: float | None = None
+    long_neck_max_infrarenal_angle_deg: float | None = None
+    limits_source: str = ""
+    iliac_min_mm: float | None = None
+    iliac_max_mm: float | None = None
+    min_iliac_seal_length_mm: float | None = None
+    limbs: tuple[Limb, ...] = ()
+    iliac_source: str = ""
 
     @property
     def label(self) -> str:
@@ -114,6 +186,7 @@ class Device:
         """JSON-ready dict."""
         d = asdict(self)
         d["lengths_mm"] = list(self.lengths_mm)
+        d["limbs"] = [asdict(x) for x in self.limbs]
         return d
 
 
@@ -182,12 +255,34 @@ def _validate_family(i: int, fam, errors: list[str]) -> list[dict]:
             f"{where}.confidence = {fam['confidence']!r}: "
             f"must be one of {', '.join(CONFIDENCE_TAGS)}"
         )
-    if "min_neck_length_mm" in fam and not (
-        _is_num(fam["min_neck_length_mm"]) and fam["min_neck_length_mm"] > 0
-    ):
+    for k in _FAMILY_NUMBERS:
+        if k in fam and not (_is_num(fam[k]) and fam[k] > 0):
+            errors.append(f"{where}.{k} = {fam[k]!r}: must be a number > 0")
+    if "region" in fam and fam["region"] not in REGIONS:
+        errors.append(f"{where}.region = {fam['region']!r}: must be one of {', '.join(REGIONS)}")
+    for k in ("limits_source", "iliac_source"):
+        if k in fam and not isinstance(fam[k], str):
+            errors.append(f"{where}.{k} = {fam[k]!r}: must be a string")
+    if ("long_neck_length_mm" in fam) != ("long_neck_max_infrarenal_angle_deg" in fam):
         errors.append(
-            f"{where}.min_neck_length_mm = {fam['min_neck_length_mm']!r}: must be a number > 0"
+            f"{where}: long_neck_length_mm and long_neck_max_infrarenal_angle_deg go together"
         )
+    limbs = fam.get("limb", [])
+    if not isinstance(limbs, list):
+        errors.append(f"{where}.limb: must be a list of [[family.limb]] tables")
+    else:
+        for j, lb in enumerate(limbs):
+            keys = ("limb_diameter_mm", "vessel_min_mm", "vessel_max_mm")
+            if not (
+                isinstance(lb, dict)
+                and set(lb) == set(keys)
+                and all(_is_num(lb[k]) and lb[k] > 0 for k in keys)
+                and lb["vessel_min_mm"] <= lb["vessel_max_mm"]
+            ):
+                errors.append(
+                    f"{where}.limb[{j}] = {lb!r}: must hold numbers > 0 {', '.join(keys)} "
+                    "with vessel_min_mm <= vessel_max_mm"
+                )
     sizes = fam.get("size", [])
     if not isinstance(sizes, list) or not sizes:
         errors.append(f"{where}.size: must be a non-empty list of [[family.size]] tables")
@@ -309,6 +404,26 @@ def load_catalog(path: str | Path | None = None) -> Catalog:
                     confidence=size.get("confidence", fam["confidence"]),
                     notes="; ".join(x for x in (fam.get("notes", ""), size.get("notes", "")) if x),
                     catalogue_code=size.get("catalogue_code"),
+                    region=fam.get("region", "abdominal"),
+                    max_infrarenal_angle_deg=_opt_float(fam.get("max_infrarenal_angle_deg")),
+                    max_suprarenal_angle_deg=_opt_float(fam.get("max_suprarenal_angle_deg")),
+                    long_neck_length_mm=_opt_float(fam.get("long_neck_length_mm")),
+                    long_neck_max_infrarenal_angle_deg=_opt_float(
+                        fam.get("long_neck_max_infrarenal_angle_deg")
+                    ),
+                    limits_source=fam.get("limits_source", ""),
+                    iliac_min_mm=_opt_float(fam.get("iliac_min_mm")),
+                    iliac_max_mm=_opt_float(fam.get("iliac_max_mm")),
+                    min_iliac_seal_length_mm=_opt_float(fam.get("min_iliac_seal_length_mm")),
+                    limbs=tuple(
+                        Limb(
+                            float(x["limb_diameter_mm"]),
+                            float(x["vessel_min_mm"]),
+                            float(x["vessel_max_mm"]),
+                        )
+                        for x in fam.get("limb", ())
+                    ),
+                    iliac_source=fam.get("iliac_source", ""),
                 )
             )
     if errors:

@@ -47,8 +47,9 @@ OVERSIZING_SOURCES: tuple[str, ...] = (
 #: Plausible aortic pulse-wave velocity, m/s: measured values are 4-12 m/s (CMR 5.3-8.5 m/s at
 #: 45-65 years [JCMR2021]; reference values [RefValues2010]).
 PWV_PLAUSIBLE_M_S: tuple[float, float] = (4.0, 12.0)
-#: The traffic-light colours; "grey" = not assessed (missing input), never a pass.
-LIGHTS: tuple[str, ...] = ("green", "amber", "red", "grey")
+#: The traffic-light colours; "grey" = not assessed (missing input), never a pass; "info" =
+#: shown without a colour (the acute-dilation advisory).
+LIGHTS: tuple[str, ...] = ("green", "amber", "red", "grey", "info")
 
 
 def oversize_light(oversize: float) -> tuple[str, str]:
@@ -152,8 +153,8 @@ class Light(_Record):
 
     @property
     def letter(self) -> str:
-        """G, A, R or - (grey)."""
-        return {"green": "G", "amber": "A", "red": "R"}.get(self.colour, "-")
+        """G, A, R, i (info) or - (grey)."""
+        return {"green": "G", "amber": "A", "red": "R", "info": "i"}.get(self.colour, "-")
 
 
 @dataclass(frozen=True)

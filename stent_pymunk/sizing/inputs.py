@@ -1,0 +1,168 @@
+"""The patient inputs of IFU-first sizing: one record, every field optional.
+
+``None`` means "not measured": the criterion that needs it is "not assessed" (grey), never a
+pass. The first eight field names are those of ``NeckMorphology.as_anatomy_fields()`` of
+:mod:`stent_pymunk.anatomy.morphology` (the neck morphology computed from a mesh), so
+``PatientAnatomy(**morphology.as_anatomy_fields(), wall_thickness_mm=2.0)`` works.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+from ..errors import InputError
+
+__all__ = ["CALCIFICATION_GRADES", "REGIONS", "PatientAnatomy"]
+
+#: Calcification of the seal zone, the grades of the hostile-neck definitions
+#: ([Delphi2019]: circumferential calcification; [ODonnell2018]: extensive calcification).
+CALCIFICATION_GRADES: tuple[str, ...] = ("none", "minimal", "partial", "circumferential")
+#: Anatomical regions of a section.
+REGIONS: tuple[str, ...] = ("abdominal", "thoracic")
+
+
+@dataclass(frozen=True)
+class PatientAnatomy:
+    """What the sizing knows about one patient's landing zones (mm, degrees, percent).
+
+    Attributes
+    ----------
+    neck_diameter_mm : float or None
+        Lumen D_area at the proximal plane (the diameter sized against the IFU bands).
+    neck_d_min_mm, neck_d_max_mm : float or None
+        Lumen caliper minimum and maximum there (ellipticity, oversizing range).
+    neck_length_mm : float or None
+        Lowest renal artery to the start of the aneurysm.
+    infrarenal_angle_deg, suprarenal_angle_deg : float or None
+        Angle between the neck axis and the aneurysm-sac axis / the suprarenal aorta.
+    conicity_pct : float or None
+        Change of D_area over the first 10-15 mm below the proximal plane, percent of the
+        proximal D_area, positive = widening distally (reverse taper).
+    focal_bulge_mm : float or None
+        Largest local D_area excess over the linear trend in the seal zone.
+    wall_thickness_mm : float or None
+        Aortic wall thickness at the neck; outer diameter = lumen + 2 x this.
+    outer_diameter_mm : float or None
+        Outer-wall (outer-to-outer) neck diameter, if measured directly.
+    thrombus_pct : float or None
+        Thrombus in the seal zone, percent of the circumference (0-100).
+    calcification : str or None
+        One of :data:`CALCIFICATION_GRADES`.
+    iliac_diameter_mm : float or None
+        Distal (iliac) landing diameter, lumen.
+    iliac_seal_length_mm : float or None
+        Distal seal length available.
+    access_diameter_mm : float or None
+        Smallest access-vessel (external iliac) diameter on the delivery side.
+    region : str or None
+        ``"abdominal"`` or ``"thoracic"`` (None: not stated).
+    sigma_mm : float
+        Measurement uncertainty of the diameters, mm (default 2: observers "regularly"
+        differ by more than 2 mm [PMID10637142]).
+    pulse_pressure_mmhg : float or None
+        Pulse pressure for the contact-margin advisory (None: 40 mmHg assumed).
+    ep_kpa : float or None
+        The patient's aortic Ep (None: the range of the report's presets).
+    """
+
+    neck_diameter_mm: float | None = None
+    neck_d_min_mm: float | None = None
+    neck_d_max_mm: float | None = None
+    neck_length_mm: float | None = None
+    infrarenal_angle_deg: float | None = None
+    suprarenal_angle_deg: float | None = None
+    conicity_pct: float | None = None
+    focal_bulge_mm: float | None = None
+    wall_thickness_mm: float | None = None
+    outer_diameter_mm: float | None = None
+    thrombus_pct: float | None = None
+    calcification: str | None = None
+    iliac_diameter_mm: float | None = None
+    iliac_seal_length_mm: float | None = None
+    access_diameter_mm: float | None = None
+    region: str | None = None
+    sigma_mm: float = 2.0
+    pulse_pressure_mmhg: float | None = None
+    ep_kpa: float | None = None
+
+    def __post_init__(self) -> None:
+        errors: list[str] = []
+        positive = (
+            "neck_diameter_mm",
+            "neck_d_min_mm",
+            "neck_d_max_mm",
+            "outer_diameter_mm",
+            "iliac_diameter_mm",
+            "access_diameter_mm",
+            "sigma_mm",
+            "pulse_pressure_mmhg",
+            "ep_kpa",
+        )
+        nonneg = (
+            "neck_length_mm",
+            "wall_thickness_mm",
+            "iliac_seal_length_mm",
+            "focal_bulge_mm",
+        )
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("calcification", "region") or v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                errors.append(f"{f.name} = {v!r}: must be a finite number")
+                continue
+            object.__setattr__(self, f.name, float(v))
+            if f.name in positive and v <= 0:
+                errors.append(f"{f.name} = {v!r}: must be > 0")
+            elif f.name in nonneg and v < 0:
+                errors.append(f"{f.name} = {v!r}: must be >= 0")
+            elif f.name in ("infrarenal_angle_deg", "suprarenal_angle_deg") and not 0 <= v <= 180:
+                errors.append(f"{f.name} = {v!r}: must be in [0, 180] degrees")
+            elif f.name == "thrombus_pct" and not 0 <= v <= 100:
+                errors.append(f"thrombus_pct = {v!r}: must be in [0, 100] (% circumference)")
+            elif f.name == "conicity_pct" and not -100 < v < 1000:
+                errors.append(f"conicity_pct = {v!r}: must be in (-100, 1000) percent")
+        if self.calcification is not None and self.calcification not in CALCIFICATION_GRADES:
+            errors.append(
+                f"calcification = {self.calcification!r}: must be one of "
+                + ", ".join(CALCIFICATION_GRADES)
+            )
+        if self.region is not None and self.region not in REGIONS:
+            errors.append(f"region = {self.region!r}: must be one of {', '.join(REGIONS)}")
+        lo, hi = self.neck_d_min_mm, self.neck_d_max_mm
+        if lo is not None and hi is not None and lo > hi and not errors:
+            errors.append(f"neck_d_min_mm = {lo!r}: must be <= neck_d_max_mm = {hi!r}")
+        od, nd = self.outer_diameter_mm, self.neck_diameter_mm
+        if od is not None and nd is not None and od < nd and not errors:
+            errors.append(f"outer_diameter_mm = {od!r}: must be >= the lumen neck diameter {nd!r}")
+        if errors:
+            raise InputError("patient anatomy: " + "; ".join(errors))
+
+    def outer(self, lumen_mm: float | None) -> float | None:
+        """Outer-wall diameter for a lumen diameter: lumen + 2 x wall thickness.
+
+        The neck's own measured ``outer_diameter_mm`` is used for the neck diameter itself
+        (``lumen_mm == neck_diameter_mm``); otherwise the wall thickness is needed.
+
+        Parameters
+        ----------
+        lumen_mm : float or None
+            Lumen diameter, mm.
+
+        Returns
+        -------
+        float or None
+            None when neither input is available ("cannot size" for outer-wall devices).
+        """
+        if lumen_mm is None:
+            return None
+        if self.wall_thickness_mm is not None:
+            return lumen_mm + 2.0 * self.wall_thickness_mm
+        if self.outer_diameter_mm is not None and self.neck_diameter_mm is not None:
+            return lumen_mm + (self.outer_diameter_mm - self.neck_diameter_mm)
+        return None
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (None = not assessed)."""
+        return asdict(self)
