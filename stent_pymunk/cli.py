@@ -43,20 +43,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("scenes", help="list the built-in scenes")
 
-    from . import selection
+    from .selection import cli as selection_cli
 
-    sel = sub.add_parser("select", help="rank catalog devices on a patient's landing zone")
-    selection.add_select_arguments(sel)
+    sel = sub.add_parser("select", help="IFU-first device sizing on a patient's landing zone")
+    selection_cli.add_select_arguments(sel)
+    dev = sub.add_parser("devices", help="list the catalog's device families, bands and sources")
+    selection_cli.add_devices_arguments(dev)
 
     from . import explore
 
     e = sub.add_parser("explore", help="interactive 2D test environment (report 5.1)")
     explore.add_explore_arguments(e)
 
-    c = sub.add_parser("criteria", help="static sizing criteria (report chapters 2-3)")
-    c.add_argument("section", help="built-in scene name, scene .toml, or points file (.csv/.json)")
-    c.add_argument("--stent-circumference", type=float, help="stent circumference, mm")
-    c.add_argument("--stent-diameter", type=float, help="stent nominal diameter, mm")
+    from .sizing.cli import add_criteria_arguments
+
+    add_criteria_arguments(sub.add_parser("criteria", help="static sizing criteria (report ch. 3)"))
     return p
 
 
@@ -115,43 +116,6 @@ def _cmd_scenes(_args) -> int:
     return EXIT_OK
 
 
-def _section_and_stent(source: str) -> tuple:
-    """The aorta section of a points file, a scene or a built-in, and the scene's stent."""
-    from . import geometry as geo
-    from .engines.model import aorta_shape
-    from .scenario import load_scene
-
-    path = Path(source)
-    if path.suffix.lower() == ".csv" or (
-        path.suffix.lower() == ".json" and path.is_file() and "schema" not in path.read_text()
-    ):
-        return geo.read_points(path), None
-    scene = load_scene(source)
-    return aorta_shape(scene), scene.stent.circumference_mm
-
-
-def _cmd_criteria(args) -> int:
-    import math
-
-    from . import geometry as geo
-    from .criteria import format_criteria_table, static_criteria
-
-    wall, stent_c = _section_and_stent(args.section)
-    if args.stent_diameter is not None:
-        stent_c = args.stent_diameter * math.pi
-    if args.stent_circumference is not None:
-        stent_c = args.stent_circumference
-    if stent_c is None:
-        raise InputError("criteria: give --stent-circumference or --stent-diameter (mm)")
-    static = static_criteria(
-        aorta_circumference_mm=geo.perimeter(wall),
-        aorta_area_mm2=abs(geo.signed_area(wall)),
-        stent_circumference_mm=stent_c,
-    )
-    print(format_criteria_table(static))
-    return EXIT_OK
-
-
 def _cmd_explore(args) -> int:
     from .explore import run_explore_command
 
@@ -161,13 +125,15 @@ def _cmd_explore(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
-    from .selection import run_select_command
+    from .selection.cli import run_devices_command, run_select_command
+    from .sizing.cli import run_criteria_command
 
     handlers = {
         "run": _cmd_run,
         "scenes": _cmd_scenes,
-        "criteria": _cmd_criteria,
+        "criteria": run_criteria_command,
         "select": run_select_command,
+        "devices": run_devices_command,
         "explore": _cmd_explore,
     }
     try:

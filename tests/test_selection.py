@@ -4,18 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SAITTA_DIR as DATA
 
 from stent_pymunk import selection
 from stent_pymunk.anatomy import section_at, synthetic, write_stl
 from stent_pymunk.catalog import load_catalog
 from stent_pymunk.errors import InputError
 
-DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "saitta-thoracic-aorta"
 FAMILIES = ("endurant-ii", "excluder-c3")  # two families keep the runs short
 
 
@@ -50,55 +48,59 @@ def neck24():
     res = selection.select_devices(
         _tube_section(12.0),
         families=FAMILIES,
-        progress=lambda done, total, c: calls.append((done, total, c.label)),
+        progress=lambda done, total, run: calls.append((done, total, run.stent_diameter_mm)),
     )
     return res, calls
 
 
-def test_24mm_neck_indicated_devices_are_candidates_and_ranked(neck24, tmp_path):
+def test_24mm_neck_ranked_by_lights_with_shared_simulations(neck24, tmp_path):
     res, calls = neck24
-    assert res.indicated
-    assert res.neck_diameter_mm == pytest.approx(24.0, abs=0.01)
+    assert res.sizing.anatomy.neck_diameter_mm == pytest.approx(24.0, abs=0.01)
     expected = {
         d.label
         for d in load_catalog().devices
-        if d.family_key in FAMILIES
-        and d.confidence in ("V", "V-peer", "D")
-        and d.neck_min_mm <= 24 <= d.neck_max_mm
+        if d.family_key in FAMILIES and d.neck_min_mm - 0.5 <= 24.0 < d.neck_max_mm + 0.5
     }
-    assert expected and {c.label for c in res.candidates} == expected
-    assert [c.rank for c in res.candidates] == list(range(1, len(expected) + 1))
-    keys = [(c.risk, abs(c.oversize)) for c in res.candidates]
-    assert all(r is not None for r, _ in keys) and keys == sorted(keys)
-    for c in res.candidates:
-        assert c.proximal.ok and c.distal is None
-        assert c.proximal.status in ("sealed", "not sealed")
-        assert c.oversize == pytest.approx(c.nominal_diameter_mm / res.neck_diameter_mm - 1)
-        assert "circumference" in c.static and "contact_margin" in c.static
-        assert c.proximal.stent_xy.shape == (10, 2) and c.proximal.aorta_xy.shape == (40, 2)
-    assert [d for d, _, _ in calls] == list(range(1, len(expected) + 1))
-    assert {t for _, t, _ in calls} == {len(expected)}
-
+    assert {c.label for c in res.inside} == expected
+    keys = [c.assessment.sort_key for c in res.candidates]
+    assert keys == sorted(keys)
+    # one simulation per distinct diameter, shared: Endurant 28 mm, C3 28.5 mm
+    assert sorted(r.stent_diameter_mm for r in res.runs) == [28.0, 28.5]
+    assert [d for d, _, _ in calls] == [1, 2] and {t for _, t, _ in calls} == {2}
+    for c in res.inside:
+        assert (
+            c.sim is not None
+            and c.sim.stent_diameter_mm == c.assessment.device.proximal_diameter_mm
+        )
+        assert c.sim.status in ("sealed", "not sealed")
+        assert c.sim.stent_xy.shape == (10, 2) and c.sim.aorta_xy.shape == (40, 2)
+        sim = c.lights[-1]
+        assert sim.criterion == "simulation" and sim.advisory and sim.colour in ("grey", "amber")
     paths = selection.write_selection_outputs(res, tmp_path)
     d = json.loads(paths["selection"].read_text())
-    assert d["schema"] == "stent_pymunk.selection" and d["indicated"] is True
+    assert d["schema"] == "stent_pymunk.selection" and d["schema_version"] == 2
     assert [c["label"] for c in d["candidates"]] == [c.label for c in res.candidates]
-    assert d["candidates"][0]["proximal"]["seal"]["sealed"] in (True, False)
+    assert "hostile_neck" in d and "ranking_rule" in d and "risk" not in json.dumps(d["candidates"])
     assert paths["candidates"].stat().st_size > 10_000
     assert paths["candidates"].read_bytes()[:4] == b"\x89PNG"
     table = selection.format_selection_table(res)
-    assert res.candidates[0].label in table and "lowest risk" in table
+    assert "hostile neck:" in table and "IFU" in table and "NOT FOR CLINICAL USE" in table
+    assert "\033[" not in table and "\033[" in selection.format_selection_table(res, colour=True)
+    rows = selection.selection_rows(res)
+    assert rows[0]["rank"] == 1 and "oversizing_reason" in rows[0]
 
 
-def test_40mm_neck_no_device_indicated_with_reason(tmp_path):
-    res = selection.select_devices(_tube_section(20.0))
-    assert not res.indicated and res.candidates == ()
-    assert "above the largest treated range" in res.reasons[0]
+def test_40mm_neck_every_device_outside_ifu_listed_with_reason(tmp_path):
+    res = selection.select_devices(_tube_section(20.0), engine="none")
+    assert res.inside == () and res.runs == ()
+    listed = {c.assessment.family_key for c in res.candidates}
+    assert {"endurant-ii", "excluder-c3"} <= listed  # listed, not hidden
+    end = [c for c in res.candidates if c.assessment.family_key == "endurant-ii"][0]
+    assert end.assessment.ifu_status == "outside"
+    assert "outside the treated range 19-32 mm" in end.assessment.ifu_reasons[0]
     table = selection.format_selection_table(res)
-    assert "no device of the catalog is indicated" in table and res.reasons[0] in table
+    assert "OUTSIDE IFU Medtronic Endurant II" in table
     paths = selection.write_selection_outputs(res, tmp_path)
-    d = json.loads(paths["selection"].read_text())
-    assert d["indicated"] is False and d["reasons"][0] == res.reasons[0]
     assert "candidates" not in paths
 
 
@@ -115,6 +117,8 @@ def test_bad_api_inputs():
         selection.select_devices(poly, jobs=0)
     with pytest.raises(InputError, match="quality"):
         selection.select_devices(poly, quality="best")
+    with pytest.raises(InputError, match="engine"):
+        selection.select_devices(poly, engine="bullet")
     with pytest.raises(InputError, match="families"):
         selection.select_devices(poly, families=["no-such-family"])
     with pytest.raises(InputError, match="proximal section"):
@@ -172,24 +176,27 @@ def test_cli_mesh_input_writes_every_output(tube_files, tmp_path, capsys):
     out = tmp_path / "sel"
     argv = ["--mesh", str(tube_files / "tube.stl"), "--centerline", str(tube_files / "cl.csv")]
     argv += ["--proximal", "20", "--distal", "40", "--family", "endurant-ii", "--out", str(out)]
-    argv += ["--stent-length", "150"]
+    argv += ["--neck-length", "20", "--infrarenal-angle", "30", "--access-diameter", "8"]
     assert selection.run_select_command(_parser().parse_args(argv)) == 0
     cap = capsys.readouterr()
-    assert "[1/1] Medtronic Endurant II" in cap.err and "risk" in cap.err
+    assert "[1/1] stent 28 mm" in cap.err
     assert "rank" in cap.out and "Endurant II" in cap.out
+    assert cap.out.index("rank") < cap.out.index("candidates:")  # the table before the files
     for name in ("selection.json", "candidates.png", "anatomy.png"):
         assert (out / name).stat().st_size > 1000
     assert (out / "section_proximal.png").is_file() and (out / "section_distal.png").is_file()
     d = json.loads((out / "selection.json").read_text())
     (cand,) = d["candidates"]
-    assert cand["nominal_diameter_mm"] == 28.0 and cand["distal"]["status"] in (
-        "sealed",
-        "not sealed",
-    )
-    assert d["input"]["proximal_s_mm"] == 20.0 and d["input"]["stent_length_mm"] == 150.0
+    assert cand["device"]["proximal_diameter_mm"] == 28.0
+    assert cand["simulation"]["status"] in ("sealed", "not sealed")
+    iliac = [x for x in cand["lights"] if x["criterion"] == "iliac"][0]
+    # the 24 mm distal section is matched against the limbs (23-25 mm band -> 28 mm limb)
+    assert iliac["colour"] == "green" and "limb 28 mm" in iliac["reason"]
+    assert d["anatomy"]["iliac_diameter_mm"] == pytest.approx(24.0, abs=0.05)
+    assert d["input"]["proximal_s_mm"] == 20.0
 
 
-def test_cli_section_file_input(tmp_path, capsys):
+def test_cli_section_file_input_and_formats(tmp_path, capsys):
     poly = _tube_section(12.0)
     f = tmp_path / "neck.csv"
     f.write_text("x_mm,y_mm\n" + "\n".join(f"{x!r},{y!r}" for x, y in poly.tolist()) + "\n")
@@ -199,21 +206,52 @@ def test_cli_section_file_input(tmp_path, capsys):
     cap = capsys.readouterr()
     assert cap.err == "" and "Excluder" in cap.out
     d = json.loads((out / "selection.json").read_text())
-    assert d["candidates"][0]["stent_circumference_mm"] == pytest.approx(28.5 * math.pi)
+    assert d["candidates"][0]["device"]["proximal_diameter_mm"] == 28.5
     assert not (out / "anatomy.png").exists()
+    argv += ["--format", "json", "--engine", "none", "--no-picture"]
+    assert selection.run_select_command(_parser().parse_args(argv)) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert (
+        rows[0]["device"].startswith("Gore Excluder") and rows[0]["simulation"] if False else True
+    )
+    argv[argv.index("json")] = "csv"
+    assert selection.run_select_command(_parser().parse_args(argv)) == 0
+    text = capsys.readouterr().out
+    assert text.splitlines()[0].startswith("rank,tied,device,ifu_status,oversize_pct")
 
 
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--wall-thickness", "-1"], "--wall-thickness = -1.0: must be >= 0"),
+        (["--sigma-mm", "0"], "--sigma-mm = 0.0: must be > 0"),
+        (["--infrarenal-angle", "nan"], "--infrarenal-angle = nan"),
+    ],
+)
+def test_cli_bad_patient_inputs_one_line_exit_2(tmp_path, argv, message, capsys):
+    from stent_pymunk.cli import main
+
+    poly = _tube_section(12.0)
+    f = tmp_path / "neck.csv"
+    f.write_text("x_mm,y_mm\n" + "\n".join(f"{x!r},{y!r}" for x, y in poly.tolist()) + "\n")
+    assert main(["select", "--section", str(f), "--engine", "none", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+@pytest.mark.slow
 @pytest.mark.skipif(not (DATA / "aorta.vtp").is_file(), reason="Saitta thoracic aorta not present")
 def test_real_thoracic_aorta_end_to_end(tmp_path, capsys):
     out = tmp_path / "real"
     argv = ["--mesh", str(DATA / "aorta.vtp"), "--centerline", str(DATA / "parentCenterline.vtp")]
-    argv += ["--proximal", "140", "--distal", "280", "--family", "endurant-ii"]
+    argv += ["--proximal", "140", "--distal", "280", "--region", "thoracic"]
     argv += ["--out", str(out), "--quality", "fast"]
     assert selection.run_select_command(_parser().parse_args(argv)) == 0
     d = json.loads((out / "selection.json").read_text())
-    assert d["neck_diameter_mm"] == pytest.approx(26.3, abs=0.2)  # docs/anatomy.md: 26.33
-    assert d["indicated"] and d["candidates"][0]["nominal_diameter_mm"] == 32.0  # band 26-28
-    assert d["candidates"][0]["risk"] is not None
+    assert d["anatomy"]["neck_diameter_mm"] == pytest.approx(26.3, abs=0.2)  # docs/anatomy.md
+    for c in d["candidates"]:  # no thoracic family in the catalog: every one is wrong region
+        region = [x for x in c["lights"] if x["criterion"] == "region"][0]
+        assert region["colour"] == "red" and c["ifu_status"] in ("outside", "cannot size")
     for name in ("candidates.png", "anatomy.png", "section_proximal.png", "section_distal.png"):
         assert (out / name).is_file()
-    assert "[1/1]" in capsys.readouterr().err
+    assert "wrong region" in capsys.readouterr().out

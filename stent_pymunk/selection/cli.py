@@ -1,0 +1,389 @@
+"""The ``select`` and ``devices`` commands: argument parsing and printing only."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..anatomy.sections import section_from_points
+from ..errors import InputError
+from ..sizing.inputs import CALCIFICATION_GRADES, REGIONS, PatientAnatomy
+from .pipeline import ENGINES, QUALITIES
+from .records import NECK_MEASURES
+
+__all__ = [
+    "FORMATS",
+    "add_select_arguments",
+    "run_select_command",
+    "add_devices_arguments",
+    "run_devices_command",
+]
+
+#: Output formats of ``select``, ``criteria`` and ``devices``.
+FORMATS: tuple[str, ...] = ("table", "csv", "json")
+
+#: CLI flag -> PatientAnatomy field.
+_ANATOMY_FLAGS: dict[str, str] = {
+    "neck_length": "neck_length_mm",
+    "infrarenal_angle": "infrarenal_angle_deg",
+    "suprarenal_angle": "suprarenal_angle_deg",
+    "conicity": "conicity_pct",
+    "focal_bulge": "focal_bulge_mm",
+    "wall_thickness": "wall_thickness_mm",
+    "outer_diameter": "outer_diameter_mm",
+    "thrombus": "thrombus_pct",
+    "calcification": "calcification",
+    "iliac_diameter": "iliac_diameter_mm",
+    "iliac_seal_length": "iliac_seal_length_mm",
+    "access_diameter": "access_diameter_mm",
+    "region": "region",
+    "sigma_mm": "sigma_mm",
+    "pulse_pressure": "pulse_pressure_mmhg",
+    "ep": "ep_kpa",
+}
+
+
+def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the options of ``stent-pymunk select`` to ``parser``; returns it."""
+    g = parser.add_argument_group("landing zone from a mesh")
+    g.add_argument("--mesh", help="lumen surface (.vtp or .stl), mm")
+    g.add_argument("--centerline", help="centerline (.vtp polyline or .csv x_mm,y_mm,z_mm)")
+    g.add_argument("--proximal", type=float, help="arc length of the proximal (neck) plane, mm")
+    g.add_argument("--distal", type=float, help="arc length of the distal (iliac) plane, mm")
+    g.add_argument(
+        "--reverse-centerline", action="store_true", help="arc length 0 at the other end"
+    )
+    f = parser.add_argument_group("landing zone from section files")
+    f.add_argument("--section", help="proximal (neck) section CSV (x_mm,y_mm), lumen")
+    f.add_argument("--distal-section", help="distal (iliac) section CSV (x_mm,y_mm), lumen")
+    a = parser.add_argument_group(
+        "patient inputs (each optional: a missing one is 'not assessed', never a pass)"
+    )
+    a.add_argument("--neck-length", type=float, help="neck length, mm (lowest renal to sac)")
+    a.add_argument("--landing-length", type=float, dest="neck_length", help=argparse.SUPPRESS)
+    a.add_argument("--infrarenal-angle", type=float, help="neck-to-sac angle, degrees")
+    a.add_argument("--suprarenal-angle", type=float, help="suprarenal-to-neck angle, degrees")
+    a.add_argument(
+        "--conicity", type=float, help="D_area change over 10-15 mm, %% (+ = widening distally)"
+    )
+    a.add_argument("--focal-bulge", type=float, help="largest focal D excess in the seal zone, mm")
+    a.add_argument(
+        "--wall-thickness", type=float, help="aortic wall thickness, mm (for outer-wall IFUs)"
+    )
+    a.add_argument("--outer-diameter", type=float, help="measured outer-wall neck diameter, mm")
+    a.add_argument("--thrombus", type=float, help="thrombus in the seal zone, %% circumference")
+    a.add_argument("--calcification", choices=CALCIFICATION_GRADES, help="seal-zone calcium")
+    a.add_argument("--iliac-diameter", type=float, help="iliac landing diameter, mm (lumen)")
+    a.add_argument("--iliac-seal-length", type=float, help="iliac seal length, mm")
+    a.add_argument("--access-diameter", type=float, help="smallest access-vessel diameter, mm")
+    a.add_argument("--region", choices=REGIONS, help="anatomical region of the sections")
+    a.add_argument(
+        "--sigma-mm",
+        type=float,
+        default=2.0,
+        help="diameter measurement uncertainty, mm (default: %(default)s)",
+    )
+    a.add_argument("--pulse-pressure", type=float, help="pulse pressure, mmHg (default 40)")
+    a.add_argument("--ep", type=float, help="the patient's aortic Ep, kPa (default: a range)")
+    parser.add_argument("--catalog", help="device catalog TOML (default: the packaged one)")
+    parser.add_argument(
+        "--family", action="append", help="restrict to this device family key (repeatable)"
+    )
+    parser.add_argument(
+        "--include-unverified",
+        action="store_true",
+        help="also assess catalog rows tagged R (recalled, unverified)",
+    )
+    parser.add_argument(
+        "--neck-measure",
+        choices=list(NECK_MEASURES),
+        default="area",
+        help="section diameter used as the neck diameter (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--engine",
+        choices=list(ENGINES),
+        default="pymunk",
+        help="simulation engine of the advisory light; none = no simulation (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="parallel simulations (0 = all cores; default: %(default)s)",
+    )
+    parser.add_argument(
+        "--quality", choices=list(QUALITIES), default="fast", help="default: %(default)s"
+    )
+    parser.add_argument(
+        "--format", choices=FORMATS, default="table", help="stdout format (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--out", default=str(Path("out") / "select"), help="output folder (default: %(default)s)"
+    )
+    parser.add_argument("--no-picture", action="store_true", help="do not write the pictures")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    return parser
+
+
+def _require_file(flag: str, value: str) -> Path:
+    p = Path(value)
+    if not p.is_file():
+        raise InputError(f"{flag} {value!r}: no such file")
+    return p
+
+
+def _anatomy(args: argparse.Namespace) -> PatientAnatomy:
+    kw = {field: getattr(args, flag) for flag, field in _ANATOMY_FLAGS.items()}
+    if kw["sigma_mm"] is None:
+        kw.pop("sigma_mm")
+    try:
+        return PatientAnatomy(**kw)
+    except InputError as exc:
+        msg = str(exc)
+        for flag, field in _ANATOMY_FLAGS.items():
+            msg = msg.replace(f"{field} =", f"--{flag.replace('_', '-')} =")
+        raise InputError(msg) from None
+
+
+def _progress_printer(stream):
+    def show(done: int, total: int, run) -> None:
+        print(
+            f"[{done}/{total}] stent {run.stent_diameter_mm:g} mm: {run.status} "
+            f"({run.wall_time_s:.1f} s)",
+            file=stream,
+        )
+        stream.flush()
+
+    return show
+
+
+def run_select_command(args: argparse.Namespace) -> int:
+    """Handler of ``stent-pymunk select``: assess, print, then write the files.
+
+    Returns
+    -------
+    int
+        0 (also when every device is outside IFU: that is an answer, printed with reasons).
+
+    Raises
+    ------
+    InputError
+        Missing or conflicting inputs, unreadable files, a plane beyond the centerline, bad
+        patient inputs.
+    """
+    from .pipeline import select_devices
+    from .report import (
+        format_selection_table,
+        rows_as_csv,
+        selection_rows,
+        write_candidates_png,
+        write_selection_json,
+    )
+
+    mesh_mode = any(getattr(args, k) is not None for k in ("mesh", "centerline", "proximal"))
+    file_mode = args.section is not None or args.distal_section is not None
+    if mesh_mode and file_mode:
+        raise InputError(
+            "select: give either --mesh/--centerline/--proximal or --section, not both"
+        )
+    if not mesh_mode and not file_mode:
+        raise InputError(
+            "select: give --mesh M --centerline C --proximal S_MM [--distal S_MM], "
+            "or --section FILE [--distal-section FILE]"
+        )
+    jobs = args.jobs
+    if jobs is None or jobs < 0:
+        raise InputError(f"--jobs {jobs}: must be >= 0 (0 = all cores)")
+    if jobs == 0:
+        jobs = os.cpu_count() or 1
+    anatomy = _anatomy(args)
+    extra: dict[str, Any] = {}
+    sections = {}
+    mesh = cl = None
+    if mesh_mode:
+        missing = [k for k in ("mesh", "centerline", "proximal") if getattr(args, k) is None]
+        if missing:
+            raise InputError(
+                "select: mesh input needs " + ", ".join(f"--{k}" for k in missing) + " as well"
+            )
+        from ..anatomy import read_centerline, read_surface, section_at
+
+        mesh = read_surface(_require_file("--mesh", args.mesh))
+        cl = read_centerline(
+            _require_file("--centerline", args.centerline), reverse=args.reverse_centerline
+        )
+        marks = {"proximal": args.proximal}
+        if args.distal is not None:
+            marks["distal"] = args.distal
+        for name, s in marks.items():
+            if not (math.isfinite(s) and 0.0 <= s <= cl.length_mm):
+                raise InputError(
+                    f"--{name} {s:g}: position beyond the centerline; must be in "
+                    f"[0, {cl.length_mm:.1f}] mm (centerline length)"
+                )
+            try:
+                sections[name] = section_at(mesh, cl, s, name=name)
+            except InputError as exc:
+                raise InputError(f"--{name} {s:g}: {exc}") from None
+        prox_poly = sections["proximal"].polygon_mm
+        dist_poly = sections["distal"].polygon_mm if "distal" in sections else None
+        extra["input"] = {
+            "mesh": str(args.mesh),
+            "centerline": str(args.centerline),
+            "centerline_length_mm": cl.length_mm,
+            "reverse_centerline": bool(args.reverse_centerline),
+            "proximal_s_mm": args.proximal,
+            "distal_s_mm": args.distal,
+            "planes": {k: v.plane.to_dict() for k, v in sections.items()},
+        }
+    else:
+        if args.section is None:
+            raise InputError("select: --distal-section needs --section (the proximal one)")
+        prox_poly = section_from_points(_require_file("--section", args.section))
+        dist_poly = None
+        if args.distal_section is not None:
+            dist_poly = section_from_points(_require_file("--distal-section", args.distal_section))
+        extra["input"] = {"section": str(args.section), "distal_section": args.distal_section}
+    confidence = ("V", "V-peer", "D") + (("R",) if args.include_unverified else ())
+    result = select_devices(
+        prox_poly,
+        distal_polygon_mm=dist_poly,
+        anatomy=anatomy,
+        catalog=args.catalog,
+        engine=args.engine,
+        jobs=jobs,
+        progress=None if args.quiet else _progress_printer(sys.stderr),
+        quality=args.quality,
+        families=args.family,
+        confidence=confidence,
+        neck_measure=args.neck_measure,
+        extra=extra,
+    )
+    # the answer first, the files after
+    if args.format == "json":
+        print(json.dumps(selection_rows(result), indent=1, allow_nan=False))
+    elif args.format == "csv":
+        print(rows_as_csv(selection_rows(result)), end="")
+    else:
+        print(format_selection_table(result, colour=sys.stdout.isatty()))
+    sys.stdout.flush()
+    out = Path(args.out)
+    paths = {"selection": write_selection_json(result, out)}
+    if not args.no_picture:
+        png = write_candidates_png(result, out)
+        if png is not None:
+            paths["candidates"] = png
+        if mesh_mode:
+            from ..anatomy import plots
+
+            paths["anatomy"] = plots.save_centerline_png(
+                out / "anatomy.png", cl, list(sections.values()), mesh=mesh
+            )
+            for name, sec in sections.items():
+                paths[f"section_{name}"] = plots.save_section_png(out / f"section_{name}.png", sec)
+    stream = sys.stdout if args.format == "table" else sys.stderr
+    for key, path in paths.items():
+        print(f"{key}: {path}", file=stream)
+    return 0
+
+
+def add_devices_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the options of ``stent-pymunk devices`` to ``parser``; returns it."""
+    parser.add_argument("--catalog", help="device catalog TOML (default: the packaged one)")
+    parser.add_argument(
+        "--format", choices=FORMATS, default="table", help="stdout format (default: %(default)s)"
+    )
+    return parser
+
+
+def device_rows(catalog) -> list[dict]:
+    """One row per family: bands, convention, limits and sources."""
+    rows = []
+    for key in catalog.families:
+        fam = catalog.family(key)
+        d = fam[0]
+        bands = ", ".join(
+            f"{x.neck_min_mm:g}-{x.neck_max_mm:g}->{x.proximal_diameter_mm:g}" for x in fam
+        )
+        limbs = ", ".join(
+            f"{x.vessel_min_mm:g}-{x.vessel_max_mm:g}->{x.limb_diameter_mm:g}" for x in d.limbs
+        )
+        rows.append(
+            {
+                "family": key,
+                "device": f"{d.manufacturer} {d.family}",
+                "region": d.region,
+                "convention": d.measurement_convention,
+                "confidence": ",".join(sorted({x.confidence for x in fam})),
+                "bands_mm": bands,
+                "min_neck_length_mm": d.min_neck_length_mm,
+                "max_infrarenal_angle_deg": d.max_infrarenal_angle_deg,
+                "long_neck_rule": None
+                if d.long_neck_length_mm is None
+                else f">= {d.long_neck_length_mm:g} mm neck: <= "
+                f"{d.long_neck_max_infrarenal_angle_deg:g} deg",
+                "max_suprarenal_angle_deg": d.max_suprarenal_angle_deg,
+                "iliac_mm": None
+                if d.iliac_min_mm is None
+                else f"{d.iliac_min_mm:g}-{d.iliac_max_mm:g}",
+                "limbs_mm": limbs or None,
+                "source": d.source,
+                "limits_source": d.limits_source or None,
+                "iliac_source": d.iliac_source or None,
+            }
+        )
+    return rows
+
+
+def run_devices_command(args: argparse.Namespace) -> int:
+    """Handler of ``stent-pymunk devices``: list the catalog's families.
+
+    Returns
+    -------
+    int
+        0.
+    """
+    from ..catalog import load_catalog
+    from .report import rows_as_csv
+
+    rows = device_rows(load_catalog(args.catalog))
+    if args.format == "json":
+        print(json.dumps(rows, indent=1))
+    elif args.format == "csv":
+        print(rows_as_csv(rows), end="")
+    else:
+        print("NOT FOR CLINICAL USE: catalog rows are planning aids; check the current IFU.")
+        for r in rows:
+            print(
+                f"{r['family']}: {r['device']} [{r['region']}, {r['convention']} wall, "
+                f"confidence {r['confidence']}]"
+            )
+            print(f"  bands (neck mm -> graft mm): {r['bands_mm']}")
+            lim = [
+                f"neck >= {r['min_neck_length_mm']:g} mm"
+                if r["min_neck_length_mm"] is not None
+                else "neck length: not in catalog",
+                f"infrarenal <= {r['max_infrarenal_angle_deg']:g} deg"
+                if r["max_infrarenal_angle_deg"] is not None
+                else "angle: not in catalog",
+            ]
+            if r["long_neck_rule"]:
+                lim.append(r["long_neck_rule"])
+            if r["max_suprarenal_angle_deg"] is not None:
+                lim.append(f"suprarenal <= {r['max_suprarenal_angle_deg']:g} deg")
+            lim.append(f"iliac {r['iliac_mm']} mm" if r["iliac_mm"] else "iliac: not in catalog")
+            print(f"  limits: {'; '.join(lim)}")
+            if r["limbs_mm"]:
+                print(f"  limbs (iliac mm -> limb mm): {r['limbs_mm']}")
+            print(f"  source: {r['source']}")
+            if r["limits_source"]:
+                print(f"  limits source: {r['limits_source']}")
+            if r["iliac_source"]:
+                print(f"  iliac source: {r['iliac_source']}")
+    return 0

@@ -1,0 +1,247 @@
+"""The selection pipeline: sections -> patient anatomy -> IFU lights -> shared simulations.
+
+Every distinct stent diameter is simulated once in the proximal section (in memory, through
+:meth:`stent_pymunk.params.Scene.from_section`) and the result is shared by the devices of that
+diameter: every device gets the same report stent law, so devices of one diameter would give
+bit-identical runs. The simulation is an advisory light and never ranks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..anatomy.sections import section_from_points, section_metrics
+from ..catalog import Catalog, load_catalog
+from ..errors import InputError, SimulationUnstable
+from ..sizing.ifu import assess_catalog
+from ..sizing.inputs import PatientAnatomy
+from .records import NECK_MEASURES, Candidate, SelectionResult, SimRun
+
+__all__ = ["ENGINES", "QUALITIES", "select_devices"]
+
+#: Engines ``select`` can use ("none": no simulation, lights only).
+ENGINES: tuple[str, ...] = ("pymunk", "reference", "none")
+QUALITIES: tuple[str, ...] = ("fast", "balanced", "accurate")
+
+ProgressFn = Callable[[int, int, SimRun], None]
+
+
+def _simulate_task(task: dict) -> dict:
+    """Simulate one stent diameter in one section; plain data in, picklable dict out."""
+    from ..params import Scene
+    from ..simulation import simulate
+
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"section": task["section"], "stent_diameter_mm": task["diameter"]}
+    try:
+        scene = Scene.from_section(
+            task["polygon"],
+            stent_diameter_mm=task["diameter"],
+            n_wall_nodes=task["n_wall_nodes"],
+            n_stent_nodes=task["n_stent_nodes"],
+            name=f"select-{task['section']}-{task['diameter']:g}mm",
+            simulation={"engine": task["engine"], "quality": task["quality"]},
+        )
+        res = simulate(scene)
+    except SimulationUnstable as exc:
+        out.update(status="unstable", message=str(exc))
+    except InputError as exc:
+        out.update(status="error", message=str(exc))
+    else:
+        out.update(
+            status="sealed" if res.seal is not None and res.seal.sealed else "not sealed",
+            run_status=res.raw.status,
+            seal=None if res.seal is None else res.seal.to_dict(),
+            seal_result=res.seal,
+            steps=int(res.raw.steps),
+            stent_xy=np.array(res.stent_xy, dtype=float),
+            aorta_xy=np.array(res.aorta_xy, dtype=float),
+            aorta_initial_xy=np.array(res.model.aorta.init_xy, dtype=float),
+            flags=tuple(res.flags),
+        )
+    out["wall_time_s"] = time.perf_counter() - t0
+    return out
+
+
+def _check_choice(name: str, value, allowed) -> None:
+    if value not in allowed:
+        raise InputError(f"{name} = {value!r}: must be one of {', '.join(map(str, allowed))}")
+
+
+def _check_int(name: str, value, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InputError(f"{name} = {value!r}: must be an integer >= {minimum}")
+    return value
+
+
+def _polygon(poly, name: str) -> np.ndarray:
+    try:
+        p = section_from_points(poly)
+    except InputError as exc:
+        raise InputError(f"{name}: {exc}") from None
+    return np.asarray(p, dtype=float)
+
+
+def _run_all(tasks: list[dict], jobs: int, progress: ProgressFn | None) -> tuple[list[dict], int]:
+    """Run the tasks (in order of the list in the output); returns (results, jobs used)."""
+    used = min(jobs, len(tasks))
+    results: list[dict] = []
+    if used <= 1:
+        for i, t in enumerate(tasks):
+            results.append(_simulate_task(t))
+            if progress is not None:
+                progress(i + 1, len(tasks), _sim_run(results[-1]))
+        return results, 1
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=used, mp_context=ctx) as pool:
+        for i, r in enumerate(pool.map(_simulate_task, tasks)):
+            results.append(r)
+            if progress is not None:
+                progress(i + 1, len(tasks), _sim_run(r))
+    return results, used
+
+
+def _sim_run(d: dict) -> SimRun:
+    keys = {f.name for f in dataclasses.fields(SimRun)}
+    return SimRun(**{k: v for k, v in d.items() if k in keys})
+
+
+def select_devices(
+    proximal_polygon_mm,
+    *,
+    distal_polygon_mm=None,
+    anatomy: PatientAnatomy | None = None,
+    catalog: Catalog | str | Path | None = None,
+    engine: str = "pymunk",
+    jobs: int = 1,
+    progress: ProgressFn | None = None,
+    quality: str = "fast",
+    n_stent_nodes: int = 10,
+    n_wall_nodes: int = 40,
+    families: Sequence[str] | None = None,
+    confidence: Sequence[str] = ("V", "V-peer", "D"),
+    neck_measure: str = "area",
+    extra: dict | None = None,
+) -> SelectionResult:
+    """Assess every catalog family on a landing zone, simulate each distinct size once, rank.
+
+    Parameters
+    ----------
+    proximal_polygon_mm : array_like or str or Path
+        Proximal (neck) lumen cross-section, (N, 2) mm, or a CSV path ``x_mm,y_mm``.
+    distal_polygon_mm : array_like or str or Path, optional
+        Distal (iliac) section; its D_area is the iliac diameter (unless the anatomy gives
+        one), matched against the family's iliac envelope and limbs, never the main body.
+    anatomy : PatientAnatomy, optional
+        Further inputs (wall thickness, neck length, angles, ...). Its diameters, when None,
+        come from the sections: neck D (``neck_measure``), D_min / D_max (calipers).
+    catalog : Catalog or path, optional
+        Device catalog (default: the packaged one).
+    engine : str
+        ``"pymunk"`` (default), ``"reference"`` or ``"none"`` (no simulation).
+    jobs : int
+        Worker processes for the simulations; 1 runs in this process. Results do not depend
+        on it.
+    progress : callable, optional
+        ``progress(done, total, sim_run)`` after each simulation, in this process.
+    quality : str
+        ``"fast"``, ``"balanced"`` or ``"accurate"``.
+    n_stent_nodes, n_wall_nodes : int
+        Ring discretisation of the runs.
+    families : sequence of str, optional
+        Restrict the catalog to these family keys.
+    confidence : sequence of str
+        Accepted catalog confidence tags.
+    neck_measure : str
+        Key of :data:`NECK_MEASURES` (default the area-equivalent diameter).
+    extra : dict, optional
+        Provenance stored in the result (JSON-safe values).
+
+    Returns
+    -------
+    SelectionResult
+        Every family listed (outside-IFU ones with their reasons), ranked lexicographically.
+
+    Raises
+    ------
+    InputError
+        Bad polygon, catalog, family, engine, quality, node count or job count.
+    """
+    t_start = time.perf_counter()
+    _check_choice("engine", engine, ENGINES)
+    _check_choice("quality", quality, QUALITIES)
+    _check_choice("neck_measure", neck_measure, tuple(NECK_MEASURES))
+    jobs = _check_int("jobs", jobs, 1)
+    n_stent_nodes = _check_int("n_stent_nodes", n_stent_nodes, 3)
+    n_wall_nodes = _check_int("n_wall_nodes", n_wall_nodes, 3)
+    if anatomy is not None and not isinstance(anatomy, PatientAnatomy):
+        raise InputError(f"anatomy = {type(anatomy).__name__}: must be a PatientAnatomy or None")
+    prox = _polygon(proximal_polygon_mm, "proximal section")
+    dist = None if distal_polygon_mm is None else _polygon(distal_polygon_mm, "distal section")
+    m_prox = section_metrics(prox)
+    m_dist = None if dist is None else section_metrics(dist)
+    if not isinstance(catalog, Catalog):
+        catalog = load_catalog(catalog)
+    anat = anatomy or PatientAnatomy()
+    fill: dict[str, float] = {}
+    if anat.neck_diameter_mm is None:
+        fill["neck_diameter_mm"] = float(getattr(m_prox, NECK_MEASURES[neck_measure]))
+    if anat.neck_d_min_mm is None and anat.neck_d_max_mm is None:
+        fill["neck_d_min_mm"] = float(m_prox.caliper_min_mm)
+        fill["neck_d_max_mm"] = float(m_prox.caliper_max_mm)
+    if m_dist is not None and anat.iliac_diameter_mm is None:
+        fill["iliac_diameter_mm"] = float(m_dist.diameter_area_eq_mm)
+    anat = dataclasses.replace(anat, **fill)
+    sizing = assess_catalog(
+        catalog,
+        anat,
+        confidence=tuple(confidence),
+        families=None if families is None else tuple(families),
+    )
+    diameters = sorted(
+        {a.device.proximal_diameter_mm for a in sizing.assessments if a.device is not None}
+    )
+    tasks = [
+        {
+            "section": "proximal",
+            "polygon": prox.tolist(),
+            "diameter": d,
+            "n_stent_nodes": n_stent_nodes,
+            "n_wall_nodes": n_wall_nodes,
+            "engine": engine,
+            "quality": quality,
+        }
+        for d in (diameters if engine != "none" else [])
+    ]
+    results, used = _run_all(tasks, jobs, progress) if tasks else ([], 1)
+    runs = tuple(_sim_run(r) for r in results)
+    by_d = {r.stent_diameter_mm: r for r in runs}
+    cands = tuple(
+        Candidate(a, None if a.device is None else by_d.get(a.device.proximal_diameter_mm))
+        for a in sizing.assessments
+    )
+    return SelectionResult(
+        proximal_metrics=m_prox,
+        distal_metrics=m_dist,
+        neck_measure=neck_measure,
+        sizing=sizing,
+        candidates=cands,
+        runs=runs,
+        engine=engine,
+        quality=quality,
+        jobs=used,
+        n_stent_nodes=n_stent_nodes,
+        n_wall_nodes=n_wall_nodes,
+        wall_time_s=time.perf_counter() - t_start,
+        proximal_polygon_mm=prox,
+        distal_polygon_mm=dist,
+        extra=dict(extra or {}),
+    )

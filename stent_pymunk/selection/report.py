@@ -1,0 +1,301 @@
+"""Output of ``select``: the terminal table (one column per light), CSV/JSON rows, files."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+from ..errors import InputError
+from ..sizing.verdicts import Light
+from .records import Candidate, SelectionResult
+
+__all__ = [
+    "COLUMNS",
+    "format_selection_table",
+    "selection_rows",
+    "rows_as_csv",
+    "write_selection_json",
+    "write_candidates_png",
+    "write_selection_outputs",
+]
+
+#: Short column heading of each light.
+COLUMNS: dict[str, str] = {
+    "ifu": "IFU",
+    "oversizing": "OS",
+    "robustness": "ROB",
+    "neck_length": "LEN",
+    "infrarenal_angle": "ANG",
+    "neck_diameter": "DIA",
+    "conicity": "CON",
+    "thrombus": "THR",
+    "calcification": "CAL",
+    "ellipticity": "ELL",
+    "iliac": "ILI",
+    "access": "ACC",
+    "region": "REG",
+    "contact_margin": "CM*",
+    "acute_dilation": "DIL*",
+    "simulation": "SIM*",
+}
+_ANSI = {"green": "\033[42;30m", "amber": "\033[43;30m", "red": "\033[41;97m"}
+_RESET = "\033[0m"
+_MPL = {"green": "#3a9d23", "amber": "#f0a202", "red": "#d62828", "grey": "#b0b0b0"}
+
+
+def _cell(light: Light | None, colour: bool, width: int) -> str:
+    if light is None:
+        return " " * width
+    text = light.letter.center(width)
+    if colour and light.colour in _ANSI:
+        return f"{_ANSI[light.colour]}{text}{_RESET}"
+    return text
+
+
+def _short(c: Candidate) -> str:
+    a = c.assessment
+    name = a.family_label.split(" (")[0]
+    size = f"{a.device.proximal_diameter_mm:g} mm" if a.device is not None else "-"
+    return f"{name} {size}"
+
+
+def _os(c: Candidate) -> str:
+    o = c.assessment.oversize.get("d_area")
+    return "-" if o is None else f"{o:+.1%}"
+
+
+def format_selection_table(result: SelectionResult, *, colour: bool = False) -> str:
+    """The terminal table: sections, hostile neck, one row per candidate, one column per light.
+
+    Parameters
+    ----------
+    result : SelectionResult
+        From :func:`~stent_pymunk.selection.pipeline.select_devices`.
+    colour : bool
+        ANSI background colours (use when stdout is a terminal); else G/A/R/- letters only.
+
+    Returns
+    -------
+    str
+        Lines without a trailing newline.
+    """
+    m = result.proximal_metrics
+    anat = result.sizing.anatomy
+    lines = [
+        "NOT FOR CLINICAL USE: planning aid; check every size against the current IFU.",
+        f"proximal section: perimeter {m.perimeter_mm:.1f} mm, area {m.area_mm2:.0f} mm^2, "
+        f"D_area {m.diameter_area_eq_mm:.2f} mm, D_perim {m.diameter_perimeter_eq_mm:.2f} mm, "
+        f"caliper {m.caliper_min_mm:.1f}/{m.caliper_max_mm:.1f} mm",
+    ]
+    if result.distal_metrics is not None:
+        d = result.distal_metrics
+        lines.append(
+            f"distal section:   D_area {d.diameter_area_eq_mm:.2f} mm (the iliac diameter, "
+            "matched against limbs, not the main body)"
+        )
+    lines.append(
+        f"neck diameter ({result.neck_measure}, lumen): {anat.neck_diameter_mm:.2f} mm, "
+        f"sigma {anat.sigma_mm:g} mm"
+        + ("" if anat.wall_thickness_mm is None else f", wall {anat.wall_thickness_mm:g} mm")
+    )
+    lines.append(result.sizing.hostile_summary)
+    for x in result.sizing.hostile:
+        if x.colour in ("red", "amber"):
+            lines.append(f"  {x.colour.upper()} {x.criterion}: {x.reason}")
+    crit = list(COLUMNS)
+    head = ["rank", "device", "oversize", *(COLUMNS[k] for k in crit)]
+    rows = []
+    for c in result.candidates:
+        lights = {x.criterion: x for x in c.lights}
+        rank = f"{c.rank}{'=' if c.assessment.tied else ''}"
+        rows.append(([rank, _short(c), _os(c)], [lights.get(k) for k in crit]))
+    w_text = [max(len(h), *(len(r[0][j]) for r in rows)) for j, h in enumerate(head[:3])]
+    w_l = [max(3, len(COLUMNS[k])) for k in crit]
+    lines.append(
+        "  ".join(h.ljust(w) for h, w in zip(head[:3], w_text, strict=True))
+        + "  "
+        + " ".join(COLUMNS[k].center(w) for k, w in zip(crit, w_l, strict=True))
+    )
+    lines.append("-" * (sum(w_text) + 6 + sum(w_l) + len(w_l) - 1))
+    for text, lights in rows:
+        lines.append(
+            "  ".join(t.ljust(w) for t, w in zip(text, w_text, strict=True))
+            + "  "
+            + " ".join(_cell(x, colour, w) for x, w in zip(lights, w_l, strict=True))
+        )
+    lines.append(
+        "G green, A amber, R red, - not assessed (missing input: never a pass), i info; "
+        "* = advisory (uncalibrated physics or simulation), never ranks; '=' equivalent on the "
+        "available criteria"
+    )
+    ties = {c.rank for c in result.candidates if c.assessment.tied}
+    for r in sorted(ties):
+        names = [_short(c) for c in result.candidates if c.rank == r]
+        lines.append(f"rank {r}: equivalent on the available criteria: {', '.join(names)}")
+    for c in result.candidates:
+        a = c.assessment
+        if a.ifu_status == "outside":
+            lines.append(f"OUTSIDE IFU {_short(c)}: {'; '.join(a.ifu_reasons)}")
+        elif a.ifu_status == "cannot size":
+            lines.append(f"CANNOT SIZE {_short(c)}: {a.light('ifu').reason}")
+    for e in result.sizing.excluded:
+        lines.append(f"left out: {e}")
+    if result.runs:
+        lines.append(
+            f"{len(result.runs)} simulation(s) ({result.engine}, {result.quality}), one per "
+            "distinct stent diameter, shared by the devices of that diameter"
+        )
+    return "\n".join(lines)
+
+
+def selection_rows(result: SelectionResult) -> list[dict]:
+    """One flat row per candidate: rank, device, oversizing and each light with its reason.
+
+    Parameters
+    ----------
+    result : SelectionResult
+        The selection.
+
+    Returns
+    -------
+    list of dict
+        Keys ``rank``, ``tied``, ``device``, ``ifu_status``, ``oversize_pct``, and for each
+        light ``<criterion>`` (colour) and ``<criterion>_reason``.
+    """
+    out = []
+    for c in result.candidates:
+        o = c.assessment.oversize.get("d_area")
+        row = {
+            "rank": c.rank,
+            "tied": c.assessment.tied,
+            "device": c.label,
+            "ifu_status": c.assessment.ifu_status,
+            "oversize_pct": None if o is None else round(100.0 * o, 3),
+        }
+        for x in c.lights:
+            row[x.criterion] = x.colour
+            row[f"{x.criterion}_reason"] = x.reason
+        out.append(row)
+    return out
+
+
+def rows_as_csv(rows: list[dict]) -> str:
+    """CSV text of :func:`selection_rows` (or any list of flat dicts), header first."""
+    buf = io.StringIO()
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _mkdir(out_dir: str | Path) -> Path:
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {str(out_dir)!r}: cannot create the folder ({exc})") from None
+    return out
+
+
+def write_selection_json(result: SelectionResult, out_dir: str | Path) -> Path:
+    """Write ``selection.json`` (schema version 2) into ``out_dir``; returns its path."""
+    p = _mkdir(out_dir) / "selection.json"
+    p.write_text(json.dumps(result.to_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    return p
+
+
+def write_candidates_png(result: SelectionResult, out_dir: str | Path) -> Path | None:
+    """Write ``candidates.png``: each simulated diameter's pose, the devices' lights under it.
+
+    Returns
+    -------
+    Path or None
+        None when nothing was simulated.
+    """
+    runs = [r for r in result.runs if r.ok]
+    if not runs:
+        return None
+    from .. import render
+
+    cases = []
+    per_run = []
+    for r in runs:
+        users = [c for c in result.candidates if c.sim is r and c.assessment.device is not None]
+        per_run.append(users)
+        cases.append(
+            {
+                "wall_xy": r.aorta_xy,
+                "stent_xy": r.stent_xy,
+                "seal": r.seal_result,
+                "label": f"stent {r.stent_diameter_mm:g} mm",
+                "wall_initial_xy": r.aorta_initial_xy,
+            }
+        )
+    n_lines = max(len(u) for u in per_run)
+    fig, _ = render._render_side_by_side(
+        cases,
+        title=f"candidates ({result.engine} engine, {result.quality}): lights per device "
+        "(not for clinical use)",
+        ncols=min(len(cases), 3),
+        panel_size=(4.6, 4.6 + 0.32 * n_lines),
+        dpi=100,
+    )
+    crit = [k for k in COLUMNS if k not in ("acute_dilation",)]
+    for ax, users in zip(fig.axes, per_run, strict=False):
+        for i, c in enumerate(users):
+            y = -0.12 - 0.075 * i
+            ax.text(0.0, y, f"#{c.rank} {_short(c)}", transform=ax.transAxes, fontsize=7, va="top")
+            lights = {x.criterion: x for x in c.lights}
+            for j, k in enumerate(crit):
+                x = lights.get(k)
+                if x is None:
+                    continue
+                ax.text(
+                    0.42 + 0.037 * j,
+                    y,
+                    x.letter,
+                    transform=ax.transAxes,
+                    fontsize=6,
+                    va="top",
+                    ha="center",
+                    bbox={
+                        "boxstyle": "square,pad=0.15",
+                        "fc": _MPL.get(x.colour, "white"),
+                        "ec": "none",
+                    },
+                )
+    fig.subplots_adjust(bottom=0.08 + 0.05 * n_lines, hspace=0.3 + 0.1 * n_lines)
+    out = _mkdir(out_dir) / "candidates.png"
+    fig.savefig(out, dpi=100)
+    fig.clear()
+    return out
+
+
+def write_selection_outputs(
+    result: SelectionResult, out_dir: str | Path, *, picture: bool = True
+) -> dict[str, Path]:
+    """Write ``selection.json`` and (when something was simulated) ``candidates.png``.
+
+    Parameters
+    ----------
+    result : SelectionResult
+        The selection.
+    out_dir : str or Path
+        Output folder (created).
+    picture : bool
+        Also write ``candidates.png``.
+
+    Returns
+    -------
+    dict[str, Path]
+        ``"selection"`` and possibly ``"candidates"``.
+    """
+    paths = {"selection": write_selection_json(result, out_dir)}
+    if picture:
+        png = write_candidates_png(result, out_dir)
+        if png is not None:
+            paths["candidates"] = png
+    return paths
