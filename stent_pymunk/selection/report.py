@@ -240,21 +240,34 @@ def write_candidates_png(result: SelectionResult, out_dir: str | Path) -> Path |
         title=f"candidates ({result.engine} engine, {result.quality}): lights per device "
         "(not for clinical use)",
         ncols=min(len(cases), 3),
-        panel_size=(4.6, 4.6 + 0.32 * n_lines),
+        panel_size=(4.6, 5.0 + 0.32 * n_lines),
         dpi=100,
     )
     crit = [k for k in COLUMNS if k not in ("acute_dilation",)]
+    x0, dx = 0.03, 0.066
     for ax, users in zip(fig.axes, per_run, strict=False):
+        for j, k in enumerate(crit):  # column heads
+            ax.text(
+                x0 + dx * j,
+                -0.17,
+                COLUMNS[k].rstrip("*"),
+                transform=ax.transAxes,
+                fontsize=5,
+                ha="center",
+                va="top",
+            )
         for i, c in enumerate(users):
-            y = -0.12 - 0.075 * i
-            ax.text(0.0, y, f"#{c.rank} {_short(c)}", transform=ax.transAxes, fontsize=7, va="top")
+            y = -0.22 - 0.11 * i
+            name = f"#{c.rank}{'=' if c.assessment.tied else ''} {_short(c)}"
+            ax.text(0.0, y, name, transform=ax.transAxes, fontsize=6.5, va="top")
+            y -= 0.045
             lights = {x.criterion: x for x in c.lights}
             for j, k in enumerate(crit):
                 x = lights.get(k)
                 if x is None:
                     continue
                 ax.text(
-                    0.42 + 0.037 * j,
+                    x0 + dx * j,
                     y,
                     x.letter,
                     transform=ax.transAxes,
@@ -267,7 +280,7 @@ def write_candidates_png(result: SelectionResult, out_dir: str | Path) -> Path |
                         "ec": "none",
                     },
                 )
-    fig.subplots_adjust(bottom=0.08 + 0.05 * n_lines, hspace=0.3 + 0.1 * n_lines)
+    fig.subplots_adjust(top=0.80, bottom=0.12 + 0.06 * n_lines, hspace=0.45 + 0.12 * n_lines)
     out = _mkdir(out_dir) / "candidates.png"
     fig.savefig(out, dpi=100)
     fig.clear()
