@@ -106,9 +106,12 @@ def test_40mm_neck_every_device_outside_ifu_listed_with_reason(tmp_path):
 
 def test_parallel_jobs_give_the_same_result(neck24):
     res1, _ = neck24
+    import multiprocessing
+
     res2 = selection.select_devices(_tube_section(12.0), families=FAMILIES, jobs=2)
     assert res2.jobs == 2
     assert _numbers(res2) == _numbers(res1)
+    assert multiprocessing.active_children() == []  # no worker left behind
 
 
 def test_bad_api_inputs():

@@ -33,6 +33,12 @@ QUALITIES: tuple[str, ...] = ("fast", "balanced", "accurate")
 
 ProgressFn = Callable[[int, int, SimRun], None]
 
+#: Worker start method: "fork" where the platform has it (a forked worker inherits the
+#: imported modules, so it starts in milliseconds; spawn re-imports numpy, shapely and pymunk
+#: in each worker, ~1 s on a loaded 2-core machine, more than a pymunk sizing run), else
+#: "spawn". The workers run pure functions of plain data, so both give the same numbers.
+_START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+
 
 def _simulate_task(task: dict) -> dict:
     """Simulate one stent diameter in one section; plain data in, picklable dict out."""
@@ -100,7 +106,7 @@ def _run_all(tasks: list[dict], jobs: int, progress: ProgressFn | None) -> tuple
             if progress is not None:
                 progress(i + 1, len(tasks), _sim_run(results[-1]))
         return results, 1
-    ctx = multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context(_START_METHOD)
     with ProcessPoolExecutor(max_workers=used, mp_context=ctx) as pool:
         for i, r in enumerate(pool.map(_simulate_task, tasks)):
             results.append(r)

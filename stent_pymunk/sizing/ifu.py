@@ -546,25 +546,27 @@ def _assess(
         missing.append("neck length")
     if anat.infrarenal_angle_deg is None:
         missing.append("infrarenal angle")
-    if status != "cannot size":
-        if reasons:
-            status = "outside"
-            lights["ifu"] = Light("ifu", "red", "OUTSIDE IFU: " + "; ".join(reasons), conv_src)
-        else:
-            notes = []
-            colour = "green"
-            if conv == "unknown":
-                colour = "amber"
-                notes.append("convention unverified (inner or outer wall?)")
-            if ref.confidence == "R":
-                colour = "amber"
-                notes.append("unverified (R) catalog row")
-            if missing:
-                status = "not fully assessed"
-                colour = "grey" if colour == "green" else colour
-                notes.append("not assessed: " + ", ".join(missing))
-            head = "inside the IFU bands" if notes else "inside IFU on the given inputs"
-            lights["ifu"] = Light("ifu", colour, "; ".join([head, *notes]), conv_src)
+    if reasons:  # a gate failure wins over "cannot size" (e.g. the wrong region)
+        head = "OUTSIDE IFU: " + "; ".join(reasons)
+        if status == "cannot size":
+            head += "; " + lights["ifu"].reason
+        status = "outside"
+        lights["ifu"] = Light("ifu", "red", head, conv_src)
+    elif status != "cannot size":
+        notes = []
+        colour = "green"
+        if conv == "unknown":
+            colour = "amber"
+            notes.append("convention unverified (inner or outer wall?)")
+        if ref.confidence == "R":
+            colour = "amber"
+            notes.append("unverified (R) catalog row")
+        if missing:
+            status = "not fully assessed"
+            colour = "grey" if colour == "green" else colour
+            notes.append("not assessed: " + ", ".join(missing))
+        head = "inside the IFU bands" if notes else "inside IFU on the given inputs"
+        lights["ifu"] = Light("ifu", colour, "; ".join([head, *notes]), conv_src)
     if graft is not None and d is not None:
         colour, why = oversize_light(oversize["d_area"])
         rng = [oversize[k] for k in ("d_min", "d_max") if oversize[k] is not None]
