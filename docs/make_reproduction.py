@@ -39,11 +39,13 @@ from stent_pymunk.sizing.formulas import (  # noqa: E402
     moens_korteweg_pressure,
     rigid_tube_pressure,
     stent_ep_rigid_tube,
+    wave_speed_check,
 )
 from stent_pymunk.units import (  # noqa: E402
     m2_to_mm2,
     mm2_to_m2,
     mm_to_m,
+    mmhg_to_pa,
     pa_to_mmhg,
     pa_to_n_per_cm2,
 )
@@ -170,6 +172,18 @@ def reproduction_numbers() -> dict:
 
 def _f(x: float, nd: int = 2) -> str:
     return f"{x:.{nd}f}"
+
+
+def _anchored() -> list[tuple[float, float]]:
+    """(Ep, aortic pressure) of the old criterion with A0 anchored at 80 mmHg, D = 24 mm."""
+    area = mm2_to_m2(math.pi * 12.0**2)
+    p_ref = mmhg_to_pa(80.0)
+    out = []
+    for ep in sorted(p.ep_pa for p in EP_PRESETS.values()):
+        c = float(bramwell_hill_wave_speed(ep))
+        a0 = area * math.exp(-p_ref / (BLOOD_DENSITY_KG_M3 * c * c))
+        out.append((ep, float(moens_korteweg_pressure(area, a0, c))))
+    return out
 
 
 def reproduction_markdown() -> str:
@@ -353,10 +367,23 @@ def reproduction_markdown() -> str:
         "stiffer than any aorta, and a 2.5-fold area change is outside the small-strain "
         "assumptions of Moens-Korteweg anyway."
     )
+    w("")
+    w("**Why the criterion is no longer a sizing rule** (`docs/criteria.md`).")
+    w("")
     w(
-        "- The tool therefore uses rho = 1050 kg/m^3 and, by default, a wave speed from the "
-        "aortic Ep (Bramwell-Hill) and A0 anchored at the imaged pressure "
-        "(`docs/criteria.md`)."
+        "- Anchoring A0 so that the imaged area is the one at diastolic 80 mmHg (the only "
+        "anchoring a patient's scan allows) makes the aortic side of the comparison equal "
+        "80 mmHg exactly, whatever rho, c or Ep: "
+        + ", ".join(f"Ep {ep / 1e3:.0f} kPa -> {pa_to_mmhg(p):.2f} mmHg" for ep, p in _anchored())
+        + ". The test was 'stent pressure > 80 mmHg'."
+    )
+    w(
+        "- After EVAR the blood pressure still acts inside the graft; the stent only adds "
+        "contact pressure and never has to hold the aorta open alone. The criterion left every "
+        "verdict, score and table; `sizing.formulas.wave_speed_check` keeps the formula as a "
+        "consistency check between Ep and the pulse-wave velocity: "
+        + wave_speed_check(ep_from_wave_speed(REPORT_C_MAX_M_S)).message
+        + "."
     )
     w("")
     w(

@@ -42,7 +42,7 @@ def oversize_penalty(oversize_fraction: float) -> float:
 
     so 5 % gives 0.25, 0 % or less gives 1; 25 % gives 0, 27.5 % gives 0.125, 30 % gives 0.5
     and the slope doubles beyond 30 % (infolding / migration [Sternbergh2004]), reaching 1 at
-    about 32.2 %. The band edges are those of the oversizing light (``docs/criteria.md``):
+    about 31.5 %. The band edges are those of the oversizing light (``docs/criteria.md``):
     up to 25 % "seems to decrease the risk of proximal endoleaks" [vanPrehn2009].
 
     Parameters

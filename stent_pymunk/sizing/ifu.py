@@ -326,7 +326,7 @@ def _neck_diameter_light(anat: PatientAnatomy, family_max: float | None) -> Ligh
 
 
 def _conicity_light(anat: PatientAnatomy) -> Light:
-    src = "[Dillavou2003]; neck shape not associated with type Ia in [Zuidema2022]: amber only"
+    src = "[Dillavou]; neck shape not associated with type Ia in [Zuidema2022]: amber only"
     c, bulge, d = anat.conicity_pct, anat.focal_bulge_mm, anat.neck_diameter_mm
     if c is None and bulge is None:
         return _grey("conicity", "not assessed: conicity and focal bulge not given", src)
@@ -353,7 +353,7 @@ def _conicity_light(anat: PatientAnatomy) -> Light:
 
 def _thrombus_light(anat: PatientAnatomy) -> Light:
     t = anat.thrombus_pct
-    src = "[Dillavou2003]; < 25 % [D, judgement]"
+    src = "[Dillavou]; < 25 % [D, judgement]"
     if t is None:
         return _grey("thrombus", "not assessed: thrombus extent not given", src)
     if t >= 50.0:
