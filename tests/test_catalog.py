@@ -191,3 +191,55 @@ def test_unreadable_catalogs(tmp_path):
     f.write_text("[[family]\nkey = ")
     with pytest.raises(InputError, match="not valid TOML"):
         load_catalog(f)
+
+
+BAD_LIMITS = """
+schema_version = 1
+[[family]]
+key = "z"
+manufacturer = "M"
+name = "N"
+measurement_convention = "inner"
+source = "test"
+confidence = "V"
+region = "cerebral"
+max_infrarenal_angle_deg = -5
+long_neck_length_mm = 15.0
+  [[family.limb]]
+  limb_diameter_mm = 10.0
+  vessel_min_mm = 12.0
+  vessel_max_mm = 9.0
+  [[family.size]]
+  proximal_diameter_mm = 23.0
+  neck_min_mm = 19.0
+  neck_max_mm = 20.0
+"""
+
+
+def test_limits_regions_and_limbs_validated(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text(BAD_LIMITS)
+    with pytest.raises(InputError) as exc:
+        load_catalog(f)
+    msg = str(exc.value)
+    for part in [
+        "region = 'cerebral': must be one of abdominal, thoracic",
+        "max_infrarenal_angle_deg = -5: must be a number > 0",
+        "long_neck_length_mm and long_neck_max_infrarenal_angle_deg go together",
+        "limb[0] = ",
+    ]:
+        assert part in msg
+
+
+def test_packaged_limits_have_sources(catalog):
+    """Every encoded limit comes with its source; families without one say so."""
+    for key in catalog.families:
+        d = catalog.family(key)[0]
+        assert d.region == "abdominal"  # no thoracic family: no citable source (references.md)
+        assert d.limits_source
+        if d.iliac_min_mm is not None or d.limbs:
+            assert d.iliac_source
+    end = catalog.family("endurant-ii")[0]
+    assert (end.long_neck_length_mm, end.long_neck_max_infrarenal_angle_deg) == (15.0, 75.0)
+    assert [x.limb_diameter_mm for x in end.limbs] == [10.0, 13.0, 16.0, 20.0, 24.0, 28.0]
+    assert catalog.family("treo")[0].max_infrarenal_angle_deg is None  # [R] value not coded

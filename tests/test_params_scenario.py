@@ -104,3 +104,34 @@ def test_dt_above_bound_is_refused_before_the_run():
     d["simulation"].update(dt_s=0.5, engine="reference")
     with pytest.raises(InputError, match=r"eq\. \(4\.8\)"):
         build_model(scene_from_dict(d))
+
+
+def test_scene_from_section_in_memory_and_replace():
+    import numpy as np
+
+    from stent_pymunk.params import AortaSpec, Scene
+
+    t = np.linspace(0.0, 2.0 * np.pi, 50, endpoint=False)
+    xy = np.c_[11.0 * np.cos(t) + 5.0, 9.0 * np.sin(t) - 2.0]
+    s = Scene.from_section(xy, stent_diameter_mm=24.0, simulation={"quality": "fast"})
+    assert s.aorta.shape == "points" and s.aorta.points_file is None
+    assert len(s.aorta.points_mm) == 50 and s.simulation.quality == "fast"
+    assert s.stent.circumference_mm == pytest.approx(24.0 * math.pi)
+    assert s.stent.center_mm == pytest.approx((5.0, -2.0), abs=1e-9)
+    m = build_model(s)  # no file anywhere
+    assert m.aorta.init_xy.shape == (40, 2)
+    s2 = s.replace(stent={"circumference_mm": 70.0}, name="x")
+    assert s2.stent.circumference_mm == 70.0 and s2.stent.n_nodes == s.stent.n_nodes
+    assert s2.name == "x" and s2.aorta == s.aorta
+    back = scene_from_dict(s.to_dict())  # points_mm round-trips through the dict form
+    assert back.aorta.points_mm == s.aorta.points_mm
+    with pytest.raises(InputError, match="unknown field"):
+        s.replace(colour="red")
+    with pytest.raises(InputError, match="stent has no field"):
+        s.replace(stent={"diameter": 3})
+    with pytest.raises(InputError, match="points_mm: 2 points"):
+        AortaSpec(shape="points", points_mm=[(0, 0), (1, 1)])
+    with pytest.raises(InputError, match="not both"):
+        AortaSpec(shape="points", points_mm=xy, points_file="a.csv")
+    with pytest.raises(InputError, match="stent_diameter_mm"):
+        Scene.from_section(xy, stent_diameter_mm=-1.0)

@@ -258,3 +258,22 @@ def test_real_thoracic_aorta_end_to_end(tmp_path, capsys):
     for name in ("candidates.png", "anatomy.png", "section_proximal.png", "section_distal.png"):
         assert (out / name).is_file()
     assert "wrong region" in capsys.readouterr().out
+
+
+def test_devices_and_criteria_commands_formats(capsys):
+    from stent_pymunk.cli import main
+
+    assert main(["devices"]) == 0
+    out = capsys.readouterr().out
+    assert "endurant-ii" in out and "<= 75 deg" in out and "limbs" in out
+    assert main(["devices", "--format", "json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {r["family"] for r in rows} == set(load_catalog().families)
+    assert all(r["convention"] in ("inner", "outer", "unknown") for r in rows)
+    assert main(["devices", "--format", "csv"]) == 0
+    assert capsys.readouterr().out.startswith("family,device,region,convention")
+    assert main(["criteria", "round", "--stent-diameter", "34", "--format", "json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["oversizing"]["light"] == "green" and "hemodynamic" not in d
+    assert main(["criteria", "round", "--stent-diameter", "34", "--format", "csv"]) == 0
+    assert capsys.readouterr().out.startswith("criterion,verdict,details")
