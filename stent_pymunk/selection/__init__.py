@@ -9,10 +9,9 @@
 Not for clinical use.
 """
 
-from .cli import add_select_arguments, run_select_command
-from .pipeline import select_devices
-from .records import NECK_MEASURES, SCHEMA, SCHEMA_VERSION, Candidate, SelectionResult, SimRun
-from .report import format_selection_table, selection_rows, write_selection_outputs
+from importlib import import_module
+
+from .options import NECK_MEASURES
 
 __all__ = [
     "NECK_MEASURES",
@@ -28,3 +27,24 @@ __all__ = [
     "add_select_arguments",
     "run_select_command",
 ]
+
+_HOME = {
+    "SCHEMA": "records",
+    "SCHEMA_VERSION": "records",
+    "Candidate": "records",
+    "SelectionResult": "records",
+    "SimRun": "records",
+    "select_devices": "pipeline",
+    "format_selection_table": "report",
+    "selection_rows": "report",
+    "write_selection_outputs": "report",
+    "add_select_arguments": "cli",
+    "run_select_command": "cli",
+}
+
+
+def __getattr__(name: str):
+    # Lazy: ``stent-pymunk --help`` imports selection.cli without numpy or the pipeline.
+    if name in _HOME:
+        return getattr(import_module(f".{_HOME[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

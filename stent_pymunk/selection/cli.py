@@ -10,11 +10,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..anatomy.sections import section_from_points
 from ..errors import InputError
 from ..sizing.inputs import CALCIFICATION_GRADES, REGIONS, PatientAnatomy
-from .pipeline import ENGINES, QUALITIES
-from .records import NECK_MEASURES
+from .options import ENGINES, NECK_MEASURES, QUALITIES
 
 __all__ = [
     "FORMATS",
@@ -177,6 +175,7 @@ def run_select_command(args: argparse.Namespace) -> int:
         Missing or conflicting inputs, unreadable files, a plane beyond the centerline, bad
         patient inputs.
     """
+    from ..anatomy.sections import section_from_points
     from .pipeline import select_devices
     from .report import (
         format_selection_table,

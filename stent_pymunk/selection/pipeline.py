@@ -23,13 +23,11 @@ from ..catalog import Catalog, load_catalog
 from ..errors import InputError, SimulationUnstable
 from ..sizing.ifu import assess_catalog
 from ..sizing.inputs import PatientAnatomy
-from .records import NECK_MEASURES, Candidate, SelectionResult, SimRun
+from .options import ENGINES, NECK_MEASURES, QUALITIES
+from .records import Candidate, SelectionResult, SimRun
 
 __all__ = ["ENGINES", "QUALITIES", "select_devices"]
 
-#: Engines ``select`` can use ("none": no simulation, lights only).
-ENGINES: tuple[str, ...] = ("pymunk", "reference", "none")
-QUALITIES: tuple[str, ...] = ("fast", "balanced", "accurate")
 
 ProgressFn = Callable[[int, int, SimRun], None]
 

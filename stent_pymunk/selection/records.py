@@ -11,6 +11,7 @@ import numpy as np
 from ..anatomy.sections import SectionMetrics
 from ..sizing.ifu import DeviceAssessment, SizingResult
 from ..sizing.verdicts import Light
+from .options import NECK_MEASURES
 
 __all__ = ["NECK_MEASURES", "SCHEMA", "SCHEMA_VERSION", "SimRun", "Candidate", "SelectionResult"]
 
@@ -19,13 +20,6 @@ SCHEMA = "stent_pymunk.selection"
 #: ``docs/selection.md``.
 SCHEMA_VERSION = 2
 
-#: Which section diameter is the neck diameter -> SectionMetrics attribute.
-NECK_MEASURES: dict[str, str] = {
-    "area": "diameter_area_eq_mm",
-    "perimeter": "diameter_perimeter_eq_mm",
-    "caliper_min": "caliper_min_mm",
-    "caliper_max": "caliper_max_mm",
-}
 
 
 def _xy(a) -> list[list[float]]:
