@@ -217,3 +217,14 @@ def test_json_and_doctests():
     text = json.dumps(res.to_dict(), allow_nan=False)
     assert "hostile_neck" in text and "ranking_rule" in text
     assert doctest.testmod(ifu).failed == 0
+
+
+def test_top_choice_stability_across_sigma():
+    """Review 5.7: 22 mm neck, Endurant 23 / 25 / 28 mm at 20 / 22 / 24 mm: sensitive."""
+    inputs = {"neck_length_mm": 20.0, "infrarenal_angle_deg": 20.0}
+    res = assess_catalog(CATALOG, _round(22.0, **inputs), families=["endurant-ii"])
+    assert res.stability.startswith("choice sensitive to measurement")
+    assert "at D-2 mm: Medtronic Endurant II (bifurcated, ETBF) 23 mm" in res.stability
+    assert "at D+2 mm: Medtronic Endurant II (bifurcated, ETBF) 28 mm" in res.stability
+    calm = assess_catalog(CATALOG, _round(30.0, sigma_mm=1.0, **inputs), families=["endurant-ii"])
+    assert calm.stability == "top choice stable across D +/- 1 mm"

@@ -21,7 +21,6 @@ SCHEMA = "stent_pymunk.selection"
 SCHEMA_VERSION = 2
 
 
-
 def _xy(a) -> list[list[float]]:
     return [[float(x), float(y)] for x, y in np.asarray(a, dtype=float)]
 

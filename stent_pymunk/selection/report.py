@@ -101,6 +101,8 @@ def format_selection_table(result: SelectionResult, *, colour: bool = False) -> 
         + ("" if anat.wall_thickness_mm is None else f", wall {anat.wall_thickness_mm:g} mm")
     )
     lines.append(result.sizing.hostile_summary)
+    if result.sizing.stability:
+        lines.append(result.sizing.stability)
     for x in result.sizing.hostile:
         if x.colour in ("red", "amber"):
             lines.append(f"  {x.colour.upper()} {x.criterion}: {x.reason}")

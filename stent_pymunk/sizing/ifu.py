@@ -198,12 +198,16 @@ class SizingResult:
         The five patient-level features (:data:`HOSTILE_FEATURES`).
     excluded : tuple of str
         Families left out (confidence filter), with why.
+    stability : str
+        Whether the rank-1 devices stay rank 1 when every diameter is D - sigma or D + sigma
+        ("choice sensitive to measurement" when not).
     """
 
     anatomy: PatientAnatomy
     assessments: tuple[DeviceAssessment, ...]
     hostile: tuple[Light, ...]
     excluded: tuple[str, ...] = field(default_factory=tuple)
+    stability: str = ""
 
     @property
     def hostile_summary(self) -> str:
@@ -227,6 +231,7 @@ class SizingResult:
             "available criteria'), shown in catalog order; advisories never rank",
             "assessments": [a.to_dict() for a in self.assessments],
             "excluded": list(self.excluded),
+            "stability": self.stability,
         }
 
 
@@ -672,31 +677,14 @@ def rank(assessments: Sequence[DeviceAssessment]) -> tuple[DeviceAssessment, ...
     return tuple(out)
 
 
-def assess_catalog(
+def _assess_all(
     catalog: Catalog,
     anatomy: PatientAnatomy,
     *,
     confidence: Sequence[str] = ("V", "V-peer", "D"),
     families: Sequence[str] | None = None,
-) -> SizingResult:
-    """Assess every family of the catalog on one patient and rank them.
-
-    Parameters
-    ----------
-    catalog : Catalog
-        From :func:`stent_pymunk.catalog.load_catalog`.
-    anatomy : PatientAnatomy
-        The inputs (``neck_diameter_mm`` is the lumen D_area).
-    confidence : sequence of str
-        Accepted catalog confidence tags (recalled "R" rows are left out by default).
-    families : sequence of str, optional
-        Restrict to these family keys.
-
-    Returns
-    -------
-    SizingResult
-        Every family (outside-IFU ones listed, not hidden), ranked.
-    """
+) -> tuple[tuple[DeviceAssessment, ...], tuple[str, ...]]:
+    """The ranked assessments and the excluded families, without the stability check."""
     if not isinstance(anatomy, PatientAnatomy):
         raise InputError(f"anatomy = {type(anatomy).__name__}: must be a PatientAnatomy")
     bad = [c for c in confidence if c not in CONFIDENCE_TAGS]
@@ -722,4 +710,70 @@ def assess_catalog(
             out += [_assess(anatomy, fam, dev, index[id(dev)]) for dev in hits]
         else:
             out.append(_assess(anatomy, fam, None, index[id(fam[0])]))
-    return SizingResult(anatomy, rank(out), hostile_neck(anatomy), tuple(excluded))
+    return rank(out), tuple(excluded)
+
+
+def _top(ranked: Sequence[DeviceAssessment]) -> tuple[str, ...]:
+    return tuple(a.label for a in ranked if a.rank == 1 and a.device is not None and a.group == 0)
+
+
+def _shifted(anat: PatientAnatomy, delta: float) -> PatientAnatomy | None:
+    """Every measured neck diameter moved by ``delta`` (None if one would become <= 0)."""
+    import dataclasses
+
+    names = ("neck_diameter_mm", "neck_d_min_mm", "neck_d_max_mm", "outer_diameter_mm")
+    new = {n: getattr(anat, n) + delta for n in names if getattr(anat, n) is not None}
+    if any(v <= 0 for v in new.values()):
+        return None
+    return dataclasses.replace(anat, **new)
+
+
+def assess_catalog(
+    catalog: Catalog,
+    anatomy: PatientAnatomy,
+    *,
+    confidence: Sequence[str] = ("V", "V-peer", "D"),
+    families: Sequence[str] | None = None,
+) -> SizingResult:
+    """Assess every family of the catalog on one patient and rank them.
+
+    Also ranks at D - sigma and D + sigma and says whether the rank-1 devices stay rank 1
+    (``SizingResult.stability``).
+
+    Parameters
+    ----------
+    catalog : Catalog
+        From :func:`stent_pymunk.catalog.load_catalog`.
+    anatomy : PatientAnatomy
+        The inputs (``neck_diameter_mm`` is the lumen D_area).
+    confidence : sequence of str
+        Accepted catalog confidence tags (recalled "R" rows are left out by default).
+    families : sequence of str, optional
+        Restrict to these family keys.
+
+    Returns
+    -------
+    SizingResult
+        Every family (outside-IFU ones listed, not hidden), ranked.
+    """
+    ranked, excluded = _assess_all(catalog, anatomy, confidence=confidence, families=families)
+    top = _top(ranked)
+    stability = ""
+    if top:
+        sig = anatomy.sigma_mm
+        moved = []
+        for tag, delta in ((f"D-{sig:g}", -sig), (f"D+{sig:g}", sig)):
+            other = _shifted(anatomy, delta)
+            alt = (
+                ()
+                if other is None
+                else _top(_assess_all(catalog, other, confidence=confidence, families=families)[0])
+            )
+            if alt != top:
+                moved.append(f"at {tag} mm: {', '.join(alt) or 'none inside IFU'}")
+        stability = (
+            f"top choice stable across D +/- {sig:g} mm"
+            if not moved
+            else "choice sensitive to measurement: " + "; ".join(moved)
+        )
+    return SizingResult(anatomy, ranked, hostile_neck(anatomy), excluded, stability)
