@@ -41,6 +41,7 @@ from stent_pymunk.sizing.formulas import (  # noqa: E402
     stent_ep_rigid_tube,
     wave_speed_check,
 )
+from stent_pymunk.sizing.verdicts import PWV_PLAUSIBLE_M_S  # noqa: E402
 from stent_pymunk.units import (  # noqa: E402
     m2_to_mm2,
     mm2_to_m2,
@@ -53,10 +54,10 @@ from stent_pymunk.units import (  # noqa: E402
 __all__ = ["OUTPUT", "PWV_BAND_M_S", "reproduction_numbers", "reproduction_markdown", "main"]
 
 OUTPUT = Path(__file__).with_name("reproduction.md")
-#: Measured aortic pulse wave velocities, m/s (domain-references.md section 4.2: 4.1 m/s
-#: young ascending aorta up to ~11 m/s in the elderly); the upper end is widened to 12.5
-#: so that the aneurysmal preset (12.2 m/s) counts as "at the upper end".
-PWV_BAND_M_S = (4.0, 12.5)
+#: Measured aortic pulse wave velocities, m/s: the plausible band of ``wave_speed_check``
+#: (4-12 m/s [JCMR2021; RefValues2010]) with the upper end widened by 0.5 m/s so that the
+#: aneurysmal preset (12.2 m/s) counts as "at the upper end".
+PWV_BAND_M_S = (PWV_PLAUSIBLE_M_S[0], PWV_PLAUSIBLE_M_S[1] + 0.5)
 #: Readings of eq. (2.2)-(2.3) tried on Table 2.1: (key, label, radius, force_factor).
 TABLE21_READINGS = (
     ("tube_2F", "r_v = D_t/2, 2F (as printed)", "tube", 2.0),
@@ -215,7 +216,7 @@ def reproduction_markdown() -> str:
     w(
         "Bramwell-Hill with Ep defined on the diameter (eq. 2.1): dA/A = 2 dD/D, so "
         "A dP/dA = Ep/2 and c = sqrt(Ep / (2 rho)). Measured aortic pulse wave velocity is "
-        f"about 4-12 m/s (domain-references.md 4.2); the consistency band used here is "
+        f"about 4-12 m/s [JCMR2021; RefValues2010]; the consistency band used here is "
         f"{lo:g}-{hi:g} m/s."
     )
     w("")

@@ -1,7 +1,7 @@
 """Device catalog of EVAR main bodies and selection by the IFU neck-diameter ranges.
 
 The default catalog is ``stent_pymunk/data/devices.toml`` (schema in ``docs/catalog.md``). Its
-numbers come from ``domain-references.md`` section 3; each entry carries the ``source`` and
+numbers come from the sources of ``docs/references.md``; each entry carries the ``source`` and
 the ``confidence`` tag of that note (``V``, ``V-peer``, ``R``, ``D``). They are planning aids,
 not IFU: check every row against the current IFU before any clinical use.
 
@@ -39,7 +39,7 @@ __all__ = [
 
 #: The packaged default catalog.
 DEFAULT_CATALOG_PATH: Path = Path(__file__).resolve().parent / "data" / "devices.toml"
-#: Status tags of domain-references.md: verified, verified in peer code, recalled, derived.
+#: Status tags (``docs/references.md``): verified, verified in peer code, recalled, derived.
 CONFIDENCE_TAGS: tuple[str, ...] = ("V", "V-peer", "R", "D")
 #: Where the IFU measures the vessel diameter.
 CONVENTIONS: tuple[str, ...] = ("inner", "outer", "unknown")

@@ -37,14 +37,14 @@ __all__ = [
 ]
 
 # Contact tolerance: a wall point closer than this to the stent's fabric counts as apposed.
-# 0.5 mm is half the <= 1 mm radial-error target of domain-references.md section 1.2 and below
+# 0.5 mm is half the <= 1 mm radial-error target of the project and below
 # the radius scatter of CT neck measurements (paired SD 1.18 mm in diameter, i.e. ~0.6 mm in
 # radius; section 2.4): a narrower channel cannot be told from a seal on the scan anyway.
 DEFAULT_CONTACT_TOL_MM = 0.5
 
 # A stent is "infolded" when some part of its ring lies deeper than this fraction of its
 # equivalent radius (perimeter / 2 pi) inside its own convex hull. 0.25 * 15.3 mm = 3.8 mm: deeper
-# than the "focal bulge > 3 mm" of the Dillavou hostile-neck criterion (domain-references.md
+# than the "focal bulge > 3 mm" of the Dillavou hostile-neck criterion ([Dillavou],
 # section 2.2), so a ring that merely follows a 3 mm bulge of the wall is not called infolded.
 INFOLD_DEPTH_FRACTION = 0.25
 

@@ -43,7 +43,7 @@ _MACSWEENEY = (
     "Report section 2.1, citing MacSweeney STR, Young G et al., 'Mechanical properties of the "
     "aneurysmal aorta', Br J Surg 1992;79:1281-4 (M-mode ultrasound, 41 patients). The paper "
     "itself was not found in any stored source: value as the report prints it, unverified "
-    "(domain-references.md section 4.1, status [R])."
+    "([MacSweeney1992] in docs/references.md, status [R])."
 )
 
 

@@ -11,7 +11,7 @@ the 2D simulation, and back:
 The 2D ring stands for a slice of the 3D tube of height ``h`` (``slice_height_mm``).
 Default ``h = 10 mm``: the report's conclusions (chapter 6) call the landing zone "most
 of the time not very long (1 cm)", and 10-15 mm is the minimum neck length of current
-IFUs (Endurant >= 10 mm, Zenith Flex >= 15 mm; domain-references.md section 2.2).
+IFUs (Endurant >= 10 mm, Zenith Flex >= 15 mm; [Kagamin-IFU], [ZenithFlex-IFU]).
 
 Derivation (Laplace's law for a thin-walled ring, used both ways in the tests).
 A ring of radius ``R`` loaded by an internal pressure ``P`` carries the hoop tension

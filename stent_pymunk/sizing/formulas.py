@@ -51,12 +51,12 @@ __all__ = [
 
 #: Blood density, kg/m^3. The report (section 3.3) prints "rho = 1.05 kg/m^3": a units
 #: error for 1.05 g/cm^3 = 1050 kg/m^3. Textbook whole blood is 1050-1060 kg/m^3
-#: (domain-references.md section 4.2 quotes 1060 from a secondary source).
+#: (1060 is also quoted, from a secondary source).
 BLOOD_DENSITY_KG_M3: float = 1050.0
 #: The density as printed in report section 3.3 (units error, kept to reproduce Example 3.1).
 REPORT_PRINTED_BLOOD_DENSITY: float = 1.05
 #: "Maximum wave speed in the aorta", report section 3.3 / Example 3.1, m/s. Measured
-#: aortic pulse wave velocities are 4-12 m/s (domain-references.md section 4.2).
+#: aortic pulse wave velocities are 4-12 m/s [JCMR2021; RefValues2010].
 REPORT_C_MAX_M_S: float = 25.0
 #: Zero-pressure cross-section of Example 3.1, m^2 (diameter 11.28 mm).
 REPORT_A0_M2: float = 1e-4
@@ -64,7 +64,7 @@ REPORT_A0_M2: float = 1e-4
 #: Default aortic wall modulus of the criteria: the "elderly" preset of report section
 #: 2.1 (14.0 N/cm^2). The landing zone is the non-dilated neck of a mostly elderly
 #: population, not the aneurysm sac. Ep varies ~10-fold between patients
-#: (domain-references.md section 4.1): pass the patient's value when known.
+#: [MacSweeney1992]: pass the patient's value when known.
 DEFAULT_AORTA_EP_PA: float = EP_PRESETS["elderly"].ep_pa
 #: Largest aortic hoop strain (D_eq / D_aorta - 1) the round-tube criterion accepts.
 #: Assumption: report section 2.3 observes < 1 % diameter change after stenting; 5 %
