@@ -27,6 +27,8 @@ __all__ = [
     "CONVENTIONS",
     "OVERSIZING_WINDOW",
     "REGIONS",
+    "BAND_HALF_WIDTH_MM",
+    "sizes_for",
     "Limb",
     "Device",
     "Catalog",
@@ -429,6 +431,39 @@ def load_catalog(path: str | Path | None = None) -> Catalog:
     if errors:
         raise InputError(f"catalog {where}: {len(errors)} bad field(s): " + "; ".join(errors))
     return Catalog(tuple(devices), where, int(version))
+
+
+#: IFU bands are printed in whole mm (19-20, 21-22, ...): a measured diameter D belongs to
+#: the band ``[lo - 0.5, hi + 0.5)``, so bands tile the line with no gap. The cliff between
+#: two bands is shown by the "band edge: re-measure" light, not hidden by rounding.
+BAND_HALF_WIDTH_MM: float = 0.5
+
+
+def sizes_for(devices: Sequence[Device], d_mm: float | None) -> tuple[Device, ...]:
+    """The sizes of a family whose band ``[lo - 0.5, hi + 0.5)`` holds ``d_mm``.
+
+    Parameters
+    ----------
+    devices : sequence of Device
+        The sizes of one family.
+    d_mm : float or None
+        Diameter in the family's convention.
+
+    Returns
+    -------
+    tuple of Device
+        Empty outside the family's range (or when ``d_mm`` is None); several where the IFU
+        bands overlap.
+
+    Examples
+    --------
+    >>> [d.proximal_diameter_mm for d in sizes_for(load_catalog().family("endurant-ii"), 22.4)]
+    [25.0]
+    """
+    if d_mm is None:
+        return ()
+    h = BAND_HALF_WIDTH_MM
+    return tuple(d for d in devices if d.neck_min_mm - h <= d_mm < d.neck_max_mm + h)
 
 
 def _opt_float(v) -> float | None:

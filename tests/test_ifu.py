@@ -216,7 +216,11 @@ def test_json_and_doctests():
     res = assess_catalog(CATALOG, _round(22.0))
     text = json.dumps(res.to_dict(), allow_nan=False)
     assert "hostile_neck" in text and "ranking_rule" in text
-    assert doctest.testmod(ifu).failed == 0
+    from stent_pymunk import catalog
+    from stent_pymunk.sizing import lights
+
+    results = [doctest.testmod(m) for m in (ifu, lights, catalog)]
+    assert sum(r.failed for r in results) == 0 and sum(r.attempted for r in results) >= 1
 
 
 def test_top_choice_stability_across_sigma():

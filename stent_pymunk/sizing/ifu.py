@@ -13,13 +13,29 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from ..catalog import CONFIDENCE_TAGS, Catalog, Device
+from ..catalog import BAND_HALF_WIDTH_MM, CONFIDENCE_TAGS, Catalog, Device, sizes_for
 from ..errors import InputError
 from ..laws.stent import default_stent_law
 from ..units import mmhg_to_pa
 from .criteria import DEFAULT_PULSE_PRESSURE_PA, contact_margin, round_tube_criterion
 from .formulas import DEFAULT_AORTA_EP_PA
 from .inputs import PatientAnatomy
+from .lights import (
+    access_light,
+    angle_light,
+    calcification_light,
+    conicity_light,
+    ellipticity_light,
+    grey,
+    hostile_neck,
+    iliac_light,
+    in_convention,
+    max_infrarenal_angle,
+    neck_diameter_light,
+    neck_length_light,
+    region_light,
+    thrombus_light,
+)
 from .verdicts import Light, oversize_light
 
 __all__ = [
@@ -34,10 +50,6 @@ __all__ = [
     "assess_catalog",
 ]
 
-#: IFU bands are printed in whole mm (19-20, 21-22, ...): a measured diameter D belongs to
-#: the band ``[lo - 0.5, hi + 0.5)``, so bands tile the line with no gap. The cliff between
-#: two bands is shown by the "band edge: re-measure" light, not hidden by rounding.
-BAND_HALF_WIDTH_MM: float = 0.5
 #: Column order of the per-device lights (advisories last).
 LIGHT_ORDER: tuple[str, ...] = (
     "ifu",
@@ -77,9 +89,6 @@ HOSTILE_FEATURES: tuple[str, ...] = (
     "calcification",
 )
 
-_SRC_LENGTH = "[Zenith-AU] endoleak 57 % in necks <= 10 mm; [PMID19939708] pull-out -40-49 %"
-_SRC_ANGLE = "[EUROSTAR-angle] > 60 deg: early type I OR 2.32; [Zuidema2022] OR 4.27"
-_SRC_DIAM = "[Stather2012] Leicester HNA; [Zuidema2022] OR 3.32; [LargeNeck-MA] HR 6.69"
 _SRC_SIGMA = "[PMID10637142] observers differ by > 2 mm; [Cayne2004]"
 
 
@@ -235,243 +244,6 @@ class SizingResult:
         }
 
 
-def sizes_for(devices: Sequence[Device], d_mm: float | None) -> tuple[Device, ...]:
-    """The sizes of a family whose band ``[lo - 0.5, hi + 0.5)`` holds ``d_mm``.
-
-    Parameters
-    ----------
-    devices : sequence of Device
-        The sizes of one family.
-    d_mm : float or None
-        Diameter in the family's convention.
-
-    Returns
-    -------
-    tuple of Device
-        Empty outside the family's range (or when ``d_mm`` is None); several where the IFU
-        bands overlap.
-
-    Examples
-    --------
-    >>> from stent_pymunk.catalog import load_catalog
-    >>> [d.proximal_diameter_mm for d in sizes_for(load_catalog().family("endurant-ii"), 22.4)]
-    [25.0]
-    """
-    if d_mm is None:
-        return ()
-    h = BAND_HALF_WIDTH_MM
-    return tuple(d for d in devices if d.neck_min_mm - h <= d_mm < d.neck_max_mm + h)
-
-
-def _in_convention(anat: PatientAnatomy, conv: str, lumen: float | None) -> float | None:
-    return anat.outer(lumen) if conv == "outer" else lumen
-
-
-def _grey(criterion: str, reason: str, source: str = "") -> Light:
-    return Light(criterion, "grey", reason, source)
-
-
-def _neck_length_light(anat: PatientAnatomy, dev: Device) -> Light:
-    length = anat.neck_length_mm
-    dmin = dev.min_neck_length_mm
-    if length is None:
-        return _grey("neck_length", "not assessed: neck length not given", _SRC_LENGTH)
-    own = f"IFU min {dmin:g} mm" if dmin is not None else "IFU min not in catalog"
-    if length < 10.0 or (dmin is not None and length < dmin):
-        return Light("neck_length", "red", f"{length:.0f} mm: < 10 mm or < {own}", _SRC_LENGTH)
-    if length < 15.0:
-        return Light(
-            "neck_length",
-            "amber",
-            f"{length:.0f} mm: >= {own}, < 15 mm; bench pull-out 40-49 % lower at 10 than at "
-            "15 mm seal (Endurant/Excluder)",
-            _SRC_LENGTH,
-        )
-    return Light("neck_length", "green", f"{length:.0f} mm: >= 15 mm ({own})", _SRC_LENGTH)
-
-
-def _max_angle(anat: PatientAnatomy, dev: Device) -> float | None:
-    """The device's infrarenal angle limit, with the angle-conditional long-neck rule."""
-    limit = dev.max_infrarenal_angle_deg
-    if (
-        dev.long_neck_length_mm is not None
-        and anat.neck_length_mm is not None
-        and anat.neck_length_mm >= dev.long_neck_length_mm
-    ):
-        limit = dev.long_neck_max_infrarenal_angle_deg
-    return limit
-
-
-def _angle_light(anat: PatientAnatomy, dev: Device | None) -> Light:
-    a = anat.infrarenal_angle_deg
-    if a is None:
-        return _grey("infrarenal_angle", "not assessed: infrarenal angle not given", _SRC_ANGLE)
-    limit = None if dev is None else _max_angle(anat, dev)
-    own = f"; IFU max {limit:g} deg" if limit is not None else ""
-    if a > 60.0 or (limit is not None and a > limit):
-        return Light("infrarenal_angle", "red", f"{a:.0f} deg: > 60 deg{own}", _SRC_ANGLE)
-    if a > 45.0:
-        return Light("infrarenal_angle", "amber", f"{a:.0f} deg: 45-60 deg{own}", _SRC_ANGLE)
-    return Light(
-        "infrarenal_angle", "green", f"{a:.0f} deg: <= 45 deg [D, judgement]{own}", _SRC_ANGLE
-    )
-
-
-def _neck_diameter_light(anat: PatientAnatomy, family_max: float | None) -> Light:
-    d = anat.neck_diameter_mm
-    if d is None:
-        return _grey("neck_diameter", "not assessed: neck diameter not given", _SRC_DIAM)
-    if family_max is not None and d >= family_max + BAND_HALF_WIDTH_MM:
-        return Light(
-            "neck_diameter", "red", f"{d:.1f} mm: above the family's {family_max:g} mm", _SRC_DIAM
-        )
-    if d > 28.0:
-        return Light("neck_diameter", "amber", f"{d:.1f} mm: > 28 mm (large neck)", _SRC_DIAM)
-    return Light("neck_diameter", "green", f"{d:.1f} mm: <= 28 mm", _SRC_DIAM)
-
-
-def _conicity_light(anat: PatientAnatomy) -> Light:
-    src = "[Dillavou]; neck shape not associated with type Ia in [Zuidema2022]: amber only"
-    c, bulge, d = anat.conicity_pct, anat.focal_bulge_mm, anat.neck_diameter_mm
-    if c is None and bulge is None:
-        return _grey("conicity", "not assessed: conicity and focal bulge not given", src)
-    notes = []
-    amber = False
-    if c is not None:
-        if d is None:
-            notes.append(f"conicity {c:+.0f} % (no neck diameter for mm)")
-        else:
-            dd = abs(c) / 100.0 * d
-            kind = "reverse taper" if c > 0 else "taper"
-            notes.append(f"{kind} {dd:.1f} mm over 10-15 mm")
-            amber = amber or dd >= 2.0
-    else:
-        notes.append("conicity not given")
-    if bulge is not None:
-        notes.append(f"focal bulge {bulge:.1f} mm")
-        amber = amber or bulge > 3.0
-    else:
-        notes.append("focal bulge not given")
-    rule = " (>= 2 mm or bulge > 3 mm)" if amber else " (< 2 mm, bulge <= 3 mm)"
-    return Light("conicity", "amber" if amber else "green", "; ".join(notes) + rule, src)
-
-
-def _thrombus_light(anat: PatientAnatomy) -> Light:
-    t = anat.thrombus_pct
-    src = "[Dillavou]; < 25 % [D, judgement]"
-    if t is None:
-        return _grey("thrombus", "not assessed: thrombus extent not given", src)
-    if t >= 50.0:
-        return Light("thrombus", "red", f"{t:.0f} % of the circumference: >= 50 %", src)
-    if t >= 25.0:
-        return Light("thrombus", "amber", f"{t:.0f} % of the circumference: 25-50 %", src)
-    return Light("thrombus", "green", f"{t:.0f} % of the circumference: < 25 %", src)
-
-
-def _calcification_light(anat: PatientAnatomy) -> Light:
-    c = anat.calcification
-    src = "[Delphi2019]; [ODonnell2018] extensive calcification OR 9.9"
-    if c is None:
-        return _grey("calcification", "not assessed: calcification not given", src)
-    colour = {"none": "green", "minimal": "green", "partial": "amber"}.get(c, "red")
-    return Light("calcification", colour, f"{c}", src)
-
-
-def _ellipticity_light(anat: PatientAnatomy) -> Light:
-    lo, hi = anat.neck_d_min_mm, anat.neck_d_max_mm
-    src = "[Kyriakou2020]; 0.9 [D, judgement]"
-    if lo is None or hi is None:
-        return _grey("ellipticity", "not assessed: D_min / D_max not given", src)
-    r = lo / hi
-    if r < 0.9:
-        return Light(
-            "ellipticity",
-            "amber",
-            f"D_min/D_max {r:.2f} < 0.9: oversizing depends on the diameter definition",
-            src,
-        )
-    return Light("ellipticity", "green", f"D_min/D_max {r:.2f} >= 0.9", src)
-
-
-def _iliac_light(anat: PatientAnatomy, dev: Device) -> tuple[Light, list[str]]:
-    d_lumen = anat.iliac_diameter_mm
-    src = dev.iliac_source or "no iliac source in the catalog"
-    if d_lumen is None:
-        return _grey("iliac", "not assessed: iliac diameter not given", src), []
-    if dev.iliac_min_mm is None or dev.iliac_max_mm is None:
-        return _grey("iliac", "not assessed: no iliac envelope in the catalog", src), []
-    d = _in_convention(anat, dev.measurement_convention, d_lumen)
-    if d is None:
-        return _grey("iliac", "cannot size: outer-wall iliac envelope, no wall input", src), []
-    reasons = []
-    if not dev.iliac_min_mm <= d <= dev.iliac_max_mm:
-        reasons.append(f"iliac {d:.1f} mm outside {dev.iliac_min_mm:g}-{dev.iliac_max_mm:g} mm")
-    seal = anat.iliac_seal_length_mm
-    if seal is not None and dev.min_iliac_seal_length_mm is not None:
-        if seal < dev.min_iliac_seal_length_mm:
-            reasons.append(f"iliac seal {seal:.0f} mm < {dev.min_iliac_seal_length_mm:g} mm")
-    if reasons:
-        return Light("iliac", "red", "; ".join(reasons), src), reasons
-    limb = [x for x in dev.limbs if x.vessel_min_mm - 0.5 <= d < x.vessel_max_mm + 0.5]
-    limb_txt = (
-        f"; limb {limb[0].limb_diameter_mm:g} mm ({limb[0].vessel_min_mm:g}-"
-        f"{limb[0].vessel_max_mm:g} mm band)"
-        if limb
-        else "; no limb table in the catalog"
-    )
-    seal_txt = "" if seal is not None else "; seal length not assessed"
-    return Light(
-        "iliac", "green", f"iliac {d:.1f} mm inside the envelope{limb_txt}{seal_txt}", src
-    ), []
-
-
-def _access_light(anat: PatientAnatomy, dev: Device) -> tuple[Light, list[str]]:
-    a = anat.access_diameter_mm
-    src = "sheath French / 3 = minimum vessel mm ([Kagamin-IFU] byFrenchSize) [V-peer]"
-    if a is None:
-        return _grey("access", "not assessed: access-vessel diameter not given", src), []
-    if dev.sheath_fr is None:
-        return _grey("access", "not assessed: sheath size not in the catalog", src), []
-    need = dev.sheath_fr / 3.0
-    if a < need:
-        why = f"access {a:.1f} mm < {need:.2f} mm for {dev.sheath_fr:g} Fr"
-        return Light("access", "red", why, src), [why]
-    return Light(
-        "access", "green", f"access {a:.1f} mm >= {need:.2f} mm ({dev.sheath_fr:g} Fr)", src
-    ), []
-
-
-def _region_light(anat: PatientAnatomy, dev: Device) -> tuple[Light, list[str]]:
-    if anat.region is None:
-        return _grey("region", f"not assessed: region not stated (device: {dev.region})"), []
-    if anat.region != dev.region:
-        why = f"wrong region: {dev.region} device, {anat.region} section"
-        return Light("region", "red", why, "catalog region"), [why]
-    return Light("region", "green", f"{dev.region}", "catalog region"), []
-
-
-def hostile_neck(anat: PatientAnatomy) -> tuple[Light, ...]:
-    """The five patient-level hostile-neck features (device limits not applied).
-
-    Parameters
-    ----------
-    anat : PatientAnatomy
-        The inputs.
-
-    Returns
-    -------
-    tuple of Light
-        Angle, neck diameter, conicity, thrombus, calcification.
-    """
-    return (
-        _angle_light(anat, None),
-        _neck_diameter_light(anat, None),
-        _conicity_light(anat),
-        _thrombus_light(anat),
-        _calcification_light(anat),
-    )
-
-
 def _oversize(graft: float, d: float | None) -> float | None:
     return None if d is None else graft / d - 1.0
 
@@ -482,7 +254,7 @@ def _assess(
     """One assessment of one family (``dev`` the size at D, or None)."""
     ref = dev if dev is not None else fam[0]
     conv = ref.measurement_convention
-    d = _in_convention(anat, conv, anat.neck_diameter_mm)
+    d = in_convention(anat, conv, anat.neck_diameter_mm)
     sig = anat.sigma_mm
     at = {
         "d_minus": sizes_for(fam, None if d is None else d - sig),
@@ -498,7 +270,7 @@ def _assess(
     status = "inside"
     if d is None and anat.neck_diameter_mm is not None and conv == "outer":
         status = "cannot size"
-        lights["ifu"] = _grey(
+        lights["ifu"] = grey(
             "ifu",
             "cannot size: outer-to-outer IFU bands need --wall-thickness or the outer "
             "diameter; never sized on the lumen",
@@ -506,7 +278,7 @@ def _assess(
         )
     elif d is None:
         status = "cannot size"
-        lights["ifu"] = _grey("ifu", "cannot size: no neck diameter", conv_src)
+        lights["ifu"] = grey("ifu", "cannot size: no neck diameter", conv_src)
     elif dev is None:
         reasons.append(
             f"neck {d:.1f} mm ({conv}) outside the treated range {fam_lo:g}-{fam_hi:g} mm"
@@ -515,9 +287,9 @@ def _assess(
     oversize = {"d_min": None, "d_area": None, "d_max": None, "d_minus": None, "d_plus": None}
     if graft is not None and d is not None:
         oversize = {
-            "d_min": _oversize(graft, _in_convention(anat, conv, anat.neck_d_min_mm)),
+            "d_min": _oversize(graft, in_convention(anat, conv, anat.neck_d_min_mm)),
             "d_area": _oversize(graft, d),
-            "d_max": _oversize(graft, _in_convention(anat, conv, anat.neck_d_max_mm)),
+            "d_max": _oversize(graft, in_convention(anat, conv, anat.neck_d_max_mm)),
             "d_minus": _oversize(graft, d - sig),
             "d_plus": _oversize(graft, d + sig),
         }
@@ -528,7 +300,7 @@ def _assess(
                 reasons.append(
                     f"neck length {anat.neck_length_mm:.0f} mm < IFU {ref.min_neck_length_mm:g} mm"
                 )
-        limit = _max_angle(anat, ref)
+        limit = max_infrarenal_angle(anat, ref)
         if anat.infrarenal_angle_deg is not None and limit is not None:
             if anat.infrarenal_angle_deg > limit:
                 reasons.append(
@@ -540,11 +312,11 @@ def _assess(
                 reasons.append(
                     f"suprarenal angle {anat.suprarenal_angle_deg:.0f} deg > IFU {sup:g} deg"
                 )
-    lights["iliac"], why = _iliac_light(anat, ref)
+    lights["iliac"], why = iliac_light(anat, ref)
     reasons += why
-    lights["access"], why = _access_light(anat, dev if dev is not None else ref)
+    lights["access"], why = access_light(anat, dev if dev is not None else ref)
     reasons += why if dev is not None else []
-    lights["region"], why = _region_light(anat, ref)
+    lights["region"], why = region_light(anat, ref)
     reasons += why
     missing = []
     if anat.neck_length_mm is None:
@@ -593,15 +365,15 @@ def _assess(
             _SRC_SIGMA,
         )
     else:
-        lights["oversizing"] = _grey("oversizing", "not assessed: no size at D")
-        lights["robustness"] = _grey("robustness", "not assessed: no size at D")
-    lights["neck_length"] = _neck_length_light(anat, ref)
-    lights["infrarenal_angle"] = _angle_light(anat, ref)
-    lights["neck_diameter"] = _neck_diameter_light(anat, None if d is None else fam_hi)
-    lights["conicity"] = _conicity_light(anat)
-    lights["thrombus"] = _thrombus_light(anat)
-    lights["calcification"] = _calcification_light(anat)
-    lights["ellipticity"] = _ellipticity_light(anat)
+        lights["oversizing"] = grey("oversizing", "not assessed: no size at D")
+        lights["robustness"] = grey("robustness", "not assessed: no size at D")
+    lights["neck_length"] = neck_length_light(anat, ref)
+    lights["infrarenal_angle"] = angle_light(anat, ref)
+    lights["neck_diameter"] = neck_diameter_light(anat, None if d is None else fam_hi)
+    lights["conicity"] = conicity_light(anat)
+    lights["thrombus"] = thrombus_light(anat)
+    lights["calcification"] = calcification_light(anat)
+    lights["ellipticity"] = ellipticity_light(anat)
     if graft is not None and d is not None:
         pp = (
             DEFAULT_PULSE_PRESSURE_PA
@@ -704,7 +476,7 @@ def _assess_all(
             excluded.append(f"{key}: rows of confidence {', '.join(tags)} not accepted")
             continue
         conv = fam[0].measurement_convention
-        d = _in_convention(anatomy, conv, anatomy.neck_diameter_mm)
+        d = in_convention(anatomy, conv, anatomy.neck_diameter_mm)
         hits = sizes_for(fam, d)
         if hits:
             out += [_assess(anatomy, fam, dev, index[id(dev)]) for dev in hits]
