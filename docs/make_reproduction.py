@@ -17,31 +17,36 @@ from pathlib import Path
 if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stent_pymunk.criteria import (  # noqa: E402
+from stent_pymunk.laws.aorta import EP_PRESETS  # noqa: E402
+from stent_pymunk.laws.ring import (  # noqa: E402
+    DEFAULT_SLICE_HEIGHT_MM,
+    hoop_edge_stiffness_from_ep,
+)
+from stent_pymunk.laws.stent import (  # noqa: E402
+    REPORT_STENT_DIAMETER_MM,
+    REPORT_STENT_LAW_POINTS,
+    TABLE_2_1,
+    report_stent_law,
+)
+from stent_pymunk.sizing.formulas import (  # noqa: E402
     BLOOD_DENSITY_KG_M3,
     REPORT_A0_M2,
     REPORT_C_MAX_M_S,
     REPORT_PRINTED_BLOOD_DENSITY,
-    REPORT_STENT_DIAMETER_MM,
-    REPORT_STENT_LAW_POINTS,
-    TABLE_2_1,
     bramwell_hill_wave_speed,
     ep_from_wave_speed,
     equivalent_diameter_mm,
     moens_korteweg_pressure,
-    report_stent_law,
     rigid_tube_pressure,
     stent_ep_rigid_tube,
+    wave_speed_check,
 )
-from stent_pymunk.physio import (  # noqa: E402
-    DEFAULT_SLICE_HEIGHT_MM,
-    EP_PRESETS,
-    hoop_edge_stiffness_from_ep,
-)
+from stent_pymunk.sizing.verdicts import PWV_PLAUSIBLE_M_S  # noqa: E402
 from stent_pymunk.units import (  # noqa: E402
     m2_to_mm2,
     mm2_to_m2,
     mm_to_m,
+    mmhg_to_pa,
     pa_to_mmhg,
     pa_to_n_per_cm2,
 )
@@ -49,10 +54,10 @@ from stent_pymunk.units import (  # noqa: E402
 __all__ = ["OUTPUT", "PWV_BAND_M_S", "reproduction_numbers", "reproduction_markdown", "main"]
 
 OUTPUT = Path(__file__).with_name("reproduction.md")
-#: Measured aortic pulse wave velocities, m/s (domain-references.md section 4.2: 4.1 m/s
-#: young ascending aorta up to ~11 m/s in the elderly); the upper end is widened to 12.5
-#: so that the aneurysmal preset (12.2 m/s) counts as "at the upper end".
-PWV_BAND_M_S = (4.0, 12.5)
+#: Measured aortic pulse wave velocities, m/s: the plausible band of ``wave_speed_check``
+#: (4-12 m/s [JCMR2021; RefValues2010]) with the upper end widened by 0.5 m/s so that the
+#: aneurysmal preset (12.2 m/s) counts as "at the upper end".
+PWV_BAND_M_S = (PWV_PLAUSIBLE_M_S[0], PWV_PLAUSIBLE_M_S[1] + 0.5)
 #: Readings of eq. (2.2)-(2.3) tried on Table 2.1: (key, label, radius, force_factor).
 TABLE21_READINGS = (
     ("tube_2F", "r_v = D_t/2, 2F (as printed)", "tube", 2.0),
@@ -170,6 +175,18 @@ def _f(x: float, nd: int = 2) -> str:
     return f"{x:.{nd}f}"
 
 
+def _anchored() -> list[tuple[float, float]]:
+    """(Ep, aortic pressure) of the old criterion with A0 anchored at 80 mmHg, D = 24 mm."""
+    area = mm2_to_m2(math.pi * 12.0**2)
+    p_ref = mmhg_to_pa(80.0)
+    out = []
+    for ep in sorted(p.ep_pa for p in EP_PRESETS.values()):
+        c = float(bramwell_hill_wave_speed(ep))
+        a0 = area * math.exp(-p_ref / (BLOOD_DENSITY_KG_M3 * c * c))
+        out.append((ep, float(moens_korteweg_pressure(area, a0, c))))
+    return out
+
+
 def reproduction_markdown() -> str:
     """Return the markdown of ``docs/reproduction.md``."""
     n = reproduction_numbers()
@@ -199,7 +216,7 @@ def reproduction_markdown() -> str:
     w(
         "Bramwell-Hill with Ep defined on the diameter (eq. 2.1): dA/A = 2 dD/D, so "
         "A dP/dA = Ep/2 and c = sqrt(Ep / (2 rho)). Measured aortic pulse wave velocity is "
-        f"about 4-12 m/s (domain-references.md 4.2); the consistency band used here is "
+        f"about 4-12 m/s [JCMR2021; RefValues2010]; the consistency band used here is "
         f"{lo:g}-{hi:g} m/s."
     )
     w("")
@@ -351,10 +368,23 @@ def reproduction_markdown() -> str:
         "stiffer than any aorta, and a 2.5-fold area change is outside the small-strain "
         "assumptions of Moens-Korteweg anyway."
     )
+    w("")
+    w("**Why the criterion is no longer a sizing rule** (`docs/criteria.md`).")
+    w("")
     w(
-        "- The tool therefore uses rho = 1050 kg/m^3 and, by default, a wave speed from the "
-        "aortic Ep (Bramwell-Hill) and A0 anchored at the imaged pressure "
-        "(`docs/criteria.md`)."
+        "- Anchoring A0 so that the imaged area is the one at diastolic 80 mmHg (the only "
+        "anchoring a patient's scan allows) makes the aortic side of the comparison equal "
+        "80 mmHg exactly, whatever rho, c or Ep: "
+        + ", ".join(f"Ep {ep / 1e3:.0f} kPa -> {pa_to_mmhg(p):.2f} mmHg" for ep, p in _anchored())
+        + ". The test was 'stent pressure > 80 mmHg'."
+    )
+    w(
+        "- After EVAR the blood pressure still acts inside the graft; the stent only adds "
+        "contact pressure and never has to hold the aorta open alone. The criterion left every "
+        "verdict, score and table; `sizing.formulas.wave_speed_check` keeps the formula as a "
+        "consistency check between Ep and the pulse-wave velocity: "
+        + wave_speed_check(ep_from_wave_speed(REPORT_C_MAX_M_S)).message
+        + "."
     )
     w("")
     w(

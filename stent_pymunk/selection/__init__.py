@@ -1,0 +1,50 @@
+"""Device selection on a patient's landing zone: IFU-first sizing plus an advisory simulation.
+
+* :mod:`~stent_pymunk.selection.records`: the result records (``selection.json``);
+* :mod:`~stent_pymunk.selection.pipeline`: :func:`select_devices` (sections -> anatomy ->
+  IFU lights -> one simulation per distinct stent diameter, in memory);
+* :mod:`~stent_pymunk.selection.report`: the terminal table, CSV/JSON rows, the pictures;
+* :mod:`~stent_pymunk.selection.cli`: the ``select`` and ``devices`` commands.
+
+Not for clinical use.
+"""
+
+from importlib import import_module
+
+from .options import NECK_MEASURES
+
+__all__ = [
+    "NECK_MEASURES",
+    "SCHEMA",
+    "SCHEMA_VERSION",
+    "Candidate",
+    "SelectionResult",
+    "SimRun",
+    "select_devices",
+    "format_selection_table",
+    "selection_rows",
+    "write_selection_outputs",
+    "add_select_arguments",
+    "run_select_command",
+]
+
+_HOME = {
+    "SCHEMA": "records",
+    "SCHEMA_VERSION": "records",
+    "Candidate": "records",
+    "SelectionResult": "records",
+    "SimRun": "records",
+    "select_devices": "pipeline",
+    "format_selection_table": "report",
+    "selection_rows": "report",
+    "write_selection_outputs": "report",
+    "add_select_arguments": "cli",
+    "run_select_command": "cli",
+}
+
+
+def __getattr__(name: str):
+    # Lazy: ``stent-pymunk --help`` imports selection.cli without numpy or the pipeline.
+    if name in _HOME:
+        return getattr(import_module(f".{_HOME[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
