@@ -52,12 +52,13 @@ def test_angled_neck_70_degrees_with_suprarenal_40():
 
 def test_kinked_neck_without_landmark_ends_above_the_kink():
     # docs/anatomy.md "Limits": the plane normal to the neck reaches into the sac above a
-    # sharp kink, so the 10 % rule ends the neck early and the angle is underestimated.
+    # sharp kink, so the 10 % rule ends the neck early; the sac axis starts one neck diameter
+    # below that end, so the angle is still recovered (it read 59 deg before that offset).
     neck = aaa_neck(11.0, 25.0, infrarenal_angle_deg=70.0, suprarenal_angle_deg=40.0)
     m = _morph(neck)
     above_kink = neck.neck_end_s_mm - m.neck_end_s_mm
     assert 5.0 < above_kink < 10.0
-    assert 50.0 < m.infrarenal_angle_deg < 70.0 - TOL_DEG
+    assert m.infrarenal_angle_deg == pytest.approx(70.0, abs=TOL_DEG)
 
 
 def test_conical_neck():

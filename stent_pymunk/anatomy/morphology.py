@@ -12,8 +12,9 @@ landmark (the lowest renal artery for an infrarenal neck). Definitions, with the
   diameter (found on the section grid, then refined by bisection to 0.1 mm), or to
   ``distal_s_mm`` when that landmark is given [NeckLength10pct];
 * **infrarenal angle**: angle between the neck axis (chord of the centerline from the proximal
-  plane to the neck end) and the sac axis (chord from the neck end over the next 40 mm, or to the
-  end of the centerline, at least 10 mm) [ZenithFlexIFU] [PMID20939714];
+  plane to the neck end) and the sac axis (a 40 mm chord starting one neck diameter below the
+  neck end, shortened where the centerline ends; at least 10 mm) [ZenithFlexIFU]
+  [PMID20939714];
 * **suprarenal angle**: angle between the suprarenal axis (chord over the 20 mm above the
   proximal plane, at least 10 mm) and the neck axis; ``None`` when the centerline does not
   extend 10 mm above the proximal plane or no neck end was found [ZenithFlexIFU];
@@ -23,7 +24,8 @@ landmark (the lowest renal artery for an infrarenal neck). Definitions, with the
 * **focal bulge**: largest excess of ``D_area`` over its robust linear trend (Theil-Sen) along
   the neck's sections, mm [Dillavou].
 
-The axis lengths (40 mm sac, 20 mm suprarenal, 10 mm minimum) and the 0.1 mm refinement are
+The axis lengths (40 mm sac, 20 mm suprarenal, 10 mm minimum), the sac-axis offset (one neck
+diameter) and the 0.1 mm refinement are
 judgements of this module, not literature values. Not for clinical use.
 """
 
@@ -278,7 +280,7 @@ def neck_morphology(
             f"(1.1 x {d0:.1f} mm) down to s_mm = {rows[-1].s_mm:.6g}"
         )
     length = None if neck_end is None else neck_end - s0
-    infra = _infrarenal_angle(centerline, s0, neck_end, notes)
+    infra = _infrarenal_angle(centerline, s0, neck_end, d0, notes)
     supra = _suprarenal_angle(centerline, s0, neck_end, notes)
     conicity, window = _conicity(mesh, centerline, rows, s0, neck_end, notes)
     bulge = _focal_bulge(rows, neck_end, notes)
@@ -316,7 +318,23 @@ def _refine(mesh, centerline, lo: float, hi: float, threshold: float, notes: lis
     return 0.5 * (lo + hi)
 
 
-def _infrarenal_angle(centerline, s0: float, neck_end: float | None, notes: list[str]):
+def sac_axis_span(centerline: Centerline, neck_end: float, neck_d_mm: float) -> tuple[float, float]:
+    """Arc-length span of the sac axis: from one neck diameter below the neck end, 40 mm long.
+
+    Near a bend the sections normal to the centerline cut obliquely into the sac and end the
+    neck a few millimetres early (measured on the generated 70 deg neck: 7 mm); a chord that
+    started at the neck end would then include neck and read the angle low (59 deg for 70). The
+    offset of one neck diameter skips that transition (judgement); where the centerline is too
+    short for it, the chord starts as far down as still leaves ``MIN_AXIS_MM``.
+    """
+    length = centerline.length_mm
+    start = min(neck_end + neck_d_mm, max(neck_end, length - SAC_AXIS_MM))
+    return start, min(start + SAC_AXIS_MM, length)
+
+
+def _infrarenal_angle(
+    centerline, s0: float, neck_end: float | None, neck_d_mm: float, notes: list[str]
+):
     if neck_end is None:
         notes.append("infrarenal angle not assessed: no neck end (no sac below the neck)")
         return None
@@ -325,14 +343,14 @@ def _infrarenal_angle(centerline, s0: float, neck_end: float | None, notes: list
             f"infrarenal_angle_deg: the neck is {neck_end - s0:.3g} mm long; the neck axis "
             f"needs at least {REFINE_MM} mm of centerline"
         )
-    s_end = min(neck_end + SAC_AXIS_MM, centerline.length_mm)
-    if s_end - neck_end < MIN_AXIS_MM:
+    s_start, s_end = sac_axis_span(centerline, neck_end, neck_d_mm)
+    if s_end - s_start < MIN_AXIS_MM:
         raise InputError(
             f"infrarenal_angle_deg: the centerline ends {s_end - neck_end:.3g} mm below the neck "
             f"end (s_mm = {neck_end:.6g}); the sac axis needs at least {MIN_AXIS_MM:g} mm"
         )
     neck_axis = _axis(centerline, s0, neck_end)
-    return _angle_deg(neck_axis, _axis(centerline, neck_end, s_end))
+    return _angle_deg(neck_axis, _axis(centerline, s_start, s_end))
 
 
 def _suprarenal_angle(centerline, s0: float, neck_end: float | None, notes: list[str]):
@@ -444,5 +462,5 @@ def axis_spans(
     ):
         out["neck axis"] = (s0, se)
     if morphology.infrarenal_angle_deg is not None and se is not None:
-        out["sac axis"] = (se, min(se + SAC_AXIS_MM, centerline.length_mm))
+        out["sac axis"] = sac_axis_span(centerline, se, morphology.neck_diameter_mm)
     return out
