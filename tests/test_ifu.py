@@ -67,7 +67,7 @@ def test_ranking_never_alphabetical():
 
 
 def test_cook_outer_convention_needs_wall_thickness():
-    """Done-when 2: review section 3.2 (D_area 17.5 mm lumen; outer 21.5 mm -> Cook 26 mm)."""
+    """Done-when 2: a real AAA neck (D_area 17.5 mm lumen; outer 21.5 mm -> Cook 26 mm)."""
     lumen = PatientAnatomy(neck_diameter_mm=17.5)
     cook = _by_family(assess_catalog(CATALOG, lumen), "zenith-alpha")
     assert len(cook) == 1 and cook[0].ifu_status == "cannot size"

@@ -21,7 +21,7 @@ from stent_pymunk.physio import (
     ring_equilibrium_strain,
 )
 
-#: Measured aortic PWV band, m/s (domain-references.md 4.2; upper end widened to 12.5 so
+#: Measured aortic PWV band, m/s ([RVASC2010], [Negoita2018]; upper end widened to 12.5 so
 #: the aneurysmal preset, 12.2 m/s, is "at the upper end").
 PWV_BAND = (4.0, 12.5)
 

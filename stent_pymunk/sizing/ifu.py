@@ -5,7 +5,7 @@ criterion and the lexicographic ranking (``docs/criteria.md``, "Traffic lights")
 
 Pure functions of a :class:`~stent_pymunk.catalog.Catalog` and a
 :class:`~stent_pymunk.sizing.inputs.PatientAnatomy`; no simulation here. Thresholds marked
-``[D, judgement]`` are the review's judgement, not literature values. Not for clinical use.
+``[D, judgement]`` are this project's judgement, not literature values. Not for clinical use.
 """
 
 from __future__ import annotations

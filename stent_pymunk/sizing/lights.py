@@ -2,7 +2,8 @@
 
 Each function returns a :class:`~stent_pymunk.sizing.verdicts.Light` with a reason and a source
 (keys of ``docs/references.md``); grey means "not assessed" (a missing input), never a pass.
-Thresholds marked ``[D, judgement]`` are the clinical review's judgement.
+Thresholds marked ``[D, judgement]`` are this project's judgement (derived from the cited
+sources, not taken from them; ``docs/criteria.md`` says which).
 """
 
 from __future__ import annotations
