@@ -53,6 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("explore", help="interactive 2D test environment (report 5.1)")
     explore.add_explore_arguments(e)
 
+    from .sweep.cli import add_sweep_arguments
+
+    sw = sub.add_parser("sweep", help="cohort study on Dask: patients x devices x uncertainty")
+    add_sweep_arguments(sw)
+
     c = sub.add_parser("criteria", help="static sizing criteria (report chapters 2-3)")
     c.add_argument("section", help="built-in scene name, scene .toml, or points file (.csv/.json)")
     c.add_argument("--stent-circumference", type=float, help="stent circumference, mm")
@@ -158,6 +163,12 @@ def _cmd_explore(args) -> int:
     return run_explore_command(args)
 
 
+def _cmd_sweep(args) -> int:
+    from .sweep.cli import run_sweep_command
+
+    return run_sweep_command(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
@@ -169,6 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         "criteria": _cmd_criteria,
         "select": run_select_command,
         "explore": _cmd_explore,
+        "sweep": _cmd_sweep,
     }
     try:
         return handlers[args.command](args)

@@ -1,0 +1,226 @@
+"""Run a sweep's tasks on ``dask.distributed`` and collect the rows as they finish.
+
+The default is a :class:`distributed.LocalCluster` on this machine's cores (worker processes,
+one thread each: the engines are single-threaded Python/numpy, so processes are what scale);
+``scheduler`` sends the same tasks to a running Dask scheduler instead (``docs/sweep.md``).
+Dask places the tasks, retries a task whose worker died, and serves the dashboard; this module
+only submits, collects, writes shards and skips tasks whose rows exist already.
+
+Each task is submitted under the key ``stent-sweep-<task id>``, so a task has the same key on
+every run and every cluster.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError
+from .evaluate import evaluate_task
+from .plan import Plan, expand
+from .table import FORMATS, ShardWriter, read_rows, write_table
+
+__all__ = ["SweepReport", "run_sweep", "local_client"]
+
+
+@dataclass
+class SweepReport:
+    """What a call of :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    n_tasks : int
+        Tasks of the plan.
+    n_skipped : int
+        Tasks whose rows existed already (not run again).
+    n_run : int
+        Tasks run now that returned a row.
+    failures : list of str
+        Tasks that raised (no row written; a rerun retries them), as ``"<task id>: <error>"``.
+    table : Path or None
+        The complete table in plan order (written when every task has a row).
+    summary : dict
+        Paths written by :func:`stent_pymunk.sweep.summary.write_summary`.
+    dashboard : str or None
+        The Dask dashboard address, when the scheduler serves one.
+    wall_time_s : float
+        Wall time of the call, s.
+    """
+
+    n_tasks: int
+    n_skipped: int = 0
+    n_run: int = 0
+    failures: list[str] = field(default_factory=list)
+    table: Path | None = None
+    summary: dict = field(default_factory=dict)
+    dashboard: str | None = None
+    wall_time_s: float = 0.0
+
+
+def local_client(n_workers: int | None = None, *, dashboard: bool = True):
+    """A :class:`distributed.Client` on a new local cluster: processes, one thread each.
+
+    Parameters
+    ----------
+    n_workers : int, optional
+        Worker processes; default the number of cores.
+    dashboard : bool
+        Serve the dashboard (on port 8787, or a free one) when ``bokeh`` is installed.
+    """
+    import importlib.util
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    n = n_workers or os.cpu_count() or 1
+    serve = dashboard and importlib.util.find_spec("bokeh") is not None
+    cluster = LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":8787" if serve else None,
+        silence_logs=logging.ERROR,
+    )
+    return Client(cluster)
+
+
+def _dashboard(client) -> str | None:
+    try:
+        services = client.scheduler_info().get("services", {})
+    except Exception:  # a scheduler that cannot say has no dashboard for us
+        return None
+    return client.dashboard_link if "dashboard" in services else None
+
+
+def run_sweep(
+    plan: Plan,
+    out_dir: str | Path,
+    *,
+    scheduler: str | None = None,
+    n_workers: int | None = None,
+    client=None,
+    fmt: str = "parquet",
+    shard_rows: int = 32,
+    progress: bool = True,
+    on_row: Callable[[dict], None] | None = None,
+    summary: bool = True,
+    log=None,
+) -> SweepReport:
+    """Run every task of ``plan`` that has no row in ``out_dir`` yet; write the table.
+
+    Parameters
+    ----------
+    plan : Plan
+        From :func:`stent_pymunk.sweep.plan.load_plan`.
+    out_dir : str or Path
+        Output folder: ``shards/``, ``results.<fmt>``, ``summary.json``, ``summary.png``.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``); default a local cluster.
+    n_workers : int, optional
+        Workers of the local cluster (default: the number of cores).
+    client : distributed.Client, optional
+        Use this client (and leave it open) instead of making one.
+    fmt : str
+        ``"parquet"`` or ``"csv"``: format of the shards and the table.
+    shard_rows : int
+        Rows per shard.
+    progress : bool
+        Show a progress bar (``tqdm``, on stderr).
+    on_row : callable, optional
+        Called with each row in this process, after the row is buffered for the next shard.
+    summary : bool
+        Write the per-patient summary when the table is complete.
+    log : file, optional
+        Where the dashboard address and notes go (default stderr).
+
+    Returns
+    -------
+    SweepReport
+
+    Raises
+    ------
+    InputError
+        Bad format or output folder, or a plan that does not expand (before any task runs).
+    """
+    t_start = time.perf_counter()
+    log = sys.stderr if log is None else log
+    if fmt not in FORMATS:
+        raise InputError(f"--format {fmt!r}: must be one of {', '.join(FORMATS)}")
+    if n_workers is not None and n_workers < 1:
+        raise InputError(f"--workers {n_workers}: must be >= 1")
+    tasks = expand(plan)
+    out = Path(out_dir)
+    try:
+        (out / "shards").mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {str(out_dir)!r}: cannot create the folder ({exc})") from None
+    order = {t["task_id"]: i for i, t in enumerate(tasks)}
+    done = {r["task_id"] for r in read_rows(out / "shards") if r["task_id"] in order}
+    todo = [t for t in tasks if t["task_id"] not in done]
+    report = SweepReport(n_tasks=len(tasks), n_skipped=len(done))
+    if todo:
+        _run_tasks(
+            todo, out, report, scheduler, n_workers, client, fmt, shard_rows, progress, on_row, log
+        )
+    rows = [r for r in read_rows(out / "shards") if r["task_id"] in order]
+    if len(rows) == len(tasks):
+        rows.sort(key=lambda r: order[r["task_id"]])
+        report.table = write_table(rows, out / f"results.{fmt}", fmt)
+        if summary:
+            from .summary import write_summary
+
+            report.summary = write_summary(rows, out)
+    report.wall_time_s = time.perf_counter() - t_start
+    return report
+
+
+def _run_tasks(
+    todo, out, report, scheduler, n_workers, client, fmt, shard_rows, progress, on_row, log
+) -> None:
+    from distributed import Client, as_completed
+    from tqdm import tqdm
+
+    own = client is None
+    if own:
+        client = Client(scheduler) if scheduler else local_client(n_workers)
+    writer = ShardWriter(out / "shards", fmt, shard_rows)
+    report.dashboard = _dashboard(client)
+    if report.dashboard:
+        print(f"dask dashboard: {report.dashboard}", file=log)
+    tty = getattr(log, "isatty", lambda: False)()
+    bar = tqdm(
+        total=len(todo),
+        desc="sweep",
+        unit="task",
+        file=log,
+        disable=not progress,
+        mininterval=0.1 if tty else 10.0,
+    )
+    futures = []
+    try:
+        keys = [f"stent-sweep-{t['task_id']}" for t in todo]
+        futures = client.map(evaluate_task, todo, key=keys, pure=True)
+        for fut, res in as_completed(futures, with_results=True, raise_errors=False):
+            if fut.status == "error" or isinstance(res, BaseException):
+                report.failures.append(f"{fut.key.removeprefix('stent-sweep-')}: {res!r}")
+            else:
+                writer.add([res])
+                report.n_run += 1
+                if on_row is not None:
+                    on_row(res)
+            bar.update(1)
+            fut.release()
+    finally:
+        writer.flush()
+        bar.close()
+        if futures:
+            client.cancel(futures)
+        if own:
+            cluster = getattr(client, "cluster", None)
+            client.close()
+            if cluster is not None and not scheduler:
+                cluster.close()

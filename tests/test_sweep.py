@@ -1,0 +1,310 @@
+"""Cohort sweeps on Dask (issue 16): plan validation, determinism, resume, lost workers."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+
+from stent_pymunk.cli import main  # noqa: E402
+from stent_pymunk.sweep.evaluate import evaluate_task, rank_key  # noqa: E402
+from stent_pymunk.sweep.plan import expand, load_plan  # noqa: E402
+from stent_pymunk.sweep.run import local_client, run_sweep  # noqa: E402
+from stent_pymunk.sweep.summary import summarise  # noqa: E402
+from stent_pymunk.sweep.table import COLUMNS, read_rows, write_table  # noqa: E402
+
+# Tiny, quick scenes: 16-point generated sections, 12 wall and 6 stent nodes, pymunk "fast".
+PLAN = """
+name = "{name}"
+seed = {seed}
+samples = {samples}
+engine = "pymunk"
+quality = "fast"
+n_stent_nodes = 6
+n_wall_nodes = 12
+t_max_s = {t_max}
+
+[[patient]]
+id = "round-22"
+shape = "round"
+diameter_mm = 22.0
+n_points = 16
+
+[[patient]]
+id = "ellipse-24"
+shape = "ellipse"
+diameter_mm = 24.0
+axis_ratio = 0.8
+n_points = 16
+
+[devices]
+diameters_mm = {diameters}
+
+[uncertainty]
+diameter_sigma_mm = 1.0
+tissue = ["soft", "hard"]
+[uncertainty.params]
+k_linear_aorta_N_per_m = [0.1, 0.2]
+"""
+
+
+def _write_plan(tmp_path, *, name="t", seed=7, samples=3, diameters=(24.0, 26.0), t_max=40.0):
+    p = tmp_path / f"{name}.toml"
+    text = PLAN.format(
+        name=name, seed=seed, samples=samples, diameters=list(diameters), t_max=t_max
+    )
+    p.write_text(text)
+    return p
+
+
+def _strip(rows):
+    """Rows without the wall time (the only column allowed to differ between runs)."""
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def client2():
+    c = local_client(2, dashboard=False)
+    yield c
+    cluster = c.cluster
+    c.close()
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """The small plan (2 patients x 2 devices x 3 samples) and its rows from a plain loop."""
+    d = tmp_path_factory.mktemp("small")
+    plan = load_plan(_write_plan(d))
+    tasks = expand(plan)
+    return plan, [evaluate_task(t) for t in tasks]
+
+
+# --- plans ----------------------------------------------------------------------------------
+
+
+def test_expansion_is_deterministic_and_shares_draws_within_a_sample(tmp_path):
+    plan = load_plan(_write_plan(tmp_path, samples=4))
+    a, b = expand(plan), expand(load_plan(_write_plan(tmp_path, samples=4)))
+    assert [t["task_id"] for t in a] == [t["task_id"] for t in b]
+    assert len({t["task_id"] for t in a}) == len(a) == 2 * 2 * 4
+    by_sample = {}
+    for t in a:
+        by_sample.setdefault((t["patient"], t["sample"]), []).append(t["draws"])
+    for draws in by_sample.values():  # every device of a sample sees the same draw
+        assert all(d == draws[0] for d in draws)
+    scales = {d[0]["scale"] for d in by_sample.values()}
+    assert len(scales) == len(by_sample)  # samples differ
+    other = expand(load_plan(_write_plan(tmp_path, seed=8, samples=4)))
+    assert [t["draws"] for t in other] != [t["draws"] for t in a]
+    for t in a:
+        k = t["draws"]["params"]["k_linear_aorta_N_per_m"]
+        assert 0.1 <= k <= 0.2 and t["draws"]["tissue"] in ("soft", "hard")
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ('[devices]\nfamilies = ["no-such-family"]', "no-such-family"),
+        ("diameter_sigma_mm = -1.0", "diameter_sigma_mm = -1.0"),
+        ("samples = 0", "samples = 0"),
+        ('section = "missing.csv"', "missing.csv"),
+    ],
+)
+def test_bad_plans_exit_2_before_any_task(tmp_path, capsys, change, message):
+    text = PLAN.format(name="bad", seed=1, samples=3, diameters=[24.0], t_max=40.0)
+    if change.startswith("[devices]"):
+        text = text.replace("[devices]\ndiameters_mm = [24.0]", change)
+    elif change.startswith("diameter_sigma"):
+        text = text.replace("diameter_sigma_mm = 1.0", change)
+    elif change.startswith("samples"):
+        text = text.replace("samples = 3", change)
+    else:
+        text = text.replace('shape = "round"\ndiameter_mm = 22.0\nn_points = 16', change)
+    plan = tmp_path / "bad.toml"
+    plan.write_text(text)
+    out = tmp_path / "out"
+    code = main(["sweep", str(plan), "--out", str(out), "--workers", "1"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and message in err and "Traceback" not in err
+    assert not out.exists()  # nothing started
+
+
+def test_plan_errors_are_listed_together(tmp_path, capsys):
+    text = PLAN.format(name="bad", seed=-1, samples=0, diameters=[-3.0], t_max=40.0)
+    plan = tmp_path / "bad.toml"
+    plan.write_text(text.replace('engine = "pymunk"', 'engine = "box2d"'))
+    assert main(["sweep", str(plan)]) == 2
+    err = capsys.readouterr().err
+    for bit in ("seed = -1", "samples = 0", "engine = 'box2d'", "diameters_mm = [-3.0]"):
+        assert bit in err
+
+
+# --- table and summary ----------------------------------------------------------------------
+
+
+def test_rows_have_the_table_columns_and_round_trip_parquet_and_csv(tmp_path, small):
+    _, rows = small
+    assert all(set(r) == set(COLUMNS) for r in rows)
+    assert all(r["status"] == "ok" and r["verdict"] in ("sealed", "not sealed") for r in rows)
+    assert all(r["seal_length_mm"] is None and r["lights"] is None for r in rows)
+    assert json.loads(rows[0]["versions"])["stent_pymunk"]
+    for fmt in ("parquet", "csv"):
+        d = tmp_path / fmt
+        d.mkdir()
+        write_table(rows, d / f"part-x-00000.{fmt}", fmt)
+        assert read_rows(d) == rows
+
+
+def test_summary_stability_and_verdict_rates():
+    def row(sample, device, risk, verdict="sealed", status="ok"):
+        return {
+            "patient": "p",
+            "sample": sample,
+            "device": device,
+            "risk": risk,
+            "oversize": 0.1,
+            "verdict": verdict,
+            "status": status,
+        }
+
+    rows = [row(0, "a", 0.1), row(0, "b", 0.2), row(1, "a", 0.1), row(1, "b", 0.05)]
+    rows += [row(2, "a", 0.3), row(2, "b", None, None, "unstable")]
+    s = summarise(rows)["patients"]["p"]
+    assert s["choice"] == "a" and s["stability"] == pytest.approx(2 / 3)
+    assert s["verdict_rates"]["b"] == {"sealed": pytest.approx(2 / 3), "unstable": 1 / 3}
+    assert min(rows[:2], key=rank_key)["device"] == "a"
+
+
+# --- Dask -----------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_two_workers_give_the_rows_of_a_plain_loop(tmp_path, small, client2):
+    plan, loop_rows = small
+    rep = run_sweep(plan, tmp_path / "out", client=client2, progress=False)
+    assert rep.n_run == len(loop_rows) and not rep.failures
+    got = read_rows(tmp_path / "out" / "shards")
+    order = {r["task_id"]: i for i, r in enumerate(loop_rows)}
+    got.sort(key=lambda r: order[r["task_id"]])
+    assert _strip(got) == _strip(loop_rows)
+    assert (tmp_path / "out" / "summary.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_killing_a_worker_mid_run_loses_nothing(tmp_path, small, client2):
+    plan, loop_rows = small
+    killed = []
+
+    def kill_one_worker(_row):
+        if not killed:
+            pid = sorted(client2.run(os.getpid).values())[0]
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    t0 = time.time()
+    rep = run_sweep(plan, tmp_path / "out", client=client2, progress=False, on_row=kill_one_worker)
+    assert killed and not rep.failures
+    # The scheduler's story shows tasks taken back from the dead worker and run again.
+    lost = [
+        t
+        for t in expand(plan)
+        for s in client2.story(f"stent-sweep-{t['task_id']}")
+        if s[0] == "scheduler" and tuple(s[2:4]) == ("processing", "released") and s[-1] >= t0
+    ]
+    assert lost
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(rep.table).to_pylist()
+    assert _strip(table) == _strip(loop_rows)
+
+
+@pytest.mark.slow
+def test_rerun_after_the_client_died_runs_only_the_missing_tasks(tmp_path, small, client2):
+    plan, loop_rows = small
+    out = tmp_path / "out"
+    seen = []
+
+    def die_after_five(row):
+        seen.append(row["task_id"])
+        if len(seen) == 5:
+            raise KeyboardInterrupt  # the client goes away mid-run
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(plan, out, client=client2, progress=False, shard_rows=2, on_row=die_after_five)
+    have = {r["task_id"] for r in read_rows(out / "shards")}
+    assert len(have) == 5 and not (out / "results.parquet").exists()
+    rep = run_sweep(plan, out, client=client2, progress=False)
+    assert (rep.n_skipped, rep.n_run) == (5, len(loop_rows) - 5)
+    import pyarrow.parquet as pq
+
+    assert _strip(pq.read_table(rep.table).to_pylist()) == _strip(loop_rows)
+    again = run_sweep(plan, out, client=client2, progress=False)
+    assert (again.n_skipped, again.n_run) == (len(loop_rows), 0)
+
+
+@pytest.mark.slow
+def test_cli_killed_with_sigkill_then_rerun_finishes_the_rest(tmp_path):
+    plan = _write_plan(tmp_path, name="kill", samples=10, diameters=(24.0, 26.0, 28.0))
+    n_tasks = len(expand(load_plan(plan)))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "stent_pymunk", "sweep", str(plan), "--out", str(out)]
+    cmd += ["--workers", "1", "--shard-rows", "2", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        # Wait for the first whole shard (an event, not a duration; bounded so a broken run
+        # cannot hang the suite).
+        deadline = time.monotonic() + 120
+        while not list((out / "shards").glob("part-*.parquet")):
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    before = len(read_rows(out / "shards"))
+    assert 0 < before < n_tasks
+    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    assert f"{n_tasks} tasks, {before} had rows already, {n_tasks - before} run now" in r.stdout
+    assert len(read_rows(out / "shards")) == n_tasks
+
+
+@pytest.mark.slow
+def test_full_plan_one_worker_and_two_workers_agree_row_for_row(tmp_path, client2):
+    """The issue's plan: 2 patients x 6 devices x 20 samples (240 tasks).
+
+    Runs are cut at 15 s of simulated time (most end unsettled) to keep this test short: it
+    checks that the table does not depend on the workers; the settled physics of the same
+    scenes is in the smaller plan above.
+    """
+    plan = load_plan(
+        _write_plan(
+            tmp_path, name="full", samples=20, diameters=(22, 23, 24, 25, 26, 28), t_max=15.0
+        )
+    )
+    assert len(expand(plan)) == 240
+    c1 = local_client(1, dashboard=False)
+    try:
+        one = run_sweep(plan, tmp_path / "one", client=c1, progress=False)
+    finally:
+        cluster = c1.cluster
+        c1.close()
+        cluster.close()
+    two = run_sweep(plan, tmp_path / "two", client=client2, progress=False)
+    import pyarrow.parquet as pq
+
+    a = pq.read_table(one.table).to_pylist()
+    b = pq.read_table(two.table).to_pylist()
+    assert len(a) == 240 and _strip(a) == _strip(b)
+    assert json.loads((tmp_path / "one" / "summary.json").read_text()) == json.loads(
+        (tmp_path / "two" / "summary.json").read_text()
+    )
