@@ -89,11 +89,15 @@ def local_client(n_workers: int | None = None, *, dashboard: bool = True):
 
 
 def _dashboard(client) -> str | None:
+    """The dashboard link if it answers (the scheduler serves it only with ``bokeh``)."""
+    import urllib.request
+
     try:
-        services = client.scheduler_info().get("services", {})
-    except Exception:  # a scheduler that cannot say has no dashboard for us
+        link = client.dashboard_link
+        with urllib.request.urlopen(link, timeout=2) as resp:
+            return link if resp.status == 200 else None
+    except Exception:  # no dashboard, or not reachable from here: nothing to print
         return None
-    return client.dashboard_link if "dashboard" in services else None
 
 
 def run_sweep(
@@ -204,21 +208,27 @@ def _run_tasks(
     try:
         keys = [f"stent-sweep-{t['task_id']}" for t in todo]
         futures = client.map(evaluate_task, todo, key=keys, pure=True)
-        for fut, res in as_completed(futures, with_results=True, raise_errors=False):
-            if fut.status == "error" or isinstance(res, BaseException):
-                report.failures.append(f"{fut.key.removeprefix('stent-sweep-')}: {res!r}")
-            else:
-                writer.add([res])
+        # Gather finished futures in batches (one request per batch, not one per task).
+        for batch in as_completed(futures).batches():
+            ok = [f for f in batch if f.status == "finished"]
+            for fut in batch:
+                if fut.status != "finished":
+                    err = fut.exception() if fut.status == "error" else fut.status
+                    report.failures.append(f"{fut.key.removeprefix('stent-sweep-')}: {err!r}")
+            for row in client.gather(ok, errors="skip"):
+                writer.add([row])
                 report.n_run += 1
                 if on_row is not None:
-                    on_row(res)
-            bar.update(1)
-            fut.release()
+                    on_row(row)
+            bar.update(len(batch))
+            for fut in batch:
+                fut.release()
     finally:
         writer.flush()
         bar.close()
-        if futures:
-            client.cancel(futures)
+        pending = [f for f in futures if not f.done()]
+        if pending:  # interrupted: take back what has not run
+            client.cancel(pending)
         if own:
             cluster = getattr(client, "cluster", None)
             client.close()
