@@ -308,3 +308,58 @@ def test_full_plan_one_worker_and_two_workers_agree_row_for_row(tmp_path, client
     assert json.loads((tmp_path / "one" / "summary.json").read_text()) == json.loads(
         (tmp_path / "two" / "summary.json").read_text()
     )
+
+
+# --- patients from files --------------------------------------------------------------------
+
+
+def test_patients_from_a_points_file_and_from_a_mesh_cut(tmp_path):
+    import numpy as np
+
+    from stent_pymunk import geometry as geo
+    from stent_pymunk.anatomy.mesh_io import write_stl
+    from stent_pymunk.anatomy.synthetic import straight_tube
+
+    geo.write_points(tmp_path / "p.csv", geo.make("ellipse", 75.0, 48, axis_ratio=0.8))
+    write_stl(tmp_path / "tube.stl", straight_tube(11.0, 60.0))
+    z = np.linspace(0.0, 60.0, 31)
+    lines = ["x_mm,y_mm,z_mm"] + [f"0,0,{float(v)!r}" for v in z]
+    (tmp_path / "cl.csv").write_text("\n".join(lines) + "\n")
+    text = PLAN.format(name="files", seed=3, samples=2, diameters=[24.0], t_max=40.0)
+    text = text.replace(
+        'shape = "round"\ndiameter_mm = 22.0\nn_points = 16',
+        'mesh = "tube.stl"\ncenterline = "cl.csv"\nproximal_mm = 30.0',
+    ).replace(
+        'shape = "ellipse"\ndiameter_mm = 24.0\naxis_ratio = 0.8\nn_points = 16',
+        'section = "p.csv"',
+    )
+    (tmp_path / "files.toml").write_text(text)
+    plan = load_plan(tmp_path / "files.toml")
+    tube, sec = plan.patients
+    assert "tube.stl" in tube["source"] and "p.csv" in sec["source"]
+    necks = {t["patient"]: t["neck_mm"] for t in expand(plan)}
+    assert necks["round-22"] == pytest.approx(22.0, rel=0.01)  # the 11 mm tube, cut at 30 mm
+    for p in plan.patients:  # centred at the origin
+        assert np.allclose(geo.centroid(np.asarray(p["polygon"])), 0.0, atol=1e-9)
+    bad = text.replace("proximal_mm = 30.0", "proximal_mm = 90.0")
+    (tmp_path / "bad.toml").write_text(bad)
+    with pytest.raises(Exception, match="beyond the centerline"):
+        load_plan(tmp_path / "bad.toml")
+
+
+def test_ep_and_families_reach_the_scene_and_the_devices(tmp_path):
+    from stent_pymunk.sweep.evaluate import _scene
+
+    text = PLAN.format(name="ep", seed=5, samples=3, diameters=[24.0], t_max=40.0)
+    text = text.replace("diameters_mm = [24.0]", 'families = ["endurant-ii"]\nneighbours = 1')
+    text = text.replace("[uncertainty]\n", "[uncertainty]\nep_kPa = [40.0, 313.0]\n")
+    (tmp_path / "ep.toml").write_text(text)
+    tasks = expand(load_plan(tmp_path / "ep.toml"))
+    for t in tasks:
+        assert 40.0 <= t["draws"]["ep_kPa"] <= 313.0
+        assert t["device"]["family"] == "endurant-ii"
+        scene = _scene(t, tmp_path / "unused.csv")
+        assert scene.params.aorta_ep_N_per_cm2 == pytest.approx(t["draws"]["ep_kPa"] / 10)
+        assert scene.params.tissue == t["draws"]["tissue"]
+    sizes = sorted({t["device"]["diameter_mm"] for t in tasks if t["patient"] == "round-22"})
+    assert len(sizes) == 3  # the indicated size and one either side
