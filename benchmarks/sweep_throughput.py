@@ -12,7 +12,9 @@ best of each kept (the machine is shared):
 * ``no-op N``: the same number of trivial tasks (return the task id) through ``client.map``
   and ``as_completed``: Dask's own cost per task, without the physics.
 
-``overhead_ms_per_task`` for ``dask 1`` is ``(T_dask1 - T_loop) / n``: what one worker pays on
+``in_tasks_s`` is the time spent inside :func:`evaluate_task`, summed over the tasks (the
+rows' ``wall_time_s``): against ``wall_s`` it splits a run's time into the physics and the
+rest. ``overhead_ms_per_task`` for ``dask 1`` is ``(T_dask1 - T_loop) / n``: what one worker pays on
 top of a plain loop. Writes ``benchmarks/out/sweep_throughput.{csv,md}``; ``--docs`` also
 replaces the table in ``docs/sweep.md``.
 
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import tempfile
 import time
@@ -35,6 +38,7 @@ from distributed import as_completed
 from stent_pymunk.sweep.evaluate import evaluate_task
 from stent_pymunk.sweep.plan import expand, plan_from_dict
 from stent_pymunk.sweep.run import local_client, run_sweep
+from stent_pymunk.sweep.table import read_rows
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "sweep.md"
 
@@ -68,8 +72,9 @@ def _sweep(p, client, n):
         t0 = time.perf_counter()
         rep = run_sweep(p, tmp, client=client, progress=False, summary=False)
         wall = time.perf_counter() - t0
+        task_s = sum(r["wall_time_s"] for r in read_rows(Path(tmp) / "shards"))
     assert rep.n_run == n and not rep.failures, rep.failures
-    return wall
+    return wall, task_s
 
 
 def _noop_run(client, tasks, r):
@@ -89,24 +94,29 @@ def main() -> None:
     p = plan(args.samples)
     tasks = expand(p)
     n = len(tasks)
+    load0 = os.getloadavg()[0]
     best: dict[str, float] = {}
 
-    def keep(name, wall):
-        best[name] = min(best.get(name, math.inf), wall)
+    inside: dict[str, float] = {}
+
+    def keep(name, wall, task_s=None):
+        if wall < best.get(name, math.inf):
+            best[name] = wall
+            if task_s is not None:
+                inside[name] = task_s
 
     # Rounds interleave the runs, so a change of load on the shared machine hits all alike;
     # one cluster at a time.
     for r in range(max(1, args.repeat)):
         t0 = time.perf_counter()
-        for t in tasks:
-            evaluate_task(t)
-        keep("loop", time.perf_counter() - t0)
+        task_s = sum(evaluate_task(t)["wall_time_s"] for t in tasks)
+        keep("loop", time.perf_counter() - t0, task_s)
         for w in (1, 2):
             t0 = time.perf_counter()
             client = local_client(w, dashboard=False)
             keep(f"startup {w}", time.perf_counter() - t0)
             try:
-                keep(f"dask {w}", _sweep(p, client, n))
+                keep(f"dask {w}", *_sweep(p, client, n))
                 keep(f"no-op {w}", _noop_run(client, tasks, r))
             finally:
                 cluster = client.cluster
@@ -120,12 +130,17 @@ def main() -> None:
         rows[-1]["overhead_ms_per_task"] = 1e3 * best[f"no-op {w}"] / n
     for row in rows:
         row["tasks_per_s"] = n / row["wall_s"]
+        if row["run"] in inside:
+            row["in_tasks_s"] = inside[row["run"]]
     rows[1]["overhead_ms_per_task"] = 1e3 * (best["dask 1"] - best["loop"]) / n
-    cols = ["run", "workers", "tasks", "wall_s", "tasks_per_s", "startup_s", "overhead_ms_per_task"]
+    cols = ["run", "workers", "tasks", "wall_s", "in_tasks_s", "tasks_per_s", "startup_s"]
+    cols.append("overhead_ms_per_task")
     dask_v = f"dask {metadata.version('dask')}, distributed {metadata.version('distributed')}"
     md = (
         B.md_table(rows, cols)
-        + f"\n\nBest of {max(1, args.repeat)} interleaved rounds. {B.provenance()} {dask_v}.\n"
+        + f"\n\nBest of {max(1, args.repeat)} interleaved rounds; 1-min load average "
+        + f"{load0:.1f} before, {os.getloadavg()[0]:.1f} after (other processes share the CPUs). "
+        + f"{B.provenance()} {dask_v}.\n"
     )
     B.write_csv(rows, B.OUT / "sweep_throughput.csv")
     (B.OUT / "sweep_throughput.md").write_text(md)

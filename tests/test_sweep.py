@@ -19,7 +19,7 @@ from stent_pymunk.sweep.evaluate import evaluate_task, rank_key  # noqa: E402
 from stent_pymunk.sweep.plan import expand, load_plan  # noqa: E402
 from stent_pymunk.sweep.run import local_client, run_sweep  # noqa: E402
 from stent_pymunk.sweep.summary import summarise  # noqa: E402
-from stent_pymunk.sweep.table import COLUMNS, read_rows, write_table  # noqa: E402
+from stent_pymunk.sweep.table import COLUMNS, read_rows, read_table, write_table  # noqa: E402
 
 # Tiny, quick scenes: 16-point generated sections, 12 wall and 6 stent nodes, pymunk "fast".
 PLAN = """
@@ -239,16 +239,16 @@ def test_rerun_after_the_client_died_runs_only_the_missing_tasks(tmp_path, small
         if len(seen) == 5:
             raise KeyboardInterrupt  # the client goes away mid-run
 
+    kw = {"client": client2, "progress": False, "fmt": "csv"}
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(plan, out, client=client2, progress=False, shard_rows=2, on_row=die_after_five)
+        run_sweep(plan, out, shard_rows=2, on_row=die_after_five, **kw)
     have = {r["task_id"] for r in read_rows(out / "shards")}
-    assert len(have) == 5 and not (out / "results.parquet").exists()
-    rep = run_sweep(plan, out, client=client2, progress=False)
+    assert len(have) == 5 and not (out / "results.csv").exists()
+    rep = run_sweep(plan, out, **kw)
     assert (rep.n_skipped, rep.n_run) == (5, len(loop_rows) - 5)
-    import pyarrow.parquet as pq
-
-    assert _strip(pq.read_table(rep.table).to_pylist()) == _strip(loop_rows)
-    again = run_sweep(plan, out, client=client2, progress=False)
+    assert rep.table.name == "results.csv"
+    assert _strip(read_table(rep.table)) == _strip(loop_rows)
+    again = run_sweep(plan, out, **kw)
     assert (again.n_skipped, again.n_run) == (len(loop_rows), 0)
 
 

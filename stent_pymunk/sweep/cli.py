@@ -52,6 +52,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             f"sweep needs the 'sweep' extra ({exc.name} is missing): "
             "pip install 'stent_pymunk[sweep]'"
         ) from None
+    if args.scheduler and args.workers is not None:
+        raise InputError("sweep: --workers sets up a local cluster; not with --scheduler")
     if args.shard_rows < 1:
         raise InputError(f"--shard-rows {args.shard_rows}: must be >= 1")
     plan = load_plan(args.plan)
@@ -77,4 +79,5 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         print(f"table: {rep.table}")
     for key, path in rep.summary.items():
         print(f"{key}: {path}")
+    print("not for clinical use: today's ranking and verdicts are uncalibrated")
     return 0 if rep.table is not None else 1

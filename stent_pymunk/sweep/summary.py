@@ -79,7 +79,9 @@ def plot_summary(rows: Sequence[dict], summary: dict, path: str | Path) -> Path:
     ids = list(pats)
     a.bar(range(len(ids)), [pats[p]["stability"] for p in ids], color="tab:blue")
     for i, p in enumerate(ids):
-        a.text(i, 0.02, pats[p]["choice"], rotation=90, ha="center", va="bottom", fontsize=8)
+        a.text(
+            i, 0.02, pats[p]["choice"], rotation=90, ha="center", va="bottom", fontsize=8, color="w"
+        )
     a.set_xticks(range(len(ids)), ids, rotation=30, ha="right")
     a.set_ylim(0, 1.05)
     a.set_ylabel("share of samples with the same first device")

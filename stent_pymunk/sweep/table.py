@@ -17,7 +17,7 @@ import uuid
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-__all__ = ["COLUMNS", "FORMATS", "schema", "ShardWriter", "read_rows", "write_table"]
+__all__ = ["COLUMNS", "FORMATS", "schema", "ShardWriter", "read_rows", "read_table", "write_table"]
 
 FORMATS = ("parquet", "csv")
 
@@ -108,7 +108,9 @@ def write_table(rows: Sequence[dict], path: str | Path, fmt: str = "parquet") ->
     return _atomic(p, lambda tmp: pcsv.write_csv(table, tmp))
 
 
-def _read_one(path: Path) -> list[dict]:
+def read_table(path: str | Path) -> list[dict]:
+    """Rows of one table file (Parquet or CSV, by its suffix), with the table schema."""
+    path = Path(path)
     if path.suffix == ".parquet":
         import pyarrow.parquet as pq
 
@@ -131,7 +133,7 @@ def read_rows(shard_dir: str | Path) -> list[dict]:
     for p in sorted(d.glob("part-*")):
         if p.suffix not in (".parquet", ".csv"):
             continue
-        for r in _read_one(p):
+        for r in read_table(p):
             if r["task_id"] not in seen:
                 seen.add(r["task_id"])
                 out.append(r)
