@@ -363,3 +363,11 @@ def test_ep_and_families_reach_the_scene_and_the_devices(tmp_path):
         assert scene.params.tissue == t["draws"]["tissue"]
     sizes = sorted({t["device"]["diameter_mm"] for t in tasks if t["patient"] == "round-22"})
     assert len(sizes) == 3  # the indicated size and one either side
+
+
+def test_the_example_plan_is_valid_and_needs_no_data(repo):
+    plan = load_plan(repo / "scenarios" / "sweep" / "example_plan.toml")
+    tasks = expand(plan)
+    assert {p["id"] for p in plan.patients} == {"round-22", "ellipse-24", "blob-26"}
+    assert all(p["source"].startswith("generated") for p in plan.patients)
+    assert len(tasks) == len({t["task_id"] for t in tasks}) > 0
