@@ -23,7 +23,7 @@ import hashlib
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -102,6 +102,8 @@ class Plan:
         or None), ``params`` (name -> [lo, hi]).
     base_dir : str
         Folder the plan's relative paths were read from.
+    description : str
+        Free text of the plan.
     """
 
     name: str
@@ -117,7 +119,6 @@ class Plan:
     uncertainty: dict
     base_dir: str = "."
     description: str = ""
-    extra: dict = field(default_factory=dict)
 
 
 def _num(v) -> bool:

@@ -190,7 +190,7 @@ def _run_tasks(
 
     own = client is None
     if own:
-        client = Client(scheduler) if scheduler else local_client(n_workers)
+        client = Client(scheduler, timeout="10s") if scheduler else local_client(n_workers)
     writer = ShardWriter(out / "shards", fmt, shard_rows)
     report.dashboard = _dashboard(client)
     if report.dashboard:
