@@ -371,3 +371,22 @@ def test_the_example_plan_is_valid_and_needs_no_data(repo):
     assert {p["id"] for p in plan.patients} == {"round-22", "ellipse-24", "blob-26"}
     assert all(p["source"].startswith("generated") for p in plan.patients)
     assert len(tasks) == len({t["task_id"] for t in tasks}) > 0
+
+
+def test_a_patient_cut_from_the_shared_thoracic_aorta(tmp_path):
+    from conftest import SAITTA_DIR
+
+    mesh, cl = SAITTA_DIR / "aorta.vtp", SAITTA_DIR / "parentCenterline.vtp"
+    if not (mesh.is_file() and cl.is_file()):
+        pytest.skip(f"real data folder absent: {SAITTA_DIR}")
+    text = PLAN.format(name="saitta", seed=2, samples=1, diameters=[38.0, 40.0], t_max=40.0)
+    text = text.replace(
+        'shape = "round"\ndiameter_mm = 22.0\nn_points = 16',
+        f'mesh = "{mesh}"\ncenterline = "{cl}"\nproximal_mm = 40.0',
+    )
+    (tmp_path / "saitta.toml").write_text(text)
+    tasks = [t for t in expand(load_plan(tmp_path / "saitta.toml")) if t["patient"] == "round-22"]
+    # PROVENANCE.md of the data: area 1003.7 mm^2 at s = 40 mm -> D_area 35.75 mm.
+    assert tasks[0]["neck_mm"] == pytest.approx(35.75, rel=0.01)
+    row = evaluate_task(tasks[0])
+    assert row["status"] == "ok" and row["verdict"] in ("sealed", "not sealed")
