@@ -88,6 +88,11 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("explore", help="interactive 2D test environment (report 5.1)")
     explore.add_explore_arguments(e)
 
+    from .sweep.cli import add_sweep_arguments
+
+    sw = sub.add_parser("sweep", help="cohort study on Dask: patients x devices x uncertainty")
+    add_sweep_arguments(sw)
+
     from .sizing.cli import add_criteria_arguments
 
     add_criteria_arguments(sub.add_parser("criteria", help="static sizing criteria (report ch. 3)"))
@@ -177,6 +182,12 @@ def _cmd_centerline(args) -> int:
     return run_centerline_command(args)
 
 
+def _cmd_sweep(args) -> int:
+    from .sweep.cli import run_sweep_command
+
+    return run_sweep_command(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``stent-pymunk``; returns the exit code."""
     args = build_parser().parse_args(argv)
@@ -193,6 +204,7 @@ def main(argv: list[str] | None = None) -> int:
         "devices": run_devices_command,
         "explore": _cmd_explore,
         "centerline": _cmd_centerline,
+        "sweep": _cmd_sweep,
     }
     try:
         return handlers[args.command](args)
