@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 pytest.importorskip("distributed")
@@ -156,7 +157,15 @@ def test_rows_have_the_table_columns_and_round_trip_parquet_and_csv(tmp_path, sm
     _, rows = small
     assert all(set(r) == set(COLUMNS) for r in rows)
     assert all(r["status"] == "ok" and r["verdict"] in ("sealed", "not sealed") for r in rows)
-    assert all(r["seal_length_mm"] is None and r["lights"] is None for r in rows)
+    # seal length needs the seal zone along the neck (issue 12); lights come from the sizing
+    assert all(r["seal_length_mm"] is None for r in rows)
+    for r in rows:
+        if r["family"] is None:
+            assert r["lights"] is None and r["ifu_status"] is None
+        else:
+            doc = json.loads(r["lights"])
+            assert doc["lights"]["oversizing"] in ("green", "amber", "red")
+            assert r["ifu_status"] == doc["ifu_status"]
     assert json.loads(rows[0]["versions"])["stent_pymunk"]
     for fmt in ("parquet", "csv"):
         d = tmp_path / fmt
@@ -166,23 +175,34 @@ def test_rows_have_the_table_columns_and_round_trip_parquet_and_csv(tmp_path, sm
 
 
 def test_summary_stability_and_verdict_rates():
-    def row(sample, device, risk, verdict="sealed", status="ok"):
+    def row(sample, device, reds, verdict="sealed", status="ok", index=0, ifu=True):
+        lights = None
+        if reds is not None:
+            lights = json.dumps(
+                {"ifu_size_at_d": ifu, "rank": [0, reds, 0], "catalog_index": index, "lights": {}}
+            )
         return {
             "patient": "p",
             "sample": sample,
             "device": device,
-            "risk": risk,
+            "lights": lights,
             "oversize": 0.1,
             "verdict": verdict,
             "status": status,
         }
 
-    rows = [row(0, "a", 0.1), row(0, "b", 0.2), row(1, "a", 0.1), row(1, "b", 0.05)]
-    rows += [row(2, "a", 0.3), row(2, "b", None, None, "unstable")]
+    # sample 0: a has fewer reds; sample 1: b has fewer reds; sample 2: b failed (no lights)
+    rows = [row(0, "a", 0, index=1), row(0, "b", 1), row(1, "a", 2, index=1), row(1, "b", 0)]
+    rows += [row(2, "a", 0, index=1), row(2, "b", None, None, "unstable")]
     s = summarise(rows)["patients"]["p"]
     assert s["choice"] == "a" and s["stability"] == pytest.approx(2 / 3)
     assert s["verdict_rates"]["b"] == {"sealed": pytest.approx(2 / 3), "unstable": 1 / 3}
     assert min(rows[:2], key=rank_key)["device"] == "a"
+    # a tie goes to catalog order, never to the alphabet: "b" (index 0) before "a" (index 1)
+    assert min([row(3, "a", 0, index=1), row(3, "b", 0, index=0)], key=rank_key)["device"] == "b"
+    # the IFU size at the sampled neck ranks before a neighbour size with the same lights
+    tie = [row(4, "a", 0, index=0, ifu=False), row(4, "b", 0, index=1)]
+    assert min(tie, key=rank_key)["device"] == "b"
 
 
 # --- Dask -----------------------------------------------------------------------------------
@@ -358,7 +378,7 @@ def test_ep_and_families_reach_the_scene_and_the_devices(tmp_path):
     for t in tasks:
         assert 40.0 <= t["draws"]["ep_kPa"] <= 313.0
         assert t["device"]["family"] == "endurant-ii"
-        scene = _scene(t, tmp_path / "unused.csv")
+        scene = _scene(t, np.asarray(t["polygon"], dtype=float))
         assert scene.params.aorta_ep_N_per_cm2 == pytest.approx(t["draws"]["ep_kPa"] / 10)
         assert scene.params.tissue == t["draws"]["tissue"]
     sizes = sorted({t["device"]["diameter_mm"] for t in tasks if t["patient"] == "round-22"})

@@ -1,14 +1,19 @@
 """The one place where a sweep calls into sizing, selection and the simulation.
 
-Everything here is built on today's public API (:mod:`stent_pymunk.catalog`,
-:mod:`stent_pymunk.scenario`, :mod:`stent_pymunk.simulation`). When the sizing verdicts become
-traffic lights and the simulation gains a seal length, only this module changes:
+Built on the public API (:mod:`stent_pymunk.catalog`, :mod:`stent_pymunk.sizing.ifu`,
+:mod:`stent_pymunk.scenario`, :mod:`stent_pymunk.simulation`); only this module changes when
+they do:
 
-* :func:`known_families` and :func:`devices_for_patient`: which catalog devices a plan means;
+* :func:`known_families` and :func:`devices_for_patient`: which catalog devices a plan means
+  (the IFU size of each family at the measured neck, by the same band rule as ``select``, plus
+  neighbours);
 * :func:`evaluate_task`: one plain-data task in, one plain-data row out (the columns of
-  :data:`stent_pymunk.sweep.table.COLUMNS`); ``seal_length_mm`` and ``lights`` are None until
-  the API provides them;
-* :func:`rank_key`: the order used for "which device ranks first" (choice stability).
+  :data:`stent_pymunk.sweep.table.COLUMNS`): the device's IFU assessment and traffic lights on
+  the *sampled* section (``lights``, a JSON string), and the simulation's seal analysis as
+  advisory columns; ``seal_length_mm`` stays None until the seal zone along the neck is
+  simulated (issue 12);
+* :func:`rank_key`: the order used for "which device ranks first" (choice stability): the
+  lexicographic rule of ``select`` (docs/criteria.md), never the simulation.
 
 Not for clinical use.
 """
@@ -17,10 +22,8 @@ from __future__ import annotations
 
 import json
 import math
-import tempfile
 import time
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
@@ -45,9 +48,9 @@ def devices_for_patient(neck_mm: float, spec: dict) -> list[dict]:
     """The devices a plan evaluates on one patient, in a fixed order.
 
     For each family: the sizes whose IFU neck band contains the measured neck
-    (:func:`stent_pymunk.catalog.candidates`, its default confidence filter), plus
-    ``spec["neighbours"]`` sizes on each side of them; then one generic device per fixed
-    diameter.
+    (:func:`stent_pymunk.catalog.sizes_for`, the band rule of ``select``, lumen diameter;
+    rows of recalled confidence left out as in ``select``), plus ``spec["neighbours"]`` sizes on
+    each side of them; then one generic device per fixed diameter.
 
     Parameters
     ----------
@@ -61,13 +64,16 @@ def devices_for_patient(neck_mm: float, spec: dict) -> list[dict]:
     list of dict
         ``id``, ``label``, ``family`` (None for a fixed diameter) and ``diameter_mm``.
     """
-    from ..catalog import candidates
+    from ..catalog import sizes_for
 
     cat = _catalog(spec["catalog"])
     out: list[dict] = []
     for fam in spec["families"]:
-        sizes = sorted(cat.family(fam), key=lambda d: d.proximal_diameter_mm)
-        hits = {c.device for c in candidates(cat, neck_mm, families=[fam]).candidates}
+        sizes = sorted(
+            (d for d in cat.family(fam) if d.confidence in _CONFIDENCE),
+            key=lambda d: d.proximal_diameter_mm,
+        )
+        hits = set(sizes_for(sizes, neck_mm))
         keep = set()
         for i, d in enumerate(sizes):
             if d in hits:
@@ -94,6 +100,10 @@ def devices_for_patient(neck_mm: float, spec: dict) -> list[dict]:
     return out
 
 
+#: Catalog confidence tags accepted, as ``select`` does by default (recalled rows left out).
+_CONFIDENCE = ("V", "V-peer", "D")
+
+
 @lru_cache(maxsize=1)
 def versions() -> str:
     """Versions of Python and the packages a row depends on, as a JSON string."""
@@ -102,7 +112,7 @@ def versions() -> str:
     return json.dumps(_versions(), sort_keys=True)
 
 
-def _scene(task: dict, csv: Path):
+def _scene(task: dict, poly: np.ndarray):
     from ..scenario import scene_from_dict
 
     draws = task["draws"]
@@ -119,7 +129,7 @@ def _scene(task: dict, csv: Path):
             "name": f"sweep-{task['task_id']}",
             "aorta": {
                 "shape": "points",
-                "points_file": str(csv),
+                "points_mm": poly.tolist(),
                 "n_nodes": task["n_wall_nodes"],
                 "resample": True,
             },
@@ -134,14 +144,53 @@ def _scene(task: dict, csv: Path):
     )
 
 
-def evaluate_task(task: dict) -> dict:
-    """Simulate one device in one sampled section; plain dict in, plain dict (a row) out.
+def _sizing(task: dict, poly: np.ndarray) -> tuple[str | None, str | None]:
+    """IFU status and lights of the task's device on the sampled section (JSON string)."""
+    from ..anatomy.metrics import section_metrics
+    from ..sizing.ifu import _assess
+    from ..sizing.inputs import PatientAnatomy
 
-    The measured polygon (centroid at the origin) is scaled by ``draws["scale"]`` (the true
-    lumen under the diameter error), written to a points CSV in a private temporary folder
-    (scenes read walls from files), and simulated with the task's Ep, tissue and Table 5.1
-    draws. Bad scenes and unstable runs become rows with ``status`` ``"error"`` /
-    ``"unstable"`` and a message; any other exception propagates (a bug, not a result).
+    dev_spec = task["device"]
+    if dev_spec["family"] is None:
+        return None, None  # a fixed diameter has no IFU table
+    cat = _catalog(task.get("catalog"))
+    fam = tuple(d for d in cat.family(dev_spec["family"]) if d.confidence in _CONFIDENCE)
+    dev = next(d for d in fam if d.proximal_diameter_mm == dev_spec["diameter_mm"])
+    m = section_metrics(poly)
+    anat = PatientAnatomy(
+        neck_diameter_mm=float(m.diameter_area_eq_mm),
+        neck_d_min_mm=float(m.caliper_min_mm),
+        neck_d_max_mm=float(m.caliper_max_mm),
+    )
+    index = {id(d): i for i, d in enumerate(cat.devices)}
+    a = _assess(anat, fam, dev, index[id(dev)])
+    from ..catalog import sizes_for
+    from ..sizing.lights import in_convention
+
+    d = in_convention(anat, dev.measurement_convention, anat.neck_diameter_mm)
+    ifu_size = dev in sizes_for(fam, d)
+    status = a.ifu_status if ifu_size else "not the IFU size"
+    lights = {x.criterion: x.colour for x in a.lights}
+    key = list(a.sort_key)
+    doc = {
+        "ifu_status": status,
+        "ifu_size_at_d": ifu_size,
+        "lights": lights,
+        "rank": key,
+        "catalog_index": index[id(dev)],
+    }
+    return status, json.dumps(doc, sort_keys=True)
+
+
+def evaluate_task(task: dict) -> dict:
+    """Size and simulate one device in one sampled section; plain dict in, a row out.
+
+    The measured polygon (centroid at the origin) is scaled by ``draws["scale"]`` (the lumen
+    as this sample measures it, under the diameter error). The device's IFU assessment and
+    traffic lights are computed on that section (``lights``, ``ifu_status``); the section is
+    simulated in memory with the task's Ep, tissue and Table 5.1 draws (advisory columns).
+    Bad scenes and unstable runs become rows with ``status`` ``"error"`` / ``"unstable"``
+    and a message; any other exception propagates (a bug, not a result).
 
     Parameters
     ----------
@@ -153,7 +202,6 @@ def evaluate_task(task: dict) -> dict:
     dict
         One value per column of :data:`stent_pymunk.sweep.table.COLUMNS`.
     """
-    from .. import geometry as geo
     from ..simulation import simulate
 
     t0 = time.perf_counter()
@@ -187,13 +235,13 @@ def evaluate_task(task: dict) -> dict:
         "status": "ok",
         "verdict": None,
         "risk": None,
-        "static_fits": None,
+        "ifu_status": None,
         "gap_area_mm2": None,
         "max_gap_mm": None,
         "apposition": None,
         "infolded": None,
         "seal_length_mm": None,  # not available from today's simulation (issue 12)
-        "lights": None,  # not available from today's sizing (issue 11)
+        "lights": None,
         "run_status": None,
         "steps": None,
         "message": None,
@@ -201,9 +249,8 @@ def evaluate_task(task: dict) -> dict:
         "versions": versions(),
     }
     try:
-        with tempfile.TemporaryDirectory(prefix="stent_sweep_") as tmp:
-            csv = geo.write_points(Path(tmp) / "section.csv", poly)
-            res = simulate(_scene(task, csv))
+        row["ifu_status"], row["lights"] = _sizing(task, poly)
+        res = simulate(_scene(task, poly))
     except SimulationUnstable as exc:
         row.update(status="unstable", message=str(exc))
     except InputError as exc:
@@ -213,7 +260,6 @@ def evaluate_task(task: dict) -> dict:
         row.update(
             verdict="sealed" if seal["sealed"] else "not sealed",
             risk=res.risk.to_dict()["value"],
-            static_fits=None if res.static is None else bool(res.static.all_fit),
             gap_area_mm2=seal["gap_area_mm2"],
             max_gap_mm=seal["max_gap_mm"],
             apposition=seal["apposition"],
@@ -228,8 +274,13 @@ def evaluate_task(task: dict) -> dict:
 def rank_key(row: dict) -> tuple:
     """Sort key of the device ranking within one patient and sample (first = chosen).
 
-    Today's rule of ``select`` (:mod:`stent_pymunk.selection`): risk ascending; ties: smaller
-    absolute oversize, then the device id; rows without a risk (unstable, error) last.
+    The lexicographic rule of ``select`` (docs/criteria.md, "Ranking"): the IFU size at the
+    sampled neck before any other size; then inside IFU before outside, fewer red, fewer amber
+    lights (``sizing.ifu`` ``sort_key``); ties in catalog order as ``select`` lists them (the
+    device id carries family and size). The simulation never ranks. Rows without lights (a
+    fixed diameter, a failed task) come last.
     """
-    r = row.get("risk")
-    return (r is None, math.inf if r is None else r, abs(row["oversize"]), row["device"])
+    doc = json.loads(row["lights"]) if row.get("lights") else None
+    if doc is None:
+        return (1, (), 0, row["device"])
+    return (0, (not doc["ifu_size_at_d"], *doc["rank"]), doc["catalog_index"], row["device"])

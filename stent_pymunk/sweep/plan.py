@@ -524,6 +524,7 @@ def expand(plan: Plan) -> list[dict]:
                     "polygon": pat["polygon"],
                     "neck_mm": neck,
                     "device": dev,
+                    "catalog": plan.devices["catalog"],
                     "sample": k,
                     "sample_id": sid[:16],
                     "seed": plan.seed,

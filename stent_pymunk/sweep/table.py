@@ -48,7 +48,7 @@ COLUMNS: dict[str, str] = {
     "status": "string",
     "verdict": "string",
     "risk": "float64",
-    "static_fits": "bool",
+    "ifu_status": "string",
     "gap_area_mm2": "float64",
     "max_gap_mm": "float64",
     "apposition": "float64",
