@@ -17,6 +17,7 @@ import tomllib
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 from stent_pymunk.errors import InputError
 from stent_pymunk.sizing.verdicts import OVERSIZE_GREEN
@@ -227,7 +228,7 @@ def _is_num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _validate_family(i: int, fam, errors: list[str]) -> list[dict]:
+def _validate_family(i: int, fam: object, errors: list[str]) -> list[dict[str, Any]]:
     """Check one ``[[family]]`` table; append messages to ``errors``; return merged sizes."""
     where = f"family[{i}]"
     if not isinstance(fam, dict):
@@ -402,8 +403,8 @@ def load_catalog(path: str | Path | None = None) -> Catalog:
                     min_neck_length_mm=_opt_float(
                         size.get("min_neck_length_mm", fam.get("min_neck_length_mm"))
                     ),
-                    source=size.get("source", fam["source"]),
-                    confidence=size.get("confidence", fam["confidence"]),
+                    source=size["source"] if "source" in size else fam["source"],
+                    confidence=size["confidence"] if "confidence" in size else fam["confidence"],
                     notes="; ".join(x for x in (fam.get("notes", ""), size.get("notes", "")) if x),
                     catalogue_code=size.get("catalogue_code"),
                     region=fam.get("region", "abdominal"),

@@ -145,7 +145,7 @@ def risk_score(seal: SealResult, oversize_fraction: float | None) -> RiskScore:
         p_infold = 0.0
     comps = {"seal": p_seal, "oversize": p_os, "infold": p_infold}
     value = 1.0 - math.prod(1.0 - p for p in comps.values())
-    dominant = max(comps, key=comps.get) if max(comps.values()) > 0 else "none"
+    dominant = max(comps, key=comps.__getitem__) if max(comps.values()) > 0 else "none"
     return RiskScore(
         value=min(1.0, max(0.0, value)),
         seal_component=p_seal,

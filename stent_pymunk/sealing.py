@@ -19,10 +19,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 
 from stent_pymunk.errors import InputError
 from stent_pymunk.geometry.polygon import as_ring as _as_ring
@@ -55,13 +56,16 @@ INFOLD_DEPTH_FRACTION = 0.25
 # small vessels are sampled as finely as large ones.
 _WALL_STEP_MM = 0.25
 
+# The polygonal geometries the analysis works on (see :func:`_polygonal`).
+_Polygonal = shapely.Polygon | shapely.MultiPolygon
+
 
 # --------------------------------------------------------------------------------------------
 # input handling
 # --------------------------------------------------------------------------------------------
 
 
-def _polygonal(geom: shapely.Geometry) -> shapely.Geometry:
+def _polygonal(geom: shapely.Geometry) -> _Polygonal:
     """Keep the polygonal part of a geometry (make_valid may add lines or points).
 
     The parts of an overlay result or of make_valid do not overlap, so they are collected into a
@@ -80,7 +84,7 @@ def _polygonal(geom: shapely.Geometry) -> shapely.Geometry:
     return polys[0] if len(polys) == 1 else shapely.MultiPolygon(polys)
 
 
-def _valid_polygon(ring: np.ndarray) -> tuple[shapely.Geometry, bool]:
+def _valid_polygon(ring: np.ndarray) -> tuple[_Polygonal, bool]:
     """Polygon of a ring, repaired if the ring crosses itself; returns (polygon, is_simple)."""
     simple = bool(shapely.LinearRing(ring).is_simple)
     poly = shapely.Polygon(ring)
@@ -130,7 +134,7 @@ def chord_sagitta_mm(radius_mm: float, n_nodes: int) -> float:
     return float(radius_mm * (1.0 - math.cos(math.pi / int(n_nodes))))
 
 
-def _equivalent_radius_mm(lumen: shapely.Geometry) -> float:
+def _equivalent_radius_mm(lumen: _Polygonal) -> float:
     """Radius of the circle with the lumen's area, mm."""
     return math.sqrt(max(lumen.area, 0.0) / math.pi)
 
@@ -518,7 +522,8 @@ def analyse_seal(
     gaps: list[Gap] = []
     if np.any(is_leak_pt):
         core = _polygonal(lumen.difference(stent_poly.buffer(c, quad_segs=8)))
-        pts = shapely.points(wpts)
+        # an (n, 2) array gives an (n,) array of Points; the stubs also allow a single Point
+        pts = cast("NDArray[np.object_]", shapely.points(wpts))
         leak_pts = pts[is_leak_pt]
         for comp in _iter_polygons(core):
             # wall points lie on the region boundary; dwithin absorbs the overlay's round-off

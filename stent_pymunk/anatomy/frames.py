@@ -60,6 +60,17 @@ def _project_to_plane(v: np.ndarray, n: np.ndarray) -> np.ndarray | None:
     return None if ln < 1e-9 else w / ln
 
 
+def _axis_in_plane(n: np.ndarray) -> np.ndarray:
+    """:func:`_least_aligned_axis` projected onto the plane of the unit normal ``n``, normalised.
+
+    That axis has ``|axis . n| <= 1 / sqrt(3)``, so its projection is at least ``sqrt(2 / 3)``
+    long and never degenerate (:func:`_project_to_plane` can only return None for other vectors).
+    """
+    v = _least_aligned_axis(n)
+    w = v - np.dot(v, n) * n
+    return w / float(np.linalg.norm(w))
+
+
 @dataclass(frozen=True, eq=False)
 class Plane:
     """An oriented plane with an in-plane orthonormal frame.
@@ -141,7 +152,7 @@ def make_plane(origin, normal, e1_hint=None, *, s_mm=None, name=None) -> Plane:
     if e1_hint is not None:
         e1 = _project_to_plane(np.asarray(e1_hint, dtype=float).ravel(), n)
     if e1 is None:
-        e1 = _project_to_plane(_least_aligned_axis(n), n)
+        e1 = _axis_in_plane(n)
     e2 = np.cross(n, e1)
     for a in (o, n, e1, e2):
         a.setflags(write=False)
@@ -181,8 +192,7 @@ def _transport_frame(centerline: Centerline, tangents: np.ndarray) -> np.ndarray
         return cached
     p = centerline.points
     r = np.empty_like(p)
-    r0 = _project_to_plane(_least_aligned_axis(tangents[0]), tangents[0])
-    r[0] = r0
+    r[0] = _axis_in_plane(tangents[0])
     for i in range(len(p) - 1):
         v1 = p[i + 1] - p[i]
         c1 = v1 @ v1

@@ -415,7 +415,10 @@ def _declared_inflated_bytes(raw: bytes, head: bytes, p: Path) -> int:
     """
     import base64
 
-    root = re.search(rb"<VTKFile[^>]*>", head).group(0)
+    m = re.search(rb"<VTKFile[^>]*>", head)
+    if m is None:  # the caller found a compressor attribute inside <VTKFile ...>
+        raise InputError(f"{p}: no <VTKFile> element in its head")
+    root = m.group(0)
     big = b'byte_order="BigEndian"' in root
     wide = b'header_type="UInt64"' in root
     word = np.dtype((">" if big else "<") + ("u8" if wide else "u4"))
@@ -837,6 +840,8 @@ def _read_nifti(p: Path) -> LabelMap:
 
     try:
         img = nibabel.load(str(p))
+        if not isinstance(img, nibabel.spatialimages.SpatialImage):
+            raise InputError(f"{p}: nibabel reads a {type(img).__name__}: not a 3D image")
         _check_voxels(p, img.shape)
         if len(img.shape) != 3:
             raise InputError(f"{p}: image shape {img.shape}: a label map must be 3D")
@@ -901,7 +906,6 @@ def _check_nrrd_inflation(p: Path, header: Mapping, n_values: int) -> None:
     itemsize = _nrrd_itemsize(str(header.get("type", "uint8")))
     limit = n_values * itemsize + (1 << 20)
     dec = zlib.decompressobj(zlib.MAX_WBITS | 16) if encoding in ("gzip", "gz") else None
-    bdec = bz2.BZ2Decompressor() if dec is None else None
     data, total = raw[cut + 2 :], 0
     try:
         if dec is not None:
@@ -912,6 +916,7 @@ def _check_nrrd_inflation(p: Path, header: Mapping, n_values: int) -> None:
                     break
                 chunk = dec.decompress(dec.unconsumed_tail, 1 << 24)
         else:
+            bdec = bz2.BZ2Decompressor()
             chunk = bdec.decompress(data, 1 << 24)
             while chunk:
                 total += len(chunk)

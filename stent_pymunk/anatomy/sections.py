@@ -110,12 +110,14 @@ def _cut(mesh: SurfaceMesh, plane: Plane) -> _Cut:
     for start in order:
         if visited[start] or deg[start] == 0:
             continue
-        chain = [start]
+        # node indices: Python ints and numpy integers (from flatnonzero and nbr) mixed
+        chain: list[int | np.integer] = [start]
         visited[start] = True
-        prev, cur = -1, start
+        prev: int | np.integer = -1
+        cur: int | np.integer = start
         closed = False
         while True:
-            nxt = -1
+            nxt: int | np.integer = -1
             for c in nbr[cur]:
                 if c >= 0 and c != prev and not visited[c]:
                     nxt = c

@@ -314,12 +314,12 @@ def aaa_neck(
         bulge_width_mm=bulge_width_mm,
         ring_step_mm=ring_step_mm,
     )
-    for k, v in (
+    for name, v in (
         ("infrarenal_angle_deg", infrarenal_angle_deg),
         ("suprarenal_angle_deg", suprarenal_angle_deg),
     ):
         if not (np.isfinite(v) and 0.0 <= v <= 90.0):
-            raise InputError(f"{k} = {v}: must be in [0, 90] degrees")
+            raise InputError(f"{name} = {v}: must be in [0, 90] degrees")
     if n_around < 3:
         raise InputError(f"n_around = {n_around}: must be >= 3")
     s0 = float(suprarenal_length_mm)

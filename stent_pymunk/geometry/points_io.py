@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from .polygon import FloatArray, validate_polygon
@@ -24,6 +25,7 @@ def read_points(path: str | Path) -> FloatArray:
     if not p.is_file():
         raise InputError(f"points_file = {str(path)!r}: no such file")
     text = p.read_text(encoding="utf-8")
+    xy: ArrayLike
     if p.suffix.lower() == ".json":
         try:
             data = json.loads(text)
@@ -44,14 +46,15 @@ def read_points(path: str | Path) -> FloatArray:
         rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
         if not rows or [c.strip() for c in rows[0][:2]] != ["x_mm", "y_mm"]:
             raise InputError(f"points_file {p.name}: the first line must be the header x_mm,y_mm")
-        xy = []
+        pairs: list[list[float]] = []
         for lineno, r in enumerate(rows[1:], start=2):
             try:
-                xy.append([float(r[0]), float(r[1])])
+                pairs.append([float(r[0]), float(r[1])])
             except (ValueError, IndexError):
                 raise InputError(
                     f"points_file {p.name}: row {lineno} ({','.join(r)!r}) is not two numbers"
                 ) from None
+        xy = pairs
     return validate_polygon(xy, f"points_file {p.name}")
 
 

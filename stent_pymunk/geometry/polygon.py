@@ -16,6 +16,8 @@ This module is the project's one home for ring checks and ring helpers:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -240,7 +242,9 @@ def validate_polygon(
     return orient_ccw(p) if orient else p
 
 
-def resample_closed(xy: ArrayLike, n: int, *, keep: ArrayLike | None = None) -> FloatArray:
+def resample_closed(
+    xy: ArrayLike, n: int, *, keep: Sequence[int] | NDArray[np.integer] | None = None
+) -> FloatArray:
     """Resample a closed ring to ``n`` nodes equally spaced by arc length.
 
     Parameters
@@ -293,7 +297,9 @@ def resample_closed(xy: ArrayLike, n: int, *, keep: ArrayLike | None = None) -> 
     return at(ts)
 
 
-def nearest_on_ring(points: ArrayLike, ring: ArrayLike) -> tuple[FloatArray, ...]:
+def nearest_on_ring(
+    points: ArrayLike, ring: ArrayLike
+) -> tuple[FloatArray, NDArray[np.intp], FloatArray, FloatArray]:
     """Distance of each point to a closed polyline, with the nearest edge and its parameter.
 
     Parameters

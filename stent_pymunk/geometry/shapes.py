@@ -9,8 +9,10 @@ keep their corners as nodes.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from .polygon import FloatArray, perimeter, resample_closed, validate_polygon
@@ -27,7 +29,13 @@ def _positive(name: str, value: float) -> float:
     return v
 
 
-def _finish(dense: FloatArray, circumference_mm: float, n: int, center, keep=None) -> FloatArray:
+def _finish(
+    dense: FloatArray,
+    circumference_mm: float,
+    n: int,
+    center: ArrayLike,
+    keep: Sequence[int] | None = None,
+) -> FloatArray:
     c = _positive("circumference_mm", circumference_mm)
     dense = dense * (c / perimeter(dense))
     out = resample_closed(dense, n, keep=keep) + np.asarray(center, dtype=float)
@@ -136,7 +144,7 @@ def rectangle(circumference_mm: float, n: int, aspect: float = 1.5, center=(0.0,
     return validate_polygon(out, "rectangle")
 
 
-SHAPES = {
+SHAPES: dict[str, Callable[..., FloatArray]] = {
     "round": round_section,
     "ellipse": ellipse,
     "egg": egg,

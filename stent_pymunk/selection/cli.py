@@ -191,7 +191,7 @@ def _with_morphology(anatomy: PatientAnatomy, morphology) -> PatientAnatomy:
     diameters stay with the proximal section's metrics, as in section-file mode.
     """
     fields = morphology.as_anatomy_fields()
-    keep = ("neck_length_mm", "infrarenal_angle_deg", "suprarenal_angle_deg")
+    keep: tuple[str, ...] = ("neck_length_mm", "infrarenal_angle_deg", "suprarenal_angle_deg")
     keep += ("conicity_pct", "focal_bulge_mm")
     fill = {k: fields[k] for k in keep if getattr(anatomy, k) is None and fields[k] is not None}
     return dataclasses.replace(anatomy, **fill)
@@ -341,7 +341,7 @@ def run_select_command(args: argparse.Namespace) -> int:
         png = write_candidates_png(result, out)
         if png is not None:
             paths["candidates"] = png
-        if mesh_mode:
+        if cl is not None:  # mesh mode (the centerline is resolved there)
             from ..anatomy import plots
 
             paths["anatomy"] = plots.save_centerline_png(

@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -36,6 +36,15 @@ ProgressFn = Callable[[int, int, SimRun], None]
 #: in each worker, ~1 s on a loaded 2-core machine, more than a pymunk sizing run), else
 #: "spawn". The workers run pure functions of plain data, so both give the same numbers.
 _START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+
+
+class _SectionFill(TypedDict, total=False):
+    """The :class:`PatientAnatomy` fields that the section metrics fill when not given."""
+
+    neck_diameter_mm: float
+    neck_d_min_mm: float
+    neck_d_max_mm: float
+    iliac_diameter_mm: float
 
 
 def _simulate_task(task: dict) -> dict:
@@ -195,7 +204,7 @@ def select_devices(
     if not isinstance(catalog, Catalog):
         catalog = load_catalog(catalog)
     anat = anatomy or PatientAnatomy()
-    fill: dict[str, float] = {}
+    fill: _SectionFill = {}
     if anat.neck_diameter_mm is None:
         fill["neck_diameter_mm"] = float(getattr(m_prox, NECK_MEASURES[neck_measure]))
     if anat.neck_d_min_mm is None and anat.neck_d_max_mm is None:

@@ -66,7 +66,7 @@ class SimRun:
     stent_diameter_mm: float
     status: str
     run_status: str | None = None
-    seal: dict | None = None
+    seal: dict[str, Any] | None = None
     seal_result: Any = None
     wall_time_s: float = 0.0
     steps: int = 0
@@ -88,12 +88,13 @@ class SimRun:
         shown as "no gap" in grey, not as a pass; it never ranks.
         """
         src = "2D ring simulation, uncalibrated illustration (report chapter 5)"
-        if not self.ok:
+        seal = self.seal
+        if seal is None:  # not self.ok
             return Light("simulation", "grey", f"not assessed: run {self.status}", src, True)
-        app = self.seal.get("apposition")
-        gap = self.seal.get("gap_area_mm2") or 0.0
+        app = seal.get("apposition")
+        gap = seal.get("gap_area_mm2") or 0.0
         app_txt = "" if app is None else f", apposition {app:.0%}"
-        if not self.seal.get("sealed") or (app is not None and app < 1.0):
+        if not seal.get("sealed") or (app is not None and app < 1.0):
             return Light(
                 "simulation", "amber", f"gap {gap:.1f} mm^2{app_txt} (uncalibrated)", src, True
             )

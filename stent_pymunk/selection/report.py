@@ -111,9 +111,9 @@ def format_selection_table(result: SelectionResult, *, colour: bool = False) -> 
     head = ["rank", "device", "oversize", *(COLUMNS[k] for k in crit)]
     rows = []
     for c in result.candidates:
-        lights = {x.criterion: x for x in c.lights}
+        by_crit = {x.criterion: x for x in c.lights}
         rank = f"{c.rank}{'=' if c.assessment.tied else ''}"
-        rows.append(([rank, _short(c), _os(c)], [lights.get(k) for k in crit]))
+        rows.append(([rank, _short(c), _os(c)], [by_crit.get(k) for k in crit]))
     w_text = [max(len(h), *(len(r[0][j]) for r in rows)) for j, h in enumerate(head[:3])]
     w_l = [max(3, len(COLUMNS[k])) for k in crit]
     lines.append(
@@ -142,7 +142,8 @@ def format_selection_table(result: SelectionResult, *, colour: bool = False) -> 
         if a.ifu_status == "outside":
             lines.append(f"OUTSIDE IFU {_short(c)}: {'; '.join(a.ifu_reasons)}")
         elif a.ifu_status == "cannot size":
-            lines.append(f"CANNOT SIZE {_short(c)}: {a.light('ifu').reason}")
+            ifu = a.light("ifu")  # every assessment has one (LIGHT_ORDER)
+            lines.append(f"CANNOT SIZE {_short(c)}: {'' if ifu is None else ifu.reason}")
     for e in result.sizing.excluded:
         lines.append(f"left out: {e}")
     if result.runs:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import overload
 
 from ..catalog import BAND_HALF_WIDTH_MM, CONFIDENCE_TAGS, Catalog, Device, sizes_for
 from ..errors import InputError
@@ -131,8 +132,8 @@ class DeviceAssessment:
     device: Device | None
     convention: str
     diameter_mm: float | None
-    sizes_mm: dict
-    oversize: dict
+    sizes_mm: dict[str, tuple[float, ...]]
+    oversize: dict[str, float | None]
     ifu_status: str
     ifu_reasons: tuple[str, ...]
     lights: tuple[Light, ...]
@@ -244,6 +245,10 @@ class SizingResult:
         }
 
 
+@overload
+def _oversize(graft: float, d: float) -> float: ...
+@overload
+def _oversize(graft: float, d: float | None) -> float | None: ...
 def _oversize(graft: float, d: float | None) -> float | None:
     return None if d is None else graft / d - 1.0
 
@@ -284,7 +289,13 @@ def _assess(
             f"neck {d:.1f} mm ({conv}) outside the treated range {fam_lo:g}-{fam_hi:g} mm"
         )
     graft = None if dev is None else dev.proximal_diameter_mm
-    oversize = {"d_min": None, "d_area": None, "d_max": None, "d_minus": None, "d_plus": None}
+    oversize: dict[str, float | None] = {
+        "d_min": None,
+        "d_area": None,
+        "d_max": None,
+        "d_minus": None,
+        "d_plus": None,
+    }
     if graft is not None and d is not None:
         oversize = {
             "d_min": _oversize(graft, in_convention(anat, conv, anat.neck_d_min_mm)),
@@ -345,13 +356,13 @@ def _assess(
         head = "inside the IFU bands" if notes else "inside IFU on the given inputs"
         lights["ifu"] = Light("ifu", colour, "; ".join([head, *notes]), conv_src)
     if graft is not None and d is not None:
-        colour, why = oversize_light(oversize["d_area"])
-        rng = [oversize[k] for k in ("d_min", "d_max") if oversize[k] is not None]
+        colour, ov_why = oversize_light(_oversize(graft, d))  # = oversize["d_area"]
+        rng = [v for k in ("d_min", "d_max") if (v := oversize[k]) is not None]
         extra = f"; D_min..D_max {max(rng):+.0%}..{min(rng):+.0%}" if len(rng) == 2 else ""
         lights["oversizing"] = Light(
             "oversizing",
             colour,
-            f"{graft:g} mm on D_area {d:.1f} mm ({conv}): {why}{extra}; "
+            f"{graft:g} mm on D_area {d:.1f} mm ({conv}): {ov_why}{extra}; "
             f"D +/- {sig:g} mm: {oversize['d_plus']:+.0%}..{oversize['d_minus']:+.0%}",
             "[vanPrehn2009]; [Sternbergh2004]; [SherTadros2017]",
         )
@@ -381,7 +392,7 @@ def _assess(
             else mmhg_to_pa(anat.pulse_pressure_mmhg)
         )
         ep = None if anat.ep_kpa is None else anat.ep_kpa * 1e3
-        m = contact_margin(oversize["d_area"], pulse_pressure_pa=pp, aorta_ep_pa=ep)
+        m = contact_margin(_oversize(graft, d), pulse_pressure_pa=pp, aorta_ep_pa=ep)
         lo, hi = m.ep_range_pa
         lights["contact_margin"] = Light(
             "contact_margin",

@@ -6,7 +6,8 @@ Every record is frozen and has ``to_dict()`` (JSON-safe: non-finite floats becom
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import Field, dataclass, fields
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -99,7 +100,11 @@ def _json(v):
 
 
 class _Record:
-    def to_dict(self) -> dict:
+    # the subclasses are dataclasses: this is what dataclasses.fields looks for
+    if TYPE_CHECKING:
+        __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
+
+    def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict of the record (floats finite or ``None``, tuples as lists)."""
         return {f.name: _json(getattr(self, f.name)) for f in fields(self)}
 
