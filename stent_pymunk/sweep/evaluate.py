@@ -74,7 +74,7 @@ def devices_for_patient(neck_mm: float, spec: dict) -> list[dict]:
             key=lambda d: d.proximal_diameter_mm,
         )
         hits = set(sizes_for(sizes, neck_mm))
-        keep = set()
+        keep: set[int] = set()
         for i, d in enumerate(sizes):
             if d in hits:
                 keep.update(range(max(0, i - spec["neighbours"]), i + spec["neighbours"] + 1))

@@ -25,7 +25,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -121,11 +121,11 @@ class Plan:
     description: str = ""
 
 
-def _num(v) -> bool:
+def _num(v: object) -> TypeGuard[float]:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _int(v) -> bool:
+def _int(v: object) -> TypeGuard[int]:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
@@ -190,7 +190,7 @@ def _polygon_of(where: str, pat: dict, base: Path, n_wall: int, errors: list[str
             for k in sorted(set(pat) & {x for ks in SHAPE_PARAMS.values() for x in ks}):
                 if k not in SHAPE_PARAMS[shape]:
                     errors.append(f"{where}.{k}: not a parameter of shape {shape!r}")
-            if len(errors) > n_before:
+            if len(errors) > n_before or not (_num(d) and _int(n)):
                 return None, ""
             poly = geo.make(shape, math.pi * float(d), int(n), **kw)
             src = f"generated {shape}, perimeter-equivalent diameter {float(d):g} mm"
@@ -210,7 +210,7 @@ def _polygon_of(where: str, pat: dict, base: Path, n_wall: int, errors: list[str
             rev = pat.get("reverse_centerline", False)
             if not isinstance(rev, bool):
                 errors.append(f"{where}.reverse_centerline = {rev!r}: must be true or false")
-            if len(errors) > n_before:
+            if len(errors) > n_before or mesh is None or cl_path is None or not _num(s):
                 return None, ""
             cl = read_centerline(cl_path, reverse=rev)
             if s > cl.length_mm:
@@ -270,10 +270,10 @@ def _devices(data, base: Path, errors: list[str]) -> dict:
         fams = []
     elif fams and (catalog is None or cat_path is not None):
         try:
-            known = known_families(cat_path)
+            known: tuple[str, ...] = known_families(cat_path)
         except InputError as exc:
             errors.append(f"devices.catalog: {exc}")
-            known = fams
+            known = tuple(fams)
         for f in fams:
             if f not in known:
                 errors.append(f"devices.families: {f!r} is unknown (known: {', '.join(known)})")
@@ -387,7 +387,7 @@ def plan_from_dict(data: dict[str, Any], *, base_dir: str | Path = ".") -> Plan:
     patients = _patients(data.get("patient"), base, n_wall, errors)
     devices = _devices(data.get("devices"), base, errors)
     unc = _uncertainty(data.get("uncertainty"), errors)
-    if errors:
+    if errors or not (_int(seed) and _int(samples)):
         raise InputError("plan: " + "; ".join(errors))
     return Plan(
         name=name,
