@@ -380,7 +380,7 @@ def test_risk_rejects_bad_inputs(sealed_result):
 @pytest.mark.parametrize("n_s", [10, 20])
 @pytest.mark.parametrize("rot", [0.0, 0.2, 0.31])
 def test_nodes_on_elliptic_wall_read_sealed(ratio, n_s, rot):
-    """Elliptic necks (ratio down to 0.77, [Kyriakou2020ellipse]): the chord sagitta at the
+    """Elliptic necks (ratio down to 0.77, [Kyriakou2020]): the chord sagitta at the
     tight ends exceeds the round-wall value; the local arc radius covers it."""
     a, b = R / math.sqrt(ratio), R * math.sqrt(ratio)
 
