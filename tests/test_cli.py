@@ -120,7 +120,7 @@ def test_gif_of_the_expansion(tmp_path):
         assert im.n_frames > 10 and im.size == (400, 400)
 
 
-@pytest.mark.parametrize("engine", ["pymunk", "reference"])
+@pytest.mark.parametrize("engine", ["pymunk", pytest.param("reference", marks=pytest.mark.slow)])
 def test_blob_runs_with_either_engine(engine, tmp_path):
     out = tmp_path / engine
     assert main(["run", "blob", "--engine", engine, "--out", str(out), "--no-picture"]) == 0

@@ -58,7 +58,7 @@ def test_ring_from_ep_strains_by_eps_amount(engine, preset):
 
 
 @pytest.mark.parametrize("engine", ENGINES)
-@pytest.mark.parametrize("response", ["rigid", "nonrigid"])
+@pytest.mark.parametrize("response", ["rigid", pytest.param("nonrigid", marks=pytest.mark.slow)])
 def test_stent_law_presses_the_wall_with_its_pressure(engine, response):
     """A stent that follows the report's pressure-diameter law, in a rigid round tube,
     pushes on it with P(D) h along its perimeter (2 T sin(pi/N) = P h L). Tolerance 3 %."""

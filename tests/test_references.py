@@ -15,7 +15,9 @@ _DEF = re.compile(r"^(?:- )?(?:<a id=\"[^\"]+\"></a>)?(?:\*\*)?\[([^\]]+)\](?:\*
 #: A citation that looks like a literature key: letters, then a year (e.g. [vanPrehn2009]).
 _CITE = re.compile(r"\[([A-Za-z][A-Za-z.'-]*(?:19|20)\d\d[A-Za-z-]*)\](?!\()")
 #: Paths that would point out of the checkout (the project's working notes live there).
-_OUTSIDE = re.compile(r"\.\./shared/(?:notes|reference)|(?:domain|pymunk)-notes?\.md|clinical-review")
+_OUTSIDE = re.compile(
+    r"\.\./shared/(?:notes|reference)|(?:domain|pymunk)-notes?\.md|clinical-review"
+)
 
 
 def _sources():

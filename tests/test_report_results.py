@@ -74,7 +74,13 @@ def test_much_larger_stent_is_not_a_good_fit():
 
 
 @pytest.mark.parametrize(
-    ("engine", "n_stent"), [("reference", 10), ("reference", 20), ("pymunk", 10), ("pymunk", 40)]
+    ("engine", "n_stent"),
+    [
+        ("reference", 10),
+        pytest.param("reference", 20, marks=pytest.mark.slow),
+        ("pymunk", 10),
+        pytest.param("pymunk", 40, marks=pytest.mark.slow),
+    ],
 )
 def test_round_oversized_stent_seals(engine, n_stent):
     """A stent 15 % oversized in a round aorta seals at every stent node count.
@@ -91,6 +97,7 @@ def test_round_oversized_stent_seals(engine, n_stent):
     assert r.seal.sealed and np.all(geo.points_inside(r.stent_xy, r.aorta_xy))
 
 
+@pytest.mark.slow
 def test_final_pose_converges_with_stent_refinement():
     """Mesh-independent scaling (docs/units.md): refining the stent ring 10 -> 20 -> 40 nodes
     leaves the final pose's mean node radius the same within 0.5 % (round aorta, 80 wall

@@ -82,6 +82,7 @@ def runs(tmp_path_factory):
     return done
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(PICTURES))
 def test_script_runs_and_writes_pictures(runs, name):
     rc, stdout, stderr, out = runs[name]
