@@ -1,0 +1,50 @@
+"""Write the golden result numbers of every built-in scene, both engines (physical-time mode).
+
+Run from the repository root: ``python tests/golden/make_golden.py``. It overwrites
+``tests/golden/<scene>.json``; ``tests/engines/test_golden.py`` compares the current code
+against these files bit for bit (JSON floats round-trip exactly). Regenerate only when a
+physics change is intended, and say so in the commit message.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ENGINE_NAMES = ("reference", "pymunk")
+SEAL_KEYS = ("sealed", "rule", "n_gaps", "gap_area_mm2", "max_gap_mm", "apposition")
+
+
+def golden_record(scene_name: str, engine: str) -> dict:
+    """The numbers of one run that the refactor must not change."""
+    from stent_pymunk.scenario import load_scene
+    from stent_pymunk.simulation import simulate
+
+    res = simulate(load_scene(scene_name), engine=engine)
+    d = res.to_dict()
+    return {
+        "status": d["status"],
+        "steps": d["steps"],
+        "dt_s": d["dt_s"],
+        "sim_time_s": d["sim_time_s"],
+        "stent": d["stent"],
+        "aorta": d["aorta"],
+        "contact_total_force_mN": d["contact"]["total_force_mN"],
+        "seal": {k: d["seal"][k] for k in SEAL_KEYS},
+    }
+
+
+def main() -> None:
+    """Regenerate every golden file."""
+    from stent_pymunk.scenario import BUILTIN_SCENES
+
+    for name in BUILTIN_SCENES:
+        rec = {eng: golden_record(name, eng) for eng in ENGINE_NAMES}
+        path = HERE / f"{name}.json"
+        path.write_text(json.dumps(rec, separators=(",", ":")) + "\n")
+        print(path.name, {e: (r["status"], r["steps"]) for e, r in rec.items()})
+
+
+if __name__ == "__main__":
+    main()
