@@ -15,6 +15,7 @@ solver (segment updates, batch read-out, checks, monitors). Writes
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 
@@ -35,9 +36,9 @@ def model_of(ns: int, steps: int, engine: str):
     d["aorta"]["n_nodes"] = 4 * ns
     d["simulation"]["settle_speed_mm_per_s"] = 1e-12
     m = build_model(scene_from_dict(d))
-    dt = m.dt if engine == "reference" else PymunkEngine().choose_dt(m).dt
-    m.t_max = steps * dt * (1 - 1e-9)
-    return m
+    eng = ReferenceEngine() if engine == "reference" else PymunkEngine()
+    dt = eng.choose_dt(m).dt
+    return dataclasses.replace(m, t_max=steps * dt * (1 - 1e-9))
 
 
 def fit(rows: list[dict], engine: str, key: str = "us_per_step") -> float:
@@ -73,8 +74,8 @@ def main() -> None:
                 "us_per_step": 1e6 * wall / raw.steps,
             }
             if engine == "pymunk":
-                sp = raw.diagnostics["wall_time_space_step_s"]
-                loop = raw.diagnostics["wall_time_loop_s"]
+                sp = raw.diagnostics.wall_time_space_step_s
+                loop = raw.diagnostics.wall_time_loop_s
                 r["space_step_us"] = 1e6 * sp / raw.steps
                 r["overhead_ratio"] = loop / sp
             rows.append(r)

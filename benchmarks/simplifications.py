@@ -111,8 +111,7 @@ def simplifications(repeat: int) -> None:
                     "steps simple / full": f"{rs.raw.steps} / {rf.raw.steps}",
                     "dt_s simple / full": f"{rs.raw.dt_s:.3g} / {rf.raw.dt_s:.3g}",
                     "constraints simple / full": (
-                        f"{rs.raw.diagnostics['n_constraints']} / "
-                        f"{rf.raw.diagnostics['n_constraints']}"
+                        f"{rs.raw.diagnostics.n_constraints} / {rf.raw.diagnostics.n_constraints}"
                         if engine == "pymunk"
                         else "-"
                     ),

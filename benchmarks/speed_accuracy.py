@@ -20,6 +20,7 @@ its ``BEGIN/END presets`` markers).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import re
 import time
@@ -30,7 +31,7 @@ import _bench as B
 from stent_pymunk.engines import adapter
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.engines.pymunk_engine import PymunkEngine
-from stent_pymunk.engines.reference import ReferenceEngine
+from stent_pymunk.engines.reference import ReferenceEngine, choose_dt
 from stent_pymunk.errors import InputError, SimulationUnstable
 from stent_pymunk.scenario import load_scene, scene_from_dict
 
@@ -61,8 +62,7 @@ def converged(scene: str, refresh: bool, fractions) -> tuple[B.Answer, list[dict
             answers.append((f, B.Answer.from_npz(c), float("nan"), 0))
             continue
         m = model_of(scene)
-        m.dt = f * m.dt_limit
-        m.settle_speed = TIGHT_SETTLE
+        m = dataclasses.replace(m, dt_user=f * choose_dt(m).dt_limit, settle_speed=TIGHT_SETTLE)
         raw, wall = B.timed_run(ReferenceEngine(), m)
         a = B.Answer.of(raw)
         a.to_npz(c)
@@ -92,10 +92,9 @@ def converged(scene: str, refresh: bool, fractions) -> tuple[B.Answer, list[dict
     if c.exists() and not refresh:
         a = B.Answer.from_npz(c)
     else:
-        m = model_of(scene)
-        m.settle_speed = TIGHT_SETTLE
+        m = dataclasses.replace(model_of(scene), settle_speed=TIGHT_SETTLE)
         dt = 0.125 * adapter.choose_dt(m, "balanced").dt / 0.5
-        a = B.Answer.of(PymunkEngine(dt_s=dt).run(m))
+        a = B.Answer.of(PymunkEngine().run(dataclasses.replace(m, dt_user=dt)))
         a.to_npz(c)
     e = B.errors(a, conv, diameter)
     seq_rows.append(
@@ -155,9 +154,9 @@ def run_one(scene: str, engine: str, cfg: dict, conv: B.Answer, own: B.Answer) -
     engine's own converged answer (its ``dt -> 0`` limit: the discretisation error alone)."""
     m = model_of(scene, cfg.get("quality", "balanced"), cfg.get("aorta_nodes"))
     if "settle" in cfg:
-        m.settle_speed = cfg["settle"]
+        m = dataclasses.replace(m, settle_speed=cfg["settle"])
     if "ref_fraction" in cfg:
-        m.dt = cfg["ref_fraction"] * m.dt_limit
+        m = dataclasses.replace(m, dt_user=cfg["ref_fraction"] * choose_dt(m).dt_limit)
     eng = ReferenceEngine() if engine == "reference" else PymunkEngine(knobs=cfg.get("knobs"))
     diameter = m.stent.rest_circumference / math.pi
     try:

@@ -11,6 +11,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from .engines import ENGINES, QUALITIES
 from .errors import InputError, SimulationUnstable
 
 __all__ = ["main", "build_parser"]
@@ -30,10 +31,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="simulate a scene; write result.json and final.png")
     r.add_argument("scene", help="built-in scene name, a scene .toml, or a result.json")
-    r.add_argument("--engine", choices=["reference", "pymunk"], help="default: the scene's")
+    r.add_argument("--engine", choices=list(ENGINES), help="default: the scene's")
     r.add_argument("--out", help="output folder (default: out/<scene name>)")
     r.add_argument("--dt", type=float, help="time step, s (default: from the stability bound)")
-    r.add_argument("--quality", choices=["fast", "balanced", "accurate"])
+    r.add_argument("--quality", choices=list(QUALITIES))
     r.add_argument("--response", choices=["simple", "rigid", "nonrigid"], help="collision response")
     r.add_argument("--stent-circumference", type=float, help="override stent circumference, mm")
     r.add_argument("--force", action="store_true", help="run even above the stability bound")

@@ -9,7 +9,8 @@ lets the user
   (:data:`~stent_pymunk.params.REPORT_RANGES`), the stent circumference and the node
   counts; pick the engine, the collision response (4.4) and the tissue (5.1.3);
 * start, pause and reset the expansion, which is animated live: the simulation advances
-  a number of steps per timer tick (:class:`ReferenceStepper`), so the window never
+  a number of steps per timer tick through the engines' stepping interface
+  (:class:`~stent_pymunk.engines.base.Run`), for either engine, so the window never
   waits on a long run;
 * read the sealing numbers and the verdict once the run settles, and save the scene
   file and the result, which ``stent-pymunk run scene.toml`` reproduces exactly.
@@ -21,11 +22,9 @@ drive it headlessly (Agg backend) without clicking.
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
 import shutil
 import tempfile
-import threading
 import time
 import weakref
 from pathlib import Path
@@ -34,9 +33,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import geometry as geo
-from .engines.base import ENGINES, RawRun, get_engine
+from .engines import DEFAULT_ENGINE, ENGINES, get_engine
+from .engines.base import RawRun, Run
 from .engines.model import Model, build_model
-from .engines.reference import ReferenceStepper
 from .errors import InputError, SimulationUnstable
 from .params import (
     COLLISION_RESPONSES,
@@ -58,7 +57,6 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "SLIDERS",
     "Explorer",
-    "ReferenceStepper",
     "analyse_run",
     "available_engines",
     "add_explore_arguments",
@@ -126,29 +124,6 @@ def analyse_run(
     return analyse(scene, engine, model, raw, wall_time_s)
 
 
-class _ThreadRun:
-    """An engine without a stepping API, run to its end in a background thread."""
-
-    def __init__(self, scene: Scene, engine: str):
-        from .simulation import simulate
-
-        self.result: SimulationResult | None = None
-        self.error: Exception | None = None
-
-        def work():
-            try:
-                self.result = simulate(scene, engine=engine)
-            except Exception as exc:  # shown in the window
-                self.error = exc
-
-        self.thread = threading.Thread(target=work, name=f"explore-{engine}", daemon=True)
-        self.thread.start()
-
-    @property
-    def done(self) -> bool:
-        return not self.thread.is_alive()
-
-
 # --------------------------------------------------------------------------------------------
 # the window
 # --------------------------------------------------------------------------------------------
@@ -174,9 +149,7 @@ def _resolve(name: str) -> tuple[str, str]:
 
 
 def _build(scene: Scene) -> Model:
-    """``build_model`` for the scene's engine (newer ``build_model`` takes ``engine=``)."""
-    if "engine" in inspect.signature(build_model).parameters:
-        return build_model(scene, engine=scene.simulation.engine)
+    """The scene's engine-neutral model."""
     return build_model(scene)
 
 
@@ -216,7 +189,8 @@ class Explorer:
         Wall time of computation per tick aimed at when ``steps_per_tick`` is None.
     engine : str or None
         Engine of the window, for every scene shown (the *engine* radio changes it);
-        default ``'reference'``, the engine that is animated live. None keeps each
+        default :data:`~stent_pymunk.engines.DEFAULT_ENGINE` (both engines are animated
+        live). None keeps each
         scene's own ``simulation.engine``. The saved scene records the engine used.
     """
 
@@ -229,7 +203,7 @@ class Explorer:
         steps_per_tick: int | None = None,
         interval_ms: int = 30,
         tick_budget_s: float = 0.04,
-        engine: str | None = "reference",
+        engine: str | None = DEFAULT_ENGINE,
     ):
         if isinstance(scene, (str, Path)):
             scene = load_scene(scene)
@@ -257,8 +231,8 @@ class Explorer:
             }
         self._scene = scene
         self._model: Model | None = None
-        self._stepper: ReferenceStepper | None = None
-        self._thread: _ThreadRun | None = None
+        self._stepper: Run | None = None
+        self._unstable: SimulationUnstable | None = None
         self._result: SimulationResult | None = None
         self._state = "idle"
         self._message = ""
@@ -591,7 +565,7 @@ class Explorer:
         """Stop the run and go back to the initial model of the current scene."""
         self._timer.stop()
         self._stepper = None
-        self._thread = None
+        self._unstable: SimulationUnstable | None = None
         self._result = None
         self._state = "idle"
         try:
@@ -610,13 +584,13 @@ class Explorer:
             self.reset()
         if self._model is None:
             self._model = _build(self._scene)
-        if self._stepper is None and self._thread is None:
-            engine = self._scene.simulation.engine
-            if engine == "reference":
-                self._stepper = ReferenceStepper(self._model)
-            else:
-                self._thread = _ThreadRun(self._scene, engine)
-                self._message = f"{engine} engine: runs to its end in the background (no live view)"
+        if self._stepper is None:
+            try:
+                self._stepper = get_engine(self._scene.simulation.engine).start(self._model)
+            except InputError as exc:  # e.g. a time step above the engine's bound
+                self._state, self._message = "failed", f"error: {exc}"
+                self._show_status()
+                return
         self._state = "running"
         self._timer.start()
         self._show_status()
@@ -643,8 +617,6 @@ class Explorer:
         self._state = "running"
         ticks = 0
         while self._state == "running" and ticks < max_ticks:
-            if self._thread is not None:
-                self._thread.thread.join(0.05)
             self._tick(render=False)
             ticks += 1
         self._redraw()
@@ -660,14 +632,15 @@ class Explorer:
             return
         if self._stepper is not None:
             t0 = time.perf_counter()
-            self._stepper.advance(self._chunk)
+            try:
+                self._stepper.step(self._chunk)
+            except SimulationUnstable as exc:
+                self._unstable = exc
             if self.steps_per_tick is None:
                 per_step = (time.perf_counter() - t0) / max(self._chunk, 1)
                 self._chunk = int(min(5000, max(5, self.tick_budget_s / max(per_step, 1e-7))))
-            if self._stepper.done:
+            if self._unstable is not None or self._stepper.state().done:
                 self._finish()
-        elif self._thread is not None and self._thread.done:
-            self._finish()
         if not render:
             return
         if self._state == "running" and self._stepper is not None and self._live:
@@ -677,7 +650,7 @@ class Explorer:
 
     def _update_live(self) -> None:
         """Move the live artists to the stepper's current pose (cheap per-tick redraw)."""
-        st = self._stepper
+        st = self._stepper.state()
         w = np.vstack([st.aorta_xy, st.aorta_xy[:1]])
         s = np.vstack([st.stent_xy, st.stent_xy[:1]])
         self._live["wall"].set_data(w[:, 0], w[:, 1])
@@ -696,18 +669,17 @@ class Explorer:
 
     def _finish(self) -> None:
         self._timer.stop()
-        if self._stepper is not None:
-            st = self._stepper
-            if st.error is not None:
-                self._state, self._message = "failed", f"unstable: {st.error}"
-                return
-            self._result = analyse_run(self._scene, "reference", st.model, st.raw, st.wall_time_s)
-        else:
-            th = self._thread
-            if th.error is not None:
-                self._state, self._message = "failed", f"error: {th.error}"
-                return
-            self._result = th.result
+        if self._unstable is not None:
+            self._state, self._message = "failed", f"unstable: {self._unstable}"
+            return
+        raw = self._stepper.finish()
+        self._result = analyse_run(
+            self._scene,
+            self._scene.simulation.engine,
+            self._model,
+            raw,
+            raw.diagnostics.wall_time_loop_s,
+        )
         self._state = "finished"
         self._message = ""
 
@@ -732,7 +704,8 @@ class Explorer:
         if res is not None:
             steps, t = int(res.raw.steps), float(res.raw.sim_time_s)
         elif st is not None:
-            steps, t = st.steps, st.t_s
+            now = st.state()
+            steps, t = now.steps, now.t_s
         seal = res.seal.to_dict() if res is not None and res.seal is not None else None
         return {
             "state": "drawing" if self._drawing else self._state,
@@ -828,7 +801,8 @@ class Explorer:
             if res is not None:
                 wall, stent, seal = res.aorta_xy, res.stent_xy, res.seal
             elif self._stepper is not None:
-                wall, stent, seal = self._stepper.aorta_xy, self._stepper.stent_xy, None
+                now = self._stepper.state()
+                wall, stent, seal = now.aorta_xy, now.stent_xy, None
             else:
                 wall, stent, seal = model.aorta.init_xy, model.stent.init_xy, None
             self._live = _draw_final(
@@ -898,9 +872,8 @@ def add_explore_arguments(parser) -> None:
     )
     parser.add_argument(
         "--engine",
-        default="reference",
-        help="engine of the window (default reference, animated live; 'scene' keeps each "
-        "scene's own)",
+        default=DEFAULT_ENGINE,
+        help=f"engine of the window (default {DEFAULT_ENGINE}; 'scene' keeps each scene's own)",
     )
 
 
@@ -910,7 +883,7 @@ def run_explore_command(args) -> int:
         getattr(args, "scene", None),
         out_dir=getattr(args, "out", None),
         steps_per_tick=getattr(args, "steps_per_tick", None),
-        engine=getattr(args, "engine", "reference"),
+        engine=getattr(args, "engine", DEFAULT_ENGINE),
     )
 
 
@@ -919,7 +892,7 @@ def main(
     *,
     out_dir: str | Path | None = None,
     steps_per_tick: int | None = None,
-    engine: str | None = "reference",
+    engine: str | None = DEFAULT_ENGINE,
 ) -> int:
     """Open the explore window on a scene and block in ``plt.show()``; 0, or 2 on bad input."""
     import sys

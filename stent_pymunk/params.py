@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields
 
+from .engines import DEFAULT_ENGINE, DEFAULT_QUALITY, ENGINES, QUALITIES, SOLVERS
 from .errors import InputError
 
 __all__ = [
@@ -272,11 +273,17 @@ class StentSpec:
         return d
 
 
+def _one_of(names: tuple[str, ...]) -> str:
+    """``'a', 'b' or 'c'``."""
+    q = [repr(n) for n in names]
+    return ", ".join(q[:-1]) + " or " + q[-1] if len(q) > 1 else q[0]
+
+
 @dataclass(frozen=True)
 class SimSettings:
     """Integration and stopping settings of a run."""
 
-    engine: str = "pymunk"
+    engine: str = DEFAULT_ENGINE
     collision_response: str = "rigid"
     dt_s: float | None = None
     t_max_s: float = 120.0
@@ -284,13 +291,16 @@ class SimSettings:
     settle_hold_s: float = 2.0
     stability_check: str = "refuse"
     record_every_s: float | None = None
-    quality: str = "balanced"
+    quality: str = DEFAULT_QUALITY
     iterations: int = 10
+    #: ``'dynamic'``: physical time (the report's chapter 4, the explorer, the GIF);
+    #: ``'quasi_static'``: the static equilibrium by dynamic relaxation (``docs/engines.md``).
+    solver: str = "dynamic"
 
     def __post_init__(self) -> None:
         errors: list[str] = []
-        if self.engine not in ("reference", "pymunk"):
-            errors.append(f"engine = {self.engine!r}: must be 'reference' or 'pymunk'")
+        if self.engine not in ENGINES:
+            errors.append(f"engine = {self.engine!r}: must be {_one_of(ENGINES)}")
         if self.collision_response not in COLLISION_RESPONSES:
             errors.append(
                 f"collision_response = {self.collision_response!r}: must be one of "
@@ -307,9 +317,11 @@ class SimSettings:
             errors.append(
                 f"stability_check = {self.stability_check!r}: must be 'refuse' or 'force'"
             )
-        if self.quality not in ("fast", "balanced", "accurate"):
-            errors.append(f"quality = {self.quality!r}: must be 'fast', 'balanced' or 'accurate'")
+        if self.quality not in QUALITIES:
+            errors.append(f"quality = {self.quality!r}: must be {_one_of(QUALITIES)}")
         _check_int(errors, "iterations", self.iterations, minimum=1)
+        if self.solver not in SOLVERS:
+            errors.append(f"solver = {self.solver!r}: must be {_one_of(SOLVERS)}")
         _raise(errors, "simulation")
 
     def to_dict(self) -> dict:

@@ -8,6 +8,7 @@ that ``stent-pymunk run result.json`` reproduces it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -21,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from . import geometry as geo
-from .engines.base import RawRun, get_engine
+from .engines import get_engine
+from .engines.base import RawRun
 from .engines.model import Model, build_model
 from .errors import InputError, SimulationUnstable
 from .params import Scene
@@ -146,7 +148,7 @@ class SimulationResult:
         d["fit"] = self.fit()
         d["diagnostics"] = {
             k: (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
-            for k, v in self.raw.diagnostics.items()
+            for k, v in self.raw.diagnostics.to_dict().items()
             if not isinstance(v, float) or math.isfinite(v)
         }
         d.update(self.extra)
@@ -192,9 +194,9 @@ def simulate(
     """
     name = engine or scene.simulation.engine
     eng = get_engine(name)
-    model = build_model(scene, engine=name)
+    model = build_model(scene)
     if record and not model.record_every:
-        model.record_every = max(model.dt, min(model.t_max, 120.0) / 300.0)
+        model = dataclasses.replace(model, record_every=min(model.t_max, 120.0) / 300.0)
     t0 = time.perf_counter()
     raw = eng.run(model, progress=progress)
     return analyse(scene, name, model, raw, time.perf_counter() - t0)
@@ -215,7 +217,7 @@ def analyse(
     for arr, what in ((raw.stent_xy, "stent"), (raw.aorta_xy, "aorta")):
         if not np.all(np.isfinite(arr)):
             raise SimulationUnstable(f"{engine} engine: non-finite {what} coordinates at the end")
-    flags = list(model.flags)
+    flags = list(model.flags) + list(raw.flags)
     if raw.status != "settled":
         flags.append(
             f"not settled within t_max_s = {model.t_max:g} s (max node speed stayed above "

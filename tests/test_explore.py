@@ -1,8 +1,9 @@
 """Issue 8: the explore window, driven headlessly through its callbacks (Agg).
 
-The window's physics must be the engine's: the stepper is compared bit for bit with
-``ReferenceEngine.run`` and a saved scene is re-run through ``stent-pymunk run``. One test
-opens the real window under Xvfb (skipped where Xvfb or Tk is missing).
+The window's physics must be the engine's: the window's run of either engine is compared
+bit for bit with the engine's ``run`` and a saved scene is re-run through
+``stent-pymunk run``. One test opens the real window under Xvfb (skipped where Xvfb or
+Tk is missing).
 """
 
 from __future__ import annotations
@@ -27,13 +28,12 @@ from matplotlib.figure import Figure
 
 from stent_pymunk import cli
 from stent_pymunk import geometry as geo
+from stent_pymunk.engines import DEFAULT_ENGINE, ENGINES, get_engine
 from stent_pymunk.engines.model import build_model
-from stent_pymunk.engines.reference import ReferenceEngine
 from stent_pymunk.errors import InputError
 from stent_pymunk.explore import (
     SLIDERS,
     Explorer,
-    ReferenceStepper,
     add_explore_arguments,
     available_engines,
     main,
@@ -59,6 +59,7 @@ def agg_figure() -> Figure:
 
 def make_explorer(scene=None, **kw) -> Explorer:
     kw.setdefault("steps_per_tick", 1500)
+    kw.setdefault("engine", "reference")  # the tests re-run saved scenes with this engine
     return Explorer(scene or scene_from_dict(SMALL), figure=agg_figure(), **kw)
 
 
@@ -100,31 +101,33 @@ def press(ex: Explorer, key: str) -> None:
 # --------------------------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("response", ["rigid", "nonrigid", "simple"])
-def test_stepper_is_the_reference_engine_bit_for_bit(response):
+def test_window_run_is_the_engine_run_bit_for_bit(engine, response):
+    # The window steps the engine through its Run interface in chunks of its own; the
+    # result must be the engine's run() to the last bit, for both engines.
     scene = scene_from_dict(
         {
             **SMALL,
             "simulation": {
-                "engine": "reference",
+                "engine": engine,
                 "quality": "fast",
                 "collision_response": response,
                 "t_max_s": 8.0,
             },
         }
     )
-    ref = ReferenceEngine().run(build_model(scene))
-    st = ReferenceStepper(build_model(scene))
-    rng = np.random.default_rng(1)
-    while not st.advance(int(rng.integers(1, 400))):
-        assert st.stent_xy.shape == (8, 2)
-    assert st.error is None
-    raw = st.raw
+    ref = get_engine(engine).run(build_model(scene))
+    ex = make_explorer(scene, engine=engine, steps_per_tick=137)
+    ex.start()
+    st = finish(ex, max_ticks=10_000)
+    assert st["state"] == "finished", st
+    raw = ex.result().raw
     assert (raw.status, raw.steps) == (ref.status, ref.steps)
     np.testing.assert_array_equal(raw.stent_xy, ref.stent_xy)
     np.testing.assert_array_equal(raw.aorta_xy, ref.aorta_xy)
     np.testing.assert_array_equal(raw.contact_force_mN, ref.contact_force_mN)
-    assert raw.diagnostics["energy_final_mNmm"] == ref.diagnostics["energy_final_mNmm"]
+    assert raw.diagnostics.energy_final_mNmm == ref.diagnostics.energy_final_mNmm
 
 
 def test_sliders_cover_table_5_1_ranges():
@@ -240,7 +243,7 @@ def test_pause_resume_reset_and_no_blocking():
     press(ex, "start")
     assert ex.advance(1)["steps"] == 300
     moved = ex._live["stent"].get_xydata()[:-1]
-    np.testing.assert_array_equal(moved, ex._stepper.stent_xy)  # live artists follow
+    np.testing.assert_array_equal(moved, ex._stepper.state().stent_xy)  # live artists follow
     press(ex, "reset")
     st = ex.status()
     assert st["state"] == "idle" and st["steps"] == 0
@@ -288,16 +291,20 @@ def test_select_scene_radios_and_bad_values(tmp_path):
     assert ex.status()["state"] == "drawing"
 
 
-@pytest.mark.skipif("pymunk" not in available_engines(), reason="pymunk engine not importable")
-def test_other_engine_runs_in_background_thread():
-    ex = make_explorer()
-    ex.set_param("engine", "pymunk")
+@pytest.mark.parametrize("engine", ENGINES)
+def test_every_engine_is_animated_live(engine):
+    # One tick advances the engine by steps_per_tick steps and moves the live artists to
+    # the run's current pose (no background thread, no run-to-the-end).
+    ex = make_explorer(engine=engine, steps_per_tick=20)
     ex.start()
-    assert ex.status()["state"] == "running"  # start returned at once
-    st = ex.run_to_end()
-    assert st["state"] in ("finished", "failed")
-    if st["state"] == "finished":
-        assert ex.result().engine == "pymunk" and st["verdict"] is not None
+    st = ex.advance(1)
+    assert st["state"] == "running" and st["steps"] == 20 and st["engine"] == engine
+    now = ex._stepper.state()
+    x, y = ex._live["stent_nodes"].get_data()
+    np.testing.assert_array_equal(np.column_stack([x, y]), now.stent_xy)
+    assert not np.array_equal(now.stent_xy, ex._model.stent.init_xy)  # it moved
+    st = ex.advance(3)
+    assert st["steps"] == 80
 
 
 def test_cli_wiring(monkeypatch, tmp_path):
@@ -306,7 +313,7 @@ def test_cli_wiring(monkeypatch, tmp_path):
     parser = argparse.ArgumentParser()
     add_explore_arguments(parser)
     args = parser.parse_args(["blob", "--out", str(tmp_path), "--steps-per-tick", "10"])
-    assert (args.scene, args.steps_per_tick, args.engine) == ("blob", 10, "reference")
+    assert (args.scene, args.steps_per_tick, args.engine) == ("blob", 10, DEFAULT_ENGINE)
     shown = []
     monkeypatch.setattr(plt, "show", lambda *a, **k: shown.append(plt.gcf()))
     assert run_explore_command(args) == 0
@@ -317,13 +324,12 @@ def test_cli_wiring(monkeypatch, tmp_path):
 
 
 def test_window_engine_overrides_scene_engine():
-    scene = scene_from_dict({**SMALL, "simulation": {"quality": "fast", "engine": "pymunk"}})
-    if "pymunk" in available_engines():
-        kept = make_explorer(scene, engine=None)
-        assert kept.current_scene().simulation.engine == "pymunk"
-    ex = make_explorer(scene)  # default: the live reference engine
-    assert ex.current_scene().simulation.engine == "reference"
-    assert ex.select_scene("blob").simulation.engine == "reference"
+    scene = scene_from_dict({**SMALL, "simulation": {"quality": "fast", "engine": "reference"}})
+    kept = make_explorer(scene, engine=None)
+    assert kept.current_scene().simulation.engine == "reference"
+    ex = Explorer(scene, figure=agg_figure())  # default: the project's default engine
+    assert ex.current_scene().simulation.engine == DEFAULT_ENGINE
+    assert ex.select_scene("blob").simulation.engine == DEFAULT_ENGINE
 
 
 # --------------------------------------------------------------------------------------------
@@ -343,12 +349,11 @@ WINDOW_SCRIPT = textwrap.dedent(
     out = sys.argv[1]
     ex = Explorer(scene_from_dict(json.loads(sys.argv[2])))
     ex.start()
-    t0 = time.perf_counter()
     ticks = []
 
     def check():
         ticks.append(ex.status()["steps"])
-        if ex.status()["state"] == "running" and time.perf_counter() - t0 < 20:
+        if ex.status()["state"] == "running":
             return
         ex.fig.canvas.draw()
         ex.fig.canvas.flush_events()
@@ -411,7 +416,7 @@ def test_real_window_under_xvfb_shows_aorta_and_stent(tmp_path, xvfb_display):
         env=env,
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=900,  # a hang guard only: the script ends when the window's run has ended
     )
     if proc.returncode != 0 and "TclError" in proc.stderr:
         pytest.skip(f"Tk cannot open a window: {proc.stderr.strip().splitlines()[-1]}")

@@ -18,11 +18,12 @@ their maximum, and the defaults; each with tissue ``soft`` and ``hard``; each wi
 engines; each with four time steps: the engine's preset (quality ``fast``, the largest
 preset step), a user ``dt_s`` at 0.95 x the engine's hard bound, and 1.5 x the bound with
 ``stability_check`` ``'refuse'`` (must be refused) and ``'force'`` (must finish cleanly or
-be stopped). The bound is eq. (4.8) (``Model.dt_limit``) for the reference engine and
-``dt_stable`` (``adapter.choose_dt``) for the pymunk engine. A scene without any spring has
-no finite bound; it gets no near/above cases and :func:`test_no_bound_means_any_dt_runs`
-instead. Geometric extremes (:data:`GEOMETRY`): a 200 mm stent in a 96 mm aorta, a blob
-at 95 % of its allowed height, ellipses of axis ratio 0.2 and 0.3, a 3-node stent.
+be stopped). The bound is eq. (4.8) (``reference.choose_dt(model).dt_limit``) for the
+reference engine and ``dt_stable`` (``adapter.choose_dt``) for the pymunk engine. A
+scene without any spring has no finite bound; it gets no near/above cases and
+:func:`test_no_bound_means_any_dt_runs` instead. Geometric extremes (:data:`GEOMETRY`): a
+200 mm stent in a 96 mm aorta, a blob at 95 % of its allowed height, ellipses of axis
+ratio 0.2 and 0.3, a 3-node stent.
 
 Runs are short (``t_max_s`` = :data:`T_MAX`, long enough for the stent to reach the wall)
 and the whole file takes well under a minute on a 2-core machine.
@@ -40,7 +41,7 @@ import numpy as np
 import pytest
 
 from stent_pymunk import geometry as geo
-from stent_pymunk.engines import adapter
+from stent_pymunk.engines import ENGINES, adapter, reference
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.engines.pymunk_engine import PymunkEngine
 from stent_pymunk.errors import InputError, SimulationUnstable
@@ -56,7 +57,6 @@ FAR_FACTOR = 1.5
 #: Energy ratio above which the engines stop a run (both use 1.5 E0); a finished run
 #: must end below it.
 ENERGY_FACTOR = 1.5
-ENGINES = ("reference", "pymunk")
 TISSUES = ("soft", "hard")
 #: The stiffness and damping entries of Table 5.1 (masses and restitution excluded).
 STIFFNESS_DAMPING = [n for n in REPORT_RANGES if n.startswith(("k_", "b_"))]
@@ -132,9 +132,9 @@ def scene_dict(case: Case, dt_s: float | None = None, check: str = "refuse") -> 
 
 def engine_bound(case: Case) -> float:
     """The engine's hard time-step bound for a case's scene, s (inf if it has none)."""
-    model = build_model(scene_from_dict(scene_dict(case)), engine=case.engine)
+    model = build_model(scene_from_dict(scene_dict(case)))
     if case.engine == "reference":
-        return float(model.dt_limit)
+        return float(reference.choose_dt(model).dt_limit)
     return float(PymunkEngine().choose_dt(model).dt_stable)
 
 
@@ -192,7 +192,7 @@ def run_case(case: Case) -> dict:
     )
     reach = float(np.hypot(*(np.vstack([s, a]) - c0).T).max())
     diag = res.raw.diagnostics
-    e0, e1 = float(diag["energy_initial_mNmm"]), float(diag["energy_final_mNmm"])
+    e0, e1 = float(diag.energy_initial_mNmm), float(diag.energy_final_mNmm)
     return {
         **rec,
         "outcome": "finished",
@@ -258,9 +258,26 @@ def geometry_cases() -> list[Case]:
 
 PARAM_CASES, UNBOUNDED = param_cases()
 GEOMETRY_CASES = geometry_cases()
+#: The fast tier's representative subset (both engines, every time-step variant): the
+#: defaults and the all-min / all-max corners, and two geometric extremes; the rest of
+#: the sweep is in the slow tier.
+FAST_LABELS = {
+    "defaults, tissue soft",
+    "all=min, tissue soft",
+    "all=max, tissue hard",
+    "stent 200 mm in 96 mm, tissue soft",
+    "3-node stent, tissue hard",
+}
 
 
-@pytest.mark.parametrize("case", PARAM_CASES, ids=lambda c: c.id)
+def _tiered(cases: list[Case]) -> list:
+    return [
+        pytest.param(c, id=c.id, marks=[] if c.label in FAST_LABELS else [pytest.mark.slow])
+        for c in cases
+    ]
+
+
+@pytest.mark.parametrize("case", _tiered(PARAM_CASES))
 def test_table_5_1_corners_finish_cleanly_or_are_refused_or_stopped(case):
     r = run_case(case)
     check_outcome(r)
@@ -273,14 +290,14 @@ def test_table_5_1_corners_finish_cleanly_or_are_refused_or_stopped(case):
         assert r["outcome"] == "finished", r
 
 
-@pytest.mark.parametrize("case", GEOMETRY_CASES, ids=lambda c: c.id)
+@pytest.mark.parametrize("case", _tiered(GEOMETRY_CASES))
 def test_geometric_extremes_finish_cleanly_or_are_stopped(case):
     r = run_case(case)
     check_outcome(r)
     assert r["outcome"] != "refused", r
 
 
-@pytest.mark.parametrize("case", UNBOUNDED, ids=lambda c: c.id)
+@pytest.mark.parametrize("case", _tiered(UNBOUNDED))
 def test_no_bound_means_any_dt_runs(case):
     # No spring and no damper at all on a moving node: no stability bound, so a user step
     # of a whole second is accepted and nothing moves (zero initial energy).

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from stent_pymunk.engines import get_engine
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.errors import InputError
 from stent_pymunk.params import ModelParams, StentSpec, range_flags
@@ -103,4 +104,4 @@ def test_dt_above_bound_is_refused_before_the_run():
     d = load_scene("round").to_dict()
     d["simulation"].update(dt_s=0.5, engine="reference")
     with pytest.raises(InputError, match=r"eq\. \(4\.8\)"):
-        build_model(scene_from_dict(d))
+        get_engine("reference").start(build_model(scene_from_dict(d)))

@@ -7,15 +7,13 @@ import pytest
 
 from stent_pymunk import geometry as geo
 from stent_pymunk.criteria import default_stent_law
-from stent_pymunk.engines.base import get_engine
+from stent_pymunk.engines import ENGINES, get_engine
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.errors import InputError
 from stent_pymunk.params import ModelParams
 from stent_pymunk.physio import ep_from_hoop_edge_stiffness, ep_preset_pa, ring_equilibrium_strain
 from stent_pymunk.scenario import scene_from_dict
 from stent_pymunk.units import mmhg_to_pa
-
-ENGINES = ["reference", "pymunk"]
 
 
 def _pressurised_aorta(engine, preset="elderly", p_mmhg=80.0, n=20):

@@ -10,9 +10,10 @@ import math
 import numpy as np
 import pytest
 
-from stent_pymunk.engines import adapter
-from stent_pymunk.engines.model import QUALITY, build_model
+from stent_pymunk.engines import QUALITIES, adapter
+from stent_pymunk.engines.model import build_model
 from stent_pymunk.engines.pymunk_engine import PymunkEngine
+from stent_pymunk.engines.reference import DT_FRACTION
 from stent_pymunk.scenario import load_scene
 from stent_pymunk.sealing import analyse_seal
 
@@ -25,8 +26,8 @@ def _blob(quality):
 
 
 def test_both_engines_have_the_same_preset_names():
-    assert set(QUALITY) == set(adapter.PRESETS) == {"fast", "balanced", "accurate"}
-    assert QUALITY["fast"] > QUALITY["balanced"] > QUALITY["accurate"]
+    assert set(DT_FRACTION) == set(adapter.PRESETS) == set(QUALITIES)
+    assert DT_FRACTION["fast"] > DT_FRACTION["balanced"] > DT_FRACTION["accurate"]
     f = [adapter.PRESETS[q].dt_fraction for q in ("fast", "balanced", "accurate")]
     assert f == sorted(f, reverse=True)
 
@@ -57,11 +58,11 @@ def test_fast_preset_keeps_the_blob_verdict(blob_runs):
 
 def test_fast_preset_releases_the_stent_over_its_ramp(blob_runs):
     r = blob_runs["fast"]
-    assert r.diagnostics["ramp_s"] == adapter.PRESETS["fast"].ramp_s
-    assert r.diagnostics["iterations"] == 5
+    assert r.diagnostics.ramp_s == adapter.PRESETS["fast"].ramp_s
+    assert r.diagnostics.iterations == 5
     # The ramp keeps every step well inside the contact gap.
-    gap = r.diagnostics["segment_radius_stent_mm"] + r.diagnostics["segment_radius_aorta_mm"]
-    assert r.diagnostics["max_step_displacement_mm"] < gap
+    gap = r.diagnostics.segment_radius_stent_mm + r.diagnostics.segment_radius_aorta_mm
+    assert r.diagnostics.max_step_displacement_mm < gap
     # It ends fully released: the final stent is as wide as the accurate run's, 1 % of D.
     d = _blob("fast").stent.rest_circumference / math.pi
     w = [np.ptp(x[:, 0]) for x in (r.stent_xy, blob_runs["accurate"].stent_xy)]

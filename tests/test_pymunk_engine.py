@@ -9,59 +9,17 @@ import re
 from pathlib import Path
 
 import numpy as np
-import pymunk
 import pytest
 
 from stent_pymunk import geometry as geo
 from stent_pymunk.engines import adapter
-from stent_pymunk.engines.base import get_engine
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.engines.pymunk_engine import PymunkEngine
 from stent_pymunk.engines.reference import ParticleSystem, ReferenceEngine
-from stent_pymunk.errors import InputError, SimulationUnstable
+from stent_pymunk.errors import InputError
 from stent_pymunk.scenario import load_scene, scene_from_dict
 
 PACKAGE = Path(__file__).resolve().parent.parent / "stent_pymunk"
-
-
-def _damped(t, x0, k, c, mu):
-    """Free response of ``mu x'' + c x' + k x = 0`` from ``x(0) = x0``, ``x'(0) = 0``."""
-    w0 = math.sqrt(k / mu)
-    z = c / (2 * math.sqrt(k * mu))
-    wd = w0 * math.sqrt(1 - z * z)
-    return x0 * np.exp(-z * w0 * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t))
-
-
-@pytest.mark.parametrize("two_bodies", [False, True])
-def test_spring_damper_matches_analytic_oscillation(two_bodies):
-    # Table 5.1-like stent values in engine units: k = 0.06 mN/mm, c = 0.01 kg/s, m = 0.1 kg.
-    # Tolerance 0.5 % of x0 over 4 periods: symplectic Euler has a phase error of order
-    # (omega dt)^2 per radian (omega dt <= 0.0055 here); the exponential damper is exact.
-    k, c, m, L0, x0 = 0.06, 0.01, 0.1, 10.0, 2.0
-    space = pymunk.Space()
-    a = pymunk.Body(m, math.inf)
-    a.position = (0.0, 0.0)
-    if two_bodies:
-        b = pymunk.Body(m, math.inf)
-        b.position = (L0 + x0, 0.0)
-        space.add(a, b, pymunk.DampedSpring(a, b, (0, 0), (0, 0), L0, k, c))
-        mu = m / 2
-    else:
-        a.position = (L0 + x0, 0.0)
-        s = pymunk.DampedSpring(a, space.static_body, (0, 0), (0, 0), L0, k, c)
-        space.add(a, s)
-        b, mu = None, m
-    w0 = math.sqrt(k / mu)
-    dt = 0.005
-    n = int(4 * 2 * math.pi / w0 / dt)
-    xs = []
-    for _ in range(n):
-        space.step(dt)
-        d = a.position.x if b is None else b.position.x - a.position.x
-        xs.append(d - L0)
-    t = dt * np.arange(1, n + 1)
-    err = np.max(np.abs(np.array(xs) - _damped(t, x0, k, c, mu)))
-    assert err < 0.005 * x0, err
 
 
 def _scene(**over):
@@ -69,30 +27,6 @@ def _scene(**over):
     for k, v in over.items():
         d[k].update(v)
     return scene_from_dict(d)
-
-
-@pytest.mark.parametrize("rigid", [True, False])
-def test_free_ring_settles_to_regular_polygon(rigid):
-    # A 100 mm stent in a 1000 mm aorta never touches it. Tolerance 0.5 % (issue 3,
-    # conftest TOL): circumference and every edge within 0.5 % of the rest values, and the
-    # turning angles within 0.5 % of 2 pi / N (a regular polygon).
-    scene = _scene(
-        aorta={"circumference_mm": 1000.0, "n_nodes": 40, "rigid": rigid},
-        stent={"circumference_mm": 100.0, "n_nodes": 10},
-        simulation={"t_max_s": 60.0},
-    )
-    model = build_model(scene)
-    run = PymunkEngine().run(model)
-    assert run.status == "settled"
-    L = geo.edge_lengths(run.stent_xy)
-    rest = model.stent.rest_length
-    assert abs(L.sum() / rest.sum() - 1) < 0.005
-    assert np.max(np.abs(L / rest - 1)) < 0.005
-    turn = geo.turning_angles(run.stent_xy)
-    assert np.max(np.abs(turn / (2 * math.pi / 10) - 1)) < 0.005
-    assert np.all(run.contact_force_mN == 0)
-    if rigid:
-        assert np.array_equal(run.aorta_xy, model.aorta.init_xy)
 
 
 @pytest.fixture(scope="module")
@@ -130,31 +64,6 @@ def test_round_contact_force_balances_the_stent(round_runs):
     assert total <= f.sum() <= 1.10 * total
 
 
-def test_runs_are_bit_identical():
-    model = build_model(_scene(simulation={"t_max_s": 8.0, "record_every_s": 2.0}))
-    a, b = PymunkEngine().run(model), PymunkEngine().run(model)
-    assert a.steps == b.steps
-    assert np.array_equal(a.stent_xy, b.stent_xy)
-    assert np.array_equal(a.aorta_xy, b.aorta_xy)
-    assert np.array_equal(a.contact_force_mN, b.contact_force_mN)
-    assert len(a.frames) == len(b.frames) >= 5  # t = 0, 2, 4, 6, 8 s (+ the last step)
-    assert all(np.array_equal(x[0], y[0]) for x, y in zip(a.frames, b.frames, strict=True))
-
-
-def test_dt_above_the_stability_bound_is_refused_or_detected():
-    model = build_model(load_scene("round"))
-    limit = adapter.dt_stable(model)
-    assert 0 < limit < math.inf
-    with pytest.raises(InputError, match=r"dt_s = .*above the pymunk engine's stability bound"):
-        PymunkEngine(dt_s=1.5 * limit).run(model)
-    with pytest.raises(SimulationUnstable, match="pymunk engine"):
-        PymunkEngine(dt_s=1.5 * limit, stability_check="force").run(model)
-    # A model whose own dt (forced past eq. 4.8) is above the pymunk bound is refused too.
-    model.dt = 1.5 * limit
-    with pytest.raises(InputError, match="stability bound"):
-        PymunkEngine().run(model)
-
-
 def test_stability_bound_formula():
     # omega_max of a uniform ring: (4 k_e + k_t)/m + 16 k_b / (m L^2 + 4 I), I = m L^2,
     # checked against the numbers by hand to 1e-12.
@@ -179,10 +88,6 @@ def test_rotary_rest_angles_on_the_bodies_branch():
     ang = adapter.body_angles(model.stent.init_xy)
     rel = np.roll(ang, 1) - ang
     np.testing.assert_allclose(rel, adapter.rotary_rest_angles(model.stent), atol=1e-9)
-
-
-def test_get_engine_returns_pymunk():
-    assert get_engine("pymunk").name == "pymunk"
 
 
 def test_only_the_pymunk_engine_imports_pymunk():

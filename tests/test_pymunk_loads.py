@@ -54,9 +54,11 @@ def _free_model():
         simulation=dataclasses.replace(s.simulation, settle_speed_mm_per_s=1e-3),
     )
     m = build_model(s)
-    m.aorta.b_edge = m.aorta.b_edge * 10
-    m.stent.b_edge = m.stent.b_edge * 3
-    return m
+    return dataclasses.replace(
+        m,
+        aorta=dataclasses.replace(m.aorta, b_edge=m.aorta.b_edge * 10),
+        stent=dataclasses.replace(m.stent, b_edge=m.stent.b_edge * 3),
+    )
 
 
 def test_pressure_expands_the_aorta_to_the_closed_form_strain():
@@ -65,11 +67,11 @@ def test_pressure_expands_the_aorta_to_the_closed_form_strain():
     # eps = q cos(pi/N) / (2 k sin(pi/N) - q cos(pi/N))
     # (physio.ring_equilibrium_strain(n_nodes=N) with P/Ep = q / (2 k sin(pi/N))).
     m = _free_model()
+    q = 0.003  # mN/mm
+    m = dataclasses.replace(m, aorta=dataclasses.replace(m.aorta, pressure_line_load=q))
     a = m.aorta
     n, k = a.n, float(a.k_edge[0])
     c, s = math.cos(math.pi / n), math.sin(math.pi / n)
-    q = 0.003  # mN/mm
-    a.pressure_line_load = q
     eps = q * c / (2 * k * s - q * c)
     run = PymunkEngine().run(m)
     assert run.status == "settled"
@@ -85,7 +87,8 @@ def test_edge_law_replaces_the_linear_edge():
     # its rest circumference (a scaled polygon leaves the angular springs unloaded).
     m = _free_model()
     st = m.stent
-    st.edge_law = LinearLaw(float(st.k_edge[0]), 0.9 * st.rest_length)
+    st = dataclasses.replace(st, edge_law=LinearLaw(float(st.k_edge[0]), 0.9 * st.rest_length))
+    m = dataclasses.replace(m, stent=st)
     run = PymunkEngine().run(m)
     assert run.status == "settled"
     assert geo.perimeter(run.stent_xy) / st.rest_circumference == pytest.approx(0.9, rel=0.005)
@@ -96,7 +99,7 @@ def test_edge_law_tangent_enters_the_stability_bound():
     m = _free_model()
     st = m.stent
     base = adapter.omega_max(st) ** 2
-    st.edge_law = LinearLaw(100 * float(st.k_edge[0]), st.rest_length)
+    st = dataclasses.replace(st, edge_law=LinearLaw(100 * float(st.k_edge[0]), st.rest_length))
     assert adapter.edge_tangent_max(st) == pytest.approx(100 * st.k_edge)
     assert adapter.omega_max(st) ** 2 - base == pytest.approx(4 * 99 * st.k_edge / st.mass)
 
@@ -110,6 +113,6 @@ def test_edge_law_errors_are_not_swallowed():
             raise ZeroDivisionError("boom")
         return np.zeros(np.shape(L))
 
-    m.stent.edge_law = bad
+    m = dataclasses.replace(m, stent=dataclasses.replace(m.stent, edge_law=bad))
     with pytest.raises(InputError, match="edge_law"):
         PymunkEngine().run(m)

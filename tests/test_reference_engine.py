@@ -1,4 +1,5 @@
-"""Closed-form checks of the report's chapter 4 model (numpy reference engine)."""
+"""Checks specific to the numpy reference engine (the contract of every engine is in
+``tests/engines/test_contract.py``): collision responses, detection, the round scene."""
 
 import math
 
@@ -6,85 +7,9 @@ import numpy as np
 import pytest
 
 from stent_pymunk import geometry as geo
-from stent_pymunk.engines.model import Ring, build_model
-from stent_pymunk.engines.reference import (
-    ParticleSystem,
-    ReferenceEngine,
-    _respond,
-    euler_step,
-    find_contacts,
-)
-from stent_pymunk.errors import SimulationUnstable
+from stent_pymunk.engines.model import build_model
+from stent_pymunk.engines.reference import ReferenceEngine, _respond, find_contacts
 from stent_pymunk.scenario import load_scene, scene_from_dict
-
-
-def _oscillator_ring(k, b, m, x0):
-    """Three independent particles on tissue springs (zero-rest-length spring-dampers)."""
-    xy = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
-    z = np.zeros(3)
-    ring = Ring(
-        name="osc",
-        init_xy=xy + [x0, 0.0],
-        rest_xy=xy,
-        mass=np.full(3, m),
-        rest_length=geo.edge_lengths(xy),
-        k_edge=z,
-        b_edge=z,
-        rest_turn=geo.turning_angles(xy),
-        k_ang=z,
-        b_ang=z,
-        k_tissue=np.full(3, k),
-        b_tissue=np.full(3, b),
-        anchor_xy=xy,
-    )
-    return ParticleSystem([ring])
-
-
-def _damped(t, k, b, m, x0):
-    w0 = math.sqrt(k / m)
-    zeta = b / (2 * math.sqrt(k * m))
-    wd = w0 * math.sqrt(1 - zeta**2)
-    return x0 * np.exp(-zeta * w0 * t) * (np.cos(wd * t) + zeta * w0 / wd * np.sin(wd * t))
-
-
-def test_single_spring_damper_matches_analytic_with_first_order_error():
-    k, b, m, x0, T = 0.2, 0.05, 0.1, 2.0, 5.0  # Table 5.1-like values, underdamped
-    errors = []
-    dts = [4e-3, 2e-3, 1e-3, 5e-4]
-    for dt in dts:
-        sys = _oscillator_ring(k, b, m, x0)
-        x = sys.x0.copy()
-        v = np.zeros_like(x)
-        n = int(round(T / dt))
-        ts = np.arange(1, n + 1) * dt
-        xs = np.empty(n)
-        for i in range(n):
-            a = sys.forces(x, v) / sys.mass[:, None]
-            x, v = euler_step(x, v, a, dt)
-            xs[i] = x[0, 0]
-        errors.append(np.max(np.abs(xs - _damped(ts, k, b, m, x0))))
-    order = np.polyfit(np.log(dts), np.log(errors), 1)[0]
-    assert errors[-1] < 2e-3 * x0
-    # eq. (4.6)-(4.7) is first order (the velocity update is forward Euler)
-    assert 0.85 < order < 1.15, (errors, order)
-
-
-def test_free_ring_reexpands_to_regular_polygon_of_rest_circumference():
-    d = {
-        "aorta": {"shape": "round", "circumference_mm": 400.0, "n_nodes": 40, "rigid": True},
-        "stent": {"circumference_mm": 100.0, "n_nodes": 10},
-        "simulation": {"quality": "fast"},
-    }
-    m = build_model(scene_from_dict(d))
-    r = ReferenceEngine().run(m)
-    assert r.status == "settled"
-    c = r.stent_xy.mean(axis=0)
-    radius = np.hypot(*(r.stent_xy - c).T)
-    r0 = 100.0 / (2 * math.pi)  # rest nodes lie on the circle of the rest circumference
-    assert np.max(np.abs(radius / r0 - 1)) < 0.005
-    assert geo.perimeter(r.stent_xy) == pytest.approx(m.stent.rest_circumference, rel=0.005)
-    turns = geo.turning_angles(r.stent_xy)
-    assert np.allclose(turns, 2 * math.pi / 10, atol=0.01)
 
 
 def _bar_and_node(v_node, R=0.5, m0=0.1, m1=0.1, m2=0.1):
@@ -161,12 +86,6 @@ def test_round_equilibrium_balances_hoop_forces(round_run):
     assert r.contact_force_mN.sum() == pytest.approx(radial, rel=0.1)
 
 
-def test_deterministic(round_run):
-    m, r = round_run
-    r2 = ReferenceEngine().run(build_model(load_scene("round")))
-    assert np.array_equal(r.stent_xy, r2.stent_xy) and np.array_equal(r.aorta_xy, r2.aorta_xy)
-
-
 @pytest.mark.parametrize("response", ["simple", "nonrigid"])
 def test_other_responses_keep_stent_inside(response):
     d = load_scene("round").to_dict()
@@ -174,12 +93,3 @@ def test_other_responses_keep_stent_inside(response):
     r = ReferenceEngine().run(build_model(scene_from_dict(d)))
     assert np.all(np.isfinite(r.stent_xy))
     assert np.all(geo.points_inside(r.stent_xy, r.aorta_xy))
-
-
-def test_forced_dt_above_bound_is_detected_as_unstable():
-    d = load_scene("round").to_dict()
-    d["simulation"].update(dt_s=0.2, stability_check="force", engine="reference")
-    m = build_model(scene_from_dict(d))
-    assert any("forced" in f for f in m.flags)
-    with pytest.raises(SimulationUnstable):
-        ReferenceEngine().run(m)

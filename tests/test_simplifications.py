@@ -21,6 +21,7 @@ import math
 import numpy as np
 import pytest
 
+from stent_pymunk.engines import ENGINES
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.engines.reference import ParticleSystem
 from stent_pymunk.scenario import load_scene, scene_from_dict
@@ -49,7 +50,6 @@ TOL_RIGID = 0.005
 #: 0.1 % of D = 0.03 mm is a quarter of the pymunk contact offset r_s + r_w.
 TOL_EPS = 1e-3
 D_STENT = 100.0 / math.pi
-ENGINES = ("reference", "pymunk")
 
 
 def scene(*, params=None, aorta=None, t_max=40.0, quality="fast", engine="reference"):
@@ -111,9 +111,12 @@ def test_stiff_wall_passes_the_stability_bound():
     from stent_pymunk.engines.pymunk_engine import PymunkEngine
 
     sc = scene(params=STIFF_WALL)
-    m = build_model(sc, engine="reference")
-    assert m.dt <= m.dt_limit and math.isfinite(m.dt_limit)
-    choice = PymunkEngine().choose_dt(build_model(sc, engine="pymunk"))
+    from stent_pymunk.engines.reference import choose_dt
+
+    m = build_model(sc)
+    ref = choose_dt(m)
+    assert ref.dt <= ref.dt_limit and math.isfinite(ref.dt_limit) and not ref.flags
+    choice = PymunkEngine().choose_dt(m)
     assert choice.dt <= choice.dt_stable and not choice.flags
 
 
@@ -122,12 +125,12 @@ def test_rigid_wall_is_built_as_static_segments_and_zero_inverse_mass(rigid_vs_s
     ns, na = rigid.model.stent.n, rigid.model.aorta.n
     if eng == "pymunk":
         dr, ds = rigid.raw.diagnostics, stiff.raw.diagnostics
-        assert dr["n_bodies"] == ns and ds["n_bodies"] == ns + na
+        assert dr.n_bodies == ns and ds.n_bodies == ns + na
         # stent: groove + edge spring + rotary per node; the stiff wall adds the same per
         # node and two tissue springs per node.
-        assert dr["n_constraints"] == 3 * ns
-        assert ds["n_constraints"] == 3 * ns + 3 * na + 2 * na
-        assert dr["n_shapes"] == 2 * ns + na  # stent circles + segments, static wall segments
+        assert dr.n_constraints == 3 * ns
+        assert ds.n_constraints == 3 * ns + 3 * na + 2 * na
+        assert dr.n_shapes == 2 * ns + na  # stent circles + segments, static wall segments
     else:
         sys = ParticleSystem([rigid.model.stent, rigid.model.aorta])
         assert np.all(sys.inv_mass[ns:] == 0) and np.all(sys.inv_mass[:ns] > 0)
@@ -141,9 +144,7 @@ def test_zero_angular_springs_are_not_built_and_change_nothing(engine):
     full = simulate(scene(params=dict.fromkeys(ANGULAR, EPS), engine=engine))
     ns, na = zero.model.stent.n, zero.model.aorta.n
     if engine == "pymunk":
-        assert full.raw.diagnostics["n_constraints"] - zero.raw.diagnostics["n_constraints"] == (
-            ns + na
-        )
+        assert full.raw.diagnostics.n_constraints - zero.raw.diagnostics.n_constraints == (ns + na)
     else:
         assert not ParticleSystem([zero.model.stent, zero.model.aorta]).has_ang
         assert ParticleSystem([full.model.stent, full.model.aorta]).has_ang
@@ -161,9 +162,9 @@ def test_no_tissue_builds_no_tissue_springs_and_changes_nothing(engine):
     na = none.model.aorta.n
     if engine == "pymunk":
         soft = simulate(scene(params={"tissue": "soft"}, engine=engine, t_max=1.0))
-        n0 = none.raw.diagnostics["n_constraints"]
-        assert full.raw.diagnostics["n_constraints"] - n0 == 2 * na
-        assert soft.raw.diagnostics["n_constraints"] - n0 == 2 * na
+        n0 = none.raw.diagnostics.n_constraints
+        assert full.raw.diagnostics.n_constraints - n0 == 2 * na
+        assert soft.raw.diagnostics.n_constraints - n0 == 2 * na
     else:
         assert not ParticleSystem([none.model.stent, none.model.aorta]).has_tissue
         assert ParticleSystem([full.model.stent, full.model.aorta]).has_tissue

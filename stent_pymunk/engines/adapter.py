@@ -434,11 +434,7 @@ def choose_dt(
     ``knobs`` (default: ``PRESETS[quality]``) overrides the preset, for benchmarks. A
     user-given ``dt_user`` is used as is; above
     :func:`dt_stable` it raises :class:`InputError` unless ``stability_check == 'force'``;
-    above the soft bounds it is flagged. ``model.dt`` (the reference engine's eq. 4.8 step)
-    is not used unless it is above ``dt_stable``, in which case it can only have been
-    forced by the user and is treated as ``dt_user``. (The Model does not record whether
-    its dt was user-given; ``PymunkEngine`` also reads ``model.dt_user``, ``model.quality``
-    and ``model.stability_check`` when they exist.)
+    above the soft bounds it is flagged.
 
     Raises
     ------
@@ -448,10 +444,6 @@ def choose_dt(
     p = knobs if knobs is not None else preset(quality)
     ds, dd, dc = dt_stable(model), dt_damping(model), dt_contact(model, p.ramp_s)
     flags: list[str] = []
-    if dt_user is None and model.dt > ds:
-        dt_user = model.dt
-        if any("stability_check = 'force'" in f for f in model.flags):
-            stability_check = "force"
     if dt_user is not None:
         dt = float(dt_user)
         if dt > ds:

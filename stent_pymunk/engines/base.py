@@ -1,7 +1,16 @@
-"""The engine interface shared by the numpy reference engine and the pymunk engine."""
+"""The engine interface shared by the numpy reference engine and the pymunk engine.
+
+An :class:`Engine` starts a :class:`Run` on a :class:`~.model.Model`; the run is advanced
+with :meth:`Run.step`, read with :meth:`Run.state` at any time, and closed with
+:meth:`Run.finish`, which returns the :class:`RawRun` record. ``Engine.run`` is the loop
+over that interface (:func:`._run.drive`), so a run advanced in any chunks of steps ends
+with the same numbers, bit for bit. The registry is in :mod:`stent_pymunk.engines`.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -9,18 +18,88 @@ import numpy as np
 
 from .model import Model
 
-__all__ = ["Engine", "RawRun", "get_engine", "ENGINES"]
+__all__ = [
+    "Engine",
+    "Run",
+    "RunState",
+    "RawRun",
+    "Diagnostics",
+    "ReferenceDiagnostics",
+    "PymunkDiagnostics",
+    "Progress",
+]
 
-ENGINES = ("reference", "pymunk")
+#: ``progress(t_s, t_max_s)``, called now and then during :meth:`Engine.run`.
+Progress = Callable[[float, float], None]
 
 
-@dataclass
+@dataclass(frozen=True)
+class Diagnostics:
+    """What every engine reports about a finished run (``result.json`` ``diagnostics``).
+
+    Energies in mN mm (= micro-joule), times in s. ``dt_bound_s`` is the engine's own
+    stability bound that its step was checked against; ``dt_source`` says whether the
+    step came from a quality preset or from the user. ``solver`` is ``'dynamic'``
+    (physical time) or ``'quasi_static'`` (dynamic relaxation, :mod:`.relax`).
+    ``residual_rel`` is the final pose's residual force relative to its largest spring
+    force (:func:`.equilibrium.residual`); ``kinetic_resets`` counts the relaxation's
+    velocity resets (0 in physical time).
+    """
+
+    energy_initial_mNmm: float
+    energy_final_mNmm: float
+    energy_max_mNmm: float
+    wall_time_loop_s: float
+    dt_source: str
+    dt_bound_s: float
+    solver: str
+    residual_rel: float
+    residual_max_mN: float
+    kinetic_resets: int
+
+    def to_dict(self) -> dict:
+        """The record as a plain dict (JSON-safe values: numbers and strings)."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class ReferenceDiagnostics(Diagnostics):
+    """Diagnostics of the reference engine."""
+
+    #: The largest window-average node speed of the last settle window, mm/s.
+    settle_speed_last_window_mm_per_s: float
+
+
+@dataclass(frozen=True)
+class PymunkDiagnostics(Diagnostics):
+    """Diagnostics of the pymunk engine: its time-step bounds, construction and knobs."""
+
+    dt_stable_s: float
+    dt_damping_s: float
+    dt_contact_s: float
+    segment_radius_stent_mm: float
+    segment_radius_aorta_mm: float
+    collision_slop_mm: float
+    max_step_displacement_mm: float
+    n_bodies: int
+    n_constraints: int
+    n_shapes: int
+    wall_time_space_step_s: float
+    pymunk_version: str
+    iterations: int
+    space_damping: float
+    ramp_s: float
+    settle_hold_s: float
+
+
+@dataclass(frozen=True)
 class RawRun:
     """What an engine returns: final poses and how the run ended.
 
     Coordinates are ``(n, 2)`` arrays, mm, world frame. ``contact_force_mN`` is the mean
     normal contact force the stent exerts on each aorta node over the last settle window
-    (engine force unit, mN, per slice), shape ``(n_aorta,)``.
+    (engine force unit, mN, per slice), shape ``(n_aorta,)``. ``flags`` are the engine's
+    notes for the user (e.g. a forced time step).
     """
 
     status: str
@@ -30,68 +109,69 @@ class RawRun:
     stent_xy: np.ndarray
     aorta_xy: np.ndarray
     contact_force_mN: np.ndarray
+    diagnostics: Diagnostics
     frames: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
-    diagnostics: dict = field(default_factory=dict)
+    flags: tuple[str, ...] = ()
 
 
-class Engine(Protocol):
-    """A simulation engine: runs a :class:`~stent_pymunk.engines.model.Model` to its end."""
+@dataclass(frozen=True)
+class RunState:
+    """A snapshot of a run between steps (copies; the run goes on unaffected).
 
-    name: str
+    ``energy_mNmm`` is the total energy at the last energy check (every 25 steps).
+    ``contact_force_mN`` is the mean contact force on each aorta node over the current
+    settle window so far (zeros before the window opens).
+    """
 
-    def run(self, model: Model, *, progress=None) -> RawRun:
-        """Simulate until settled or ``model.t_max``; raise ``SimulationUnstable`` on blow-up."""
+    steps: int
+    t_s: float
+    dt_s: float
+    stent_xy: np.ndarray
+    aorta_xy: np.ndarray
+    energy_mNmm: float
+    settled: bool
+    done: bool
+    contact_force_mN: np.ndarray
+
+
+class Run(Protocol):
+    """One run of one engine on one model, advanced step by step."""
+
+    def step(self, n: int = 1) -> bool:
+        """Advance up to ``n`` steps; True once the run has ended (settled or time limit).
+
+        Raises
+        ------
+        SimulationUnstable
+            On blow-up; the run is over and :meth:`finish` raises it again.
+        """
+        ...
+
+    def state(self) -> RunState:
+        """The current poses, time, energy, settled flag and contact read-out."""
+        ...
+
+    def finish(self) -> RawRun:
+        """The record of the run so far (its end, once :meth:`step` returned True)."""
         ...
 
 
-def get_engine(name: str) -> Engine:
-    """Return the engine called ``name`` ('reference' or 'pymunk'); pymunk loads lazily."""
-    if name == "reference":
-        from .reference import ReferenceEngine
+class Engine(Protocol):
+    """A simulation engine: starts runs of a :class:`~stent_pymunk.engines.model.Model`."""
 
-        return ReferenceEngine()
-    if name == "pymunk":
-        from .pymunk_engine import PymunkEngine
+    name: str
 
-        return PymunkEngine()
-    from ..errors import InputError
+    def start(self, model: Model) -> Run:
+        """Check the model against the engine's bounds, choose its step, build the run.
 
-    raise InputError(f"engine = {name!r}: must be one of {list(ENGINES)}")
+        Raises
+        ------
+        InputError
+            If a user-given time step is above the engine's stability bound and
+            ``model.stability_check == 'refuse'``.
+        """
+        ...
 
-
-class SettleMonitor:
-    """The settling rule shared by both engines.
-
-    A run has settled when, over one window of ``hold_s`` seconds, no node moved faster
-    on average than ``settle_speed`` (mm/s): ``max_i |x_i(t) - x_i(t - hold)| / hold``.
-    A window average, not the instantaneous speed, because a node resting on the wall
-    under the rigid response (4.4.2) bounces by a few ``a dt`` every step while the pose
-    no longer changes.
-
-    Call :meth:`update` after every step; it returns True once settled.
-    ``window_start`` is True on the step that opens a new window (engines reset their
-    contact-force averages there, so the read-out covers the last window).
-    """
-
-    def __init__(self, settle_speed: float, hold_s: float, dt: float):
-        self.speed = settle_speed
-        self.hold_steps = max(1, int(round(max(hold_s, dt) / dt)))
-        self.hold = self.hold_steps * dt
-        self.ref: np.ndarray | None = None
-        self.window_start = True
-        self.last_speed = float("inf")
-
-    def update(self, step: int, x: np.ndarray) -> bool:
-        """Record the positions after ``step``; True when the last window was calm."""
-        self.window_start = False
-        if self.ref is None:
-            self.ref = x.copy()
-            self.window_start = True
-            return False
-        if step % self.hold_steps:
-            return False
-        d = x - self.ref
-        self.last_speed = float(np.sqrt(np.max(np.sum(d * d, axis=1)))) / self.hold
-        self.ref = x.copy()
-        self.window_start = True
-        return self.last_speed < self.speed
+    def run(self, model: Model, *, progress: Progress | None = None) -> RawRun:
+        """Simulate until settled or ``model.t_max``; raise ``SimulationUnstable`` on blow-up."""
+        ...

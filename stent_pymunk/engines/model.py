@@ -21,7 +21,7 @@ tissue ``k`` and ``b``      ``N_ref / N``       support per unit wall length
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,16 +30,17 @@ from .. import geometry as geo
 from ..errors import InputError
 from ..params import Scene, range_flags
 
-__all__ = ["Ring", "Model", "build_model", "stent_rest_shape", "aorta_shape", "stability_dt"]
+__all__ = ["Ring", "Model", "build_model", "stent_rest_shape", "aorta_shape", "SETTLE_FACTOR"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Ring:
     """A closed ring of particles, engine units (mm, kg, s).
 
     Edge ``i`` joins node ``i`` to node ``i+1`` (mod n); angular spring ``i`` acts on the
     node triple ``(i-1, i, i+1)`` with its reaction on the middle node (report 4.1.2).
-    All arrays have length ``n`` (``(n, 2)`` for coordinates, mm, world frame).
+    All arrays have length ``n`` (``(n, 2)`` for coordinates, mm, world frame). Frozen:
+    build a changed ring with ``dataclasses.replace``.
     """
 
     name: str
@@ -76,26 +77,32 @@ class Ring:
         return float(self.rest_length.sum())
 
 
-@dataclass
+@dataclass(frozen=True)
 class Model:
-    """Everything an engine needs to run a scene."""
+    """Everything an engine needs to run a scene (engine-neutral; frozen).
+
+    The time step is not here: each engine chooses its own from its stability bounds
+    and ``quality``, or takes ``dt_user`` (checked against its bound unless
+    ``stability_check == 'force'``) when its run starts.
+    """
 
     stent: Ring
     aorta: Ring
     restitution: float
     response: str
-    dt: float
     t_max: float
     settle_speed: float
     settle_hold: float
     record_every: float | None
     iterations: int
-    dt_limit: float
     bar_inertia: str = "point_masses"
     dt_user: float | None = None
     quality: str = "balanced"
     stability_check: str = "refuse"
-    flags: list[str] = field(default_factory=list)
+    flags: tuple[str, ...] = ()
+    #: ``'dynamic'`` (physical time, the report's chapter 4) or ``'quasi_static'`` (the
+    #: static equilibrium by dynamic relaxation, :mod:`.relax`).
+    solver: str = "dynamic"
 
 
 def aorta_shape(scene: Scene) -> np.ndarray:
@@ -130,29 +137,6 @@ def stent_rest_shape(scene: Scene) -> np.ndarray:
     th = math.radians(s.angle_deg)
     rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
     return p @ rot.T + np.asarray(s.center_mm)
-
-
-def stability_dt(ring: Ring, factor: float = 1.0) -> np.ndarray:
-    """Largest stable time step per node from the report's eq. (4.8), s.
-
-    Eq. (4.8) gives ``K_max ~ M / (pi^2 dt^2)``. The stiffness seen by node ``i`` is that of
-    its worst (zig-zag) mode: ``K = 4 k_edge + 16 k_ang / L^2 + k_tissue`` (the factors are
-    the eigenvalue bounds of the ring's stiffness matrix), with ``L`` the shortest edge at
-    the node in the initial or rest shape. The damping counterpart ``b_eff dt / m <= 1``
-    (explicit damping, ``b_eff = 4 b_edge + 16 b_ang / L^2 + b_tissue``) is applied too.
-    Returns ``inf`` where a node has no stiffness and no damping.
-    """
-    L_init = geo.edge_lengths(ring.init_xy)
-    L = np.minimum(np.minimum(L_init, np.roll(L_init, 1)), ring.rest_length)
-    L = np.minimum(L, np.roll(ring.rest_length, 1))
-    k_e = np.maximum(ring.k_edge, np.roll(ring.k_edge, 1))
-    b_e = np.maximum(ring.b_edge, np.roll(ring.b_edge, 1))
-    K = 4 * k_e + 16 * ring.k_ang / L**2 + ring.k_tissue
-    B = 4 * b_e + 16 * ring.b_ang / L**2 + ring.b_tissue
-    with np.errstate(divide="ignore"):
-        dt_k = np.where(K > 0, np.sqrt(ring.mass / (math.pi**2 * np.maximum(K, 1e-300))), np.inf)
-        dt_b = np.where(B > 0, ring.mass / np.maximum(B, 1e-300), np.inf)
-    return factor * np.minimum(dt_k, dt_b)
 
 
 def _ring(
@@ -191,12 +175,10 @@ def _ring(
     )
 
 
-#: Quality presets of the reference engine: fraction of the eq. (4.8) step used.
 #: Quality presets: factor on the settle threshold (both engines). The study of
 #: docs/performance.md found the remaining error of 'accurate' on the blob scene to be
 #: the stent still creeping at stop, not the step, so 'accurate' settles ten times tighter.
 SETTLE_FACTOR = {"fast": 1.0, "balanced": 1.0, "accurate": 0.1}
-QUALITY = {"fast": 0.9, "balanced": 0.5, "accurate": 0.15}
 
 
 class EdgeLaw:
@@ -240,7 +222,9 @@ class EdgeLaw:
         return -np.interp(L, self._grid, self._cum)
 
 
-def _apply_physiology(scene: Scene, stent: Ring, aorta: Ring, flags: list[str]) -> None:
+def _apply_physiology(
+    scene: Scene, stent: Ring, aorta: Ring, flags: list[str]
+) -> tuple[Ring, Ring]:
     """Physiological mode: ring constants from chapter 2's physical quantities.
 
     * ``aorta_ep_*``: the aorta's hoop edge stiffness from its pressure-strain modulus,
@@ -249,6 +233,8 @@ def _apply_physiology(scene: Scene, stent: Ring, aorta: Ring, flags: list[str]) 
       (Table 2.1 with the shape of figure 2.2) scaled to the stent's nominal diameter;
       ``k_edge`` then holds the law's largest tangent stiffness, used by the stability bounds.
     * ``lumen_pressure_mmHg``: blood pressure on the aorta wall, as a line load ``P h``.
+
+    Returns the changed ``(stent, aorta)`` rings; ``flags`` gets a note per change.
     """
     from ..physio import hoop_edge_stiffness_from_ep
     from ..units import mmhg_to_pa, pa_to_engine_pressure
@@ -259,7 +245,7 @@ def _apply_physiology(scene: Scene, stent: Ring, aorta: Ring, flags: list[str]) 
     if ep is not None:
         r = geo.perimeter(aorta.rest_xy) / (2 * math.pi)
         k = hoop_edge_stiffness_from_ep(ep, r, aorta.n, h)
-        aorta.k_edge = np.full(aorta.n, k)
+        aorta = replace(aorta, k_edge=np.full(aorta.n, k))
         flags.append(
             f"physiological mode: aorta hoop stiffness from Ep = {ep / 1e4:g} N/cm^2 "
             f"(k = {k:.4g} N/m per edge at {aorta.n} nodes, slice {h:g} mm)"
@@ -272,29 +258,30 @@ def _apply_physiology(scene: Scene, stent: Ring, aorta: Ring, flags: list[str]) 
         edge_law = EdgeLaw(law, stent.n, h, L0)
         lo = min(float(geo.edge_lengths(stent.init_xy).min()), L0)
         grid = np.linspace(0.9 * lo, 1.05 * L0, 400)
-        stent.edge_law = edge_law
-        stent.k_edge = np.full(stent.n, float(np.max(edge_law.tangent(grid))))
+        stent = replace(
+            stent, edge_law=edge_law, k_edge=np.full(stent.n, float(np.max(edge_law.tangent(grid))))
+        )
         flags.append(f"physiological mode: stent edges follow the report's law ({law.source})")
     if p.lumen_pressure_mmHg:
-        aorta.pressure_line_load = pa_to_engine_pressure(mmhg_to_pa(p.lumen_pressure_mmHg)) * h
+        q = pa_to_engine_pressure(mmhg_to_pa(p.lumen_pressure_mmHg)) * h
+        aorta = replace(aorta, pressure_line_load=q)
+    return stent, aorta
 
 
-def build_model(scene: Scene, engine: str | None = None) -> Model:
+def build_model(scene: Scene) -> Model:
     """Discretise a scene into the stent and aorta rings (report 4.1.3, initial model).
 
     The aorta starts at rest in its given shape; the stent starts crimped on the catheter:
     its rest shape scaled down to ``crimped_diameter_mm`` around its centre, so that only
     its linear springs are loaded (the turning angles of a scaled polygon are unchanged).
 
-    ``engine`` (default: the scene's) decides which stability bound a user's ``dt_s`` is
-    checked against here: eq. (4.8) for the reference engine; the pymunk engine checks its
-    own bound (``engines/adapter.py``) when it starts.
+    The model is engine-neutral: each engine checks a user's ``dt_s`` against its own
+    stability bound, and chooses its step otherwise, when its run starts.
 
     Raises
     ------
     InputError
-        If the crimped stent is not inside the aorta, or (reference engine) the time step is
-        above the eq. (4.8) bound while ``stability_check = 'refuse'``.
+        If the crimped stent is not inside the aorta.
     """
     p = scene.params
     wall = aorta_shape(scene)
@@ -339,38 +326,21 @@ def build_model(scene: Scene, engine: str | None = None) -> Model:
     )
     sim = scene.simulation
     flags = range_flags(p)
-    _apply_physiology(scene, stent, aorta, flags)
-    rings = [stent] if aorta.rigid else [stent, aorta]
-    dt_limit = float(min(stability_dt(r).min() for r in rings))
-    if sim.dt_s is None:
-        dt = min(QUALITY[sim.quality] * dt_limit, 0.05)
-    else:
-        dt = float(sim.dt_s)
-        if dt > dt_limit and (engine or sim.engine) == "reference":
-            msg = (
-                f"dt_s = {dt:g}: above the stability bound {dt_limit:.3g} s of report eq. (4.8) "
-                "for these stiffnesses, masses and node counts"
-            )
-            if sim.stability_check == "refuse":
-                raise InputError(msg + "; lower dt_s, or set stability_check = 'force' to try")
-            flags.append(msg + " (forced by stability_check = 'force')")
-    if not math.isfinite(dt_limit):
-        dt_limit = float("inf")
+    stent, aorta = _apply_physiology(scene, stent, aorta, flags)
     return Model(
         stent=stent,
         aorta=aorta,
         restitution=float(p.restitution),
         response=sim.collision_response,
-        dt=dt,
         t_max=float(sim.t_max_s),
         settle_speed=float(sim.settle_speed_mm_per_s) * SETTLE_FACTOR[sim.quality],
         settle_hold=float(sim.settle_hold_s),
         record_every=sim.record_every_s,
         iterations=int(sim.iterations),
-        dt_limit=dt_limit,
         bar_inertia=p.bar_inertia,
         dt_user=sim.dt_s,
         quality=sim.quality,
         stability_check=sim.stability_check,
-        flags=flags,
+        flags=tuple(flags),
+        solver=sim.solver,
     )

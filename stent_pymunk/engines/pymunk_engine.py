@@ -48,10 +48,12 @@ from pymunk.batch import (
 from ..errors import InputError, SimulationUnstable
 from ..geometry import edge_lengths, points_inside, signed_area
 from . import adapter
-from .base import RawRun
+from ._run import CalmSettle, ContactWindow, Frames, Guard, Stepper, drive, n_steps_max
+from .base import Progress, PymunkDiagnostics, RawRun, RunState
+from .equilibrium import residual
 from .model import Model, Ring
 
-__all__ = ["PymunkEngine"]
+__all__ = ["PymunkEngine", "PymunkRun"]
 
 STENT_TYPE = 1
 WALL_TYPE = 2
@@ -252,66 +254,286 @@ def _derotated_speeds(p: np.ndarray, v: np.ndarray, ns: int, rigid: bool) -> np.
     return out
 
 
+class PymunkRun(Stepper):
+    """One run of the pymunk engine, advanced step by step (the :class:`.base.Run` protocol).
+
+    Settled when the largest node speed, after removing each ring's rigid rotation, stays
+    below ``model.settle_speed`` for the preset's settle window (counted from ``t >
+    window`` and after the release ramp; :class:`._run.CalmSettle`: pymunk's contacts do not
+    jitter, so the instantaneous speed works here, where the reference engine needs the
+    window average). ``contact_force_mN`` is the normal force the stent exerts on each aorta
+    node, from pymunk's contact impulses, averaged over that window.
+    """
+
+    engine = "pymunk"
+
+    def __init__(self, model: Model, choice: adapter.DtChoice, knobs: adapter.Preset):
+        t_start = time.perf_counter()
+        self.model, self.choice, self.knobs = model, choice, knobs
+        self.dt = dt = choice.dt
+        stent_r, aorta_r = model.stent, model.aorta
+        self.ns, self.na = ns, na = stent_r.n, aorta_r.n
+        self.rigid = rigid = bool(aorta_r.rigid)
+
+        self.space = space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        iters = int(model.iterations)
+        space.iterations = min(iters, knobs.iterations) if knobs.iterations else iters
+        space.damping = float(knobs.drag)
+        space.collision_slop = adapter.collision_slop(model)
+        e_stent, e_wall = adapter.shape_elasticity(model)
+        self.stent = stent = _RingBodies(space, stent_r, 1, STENT_TYPE, e_stent)
+        self.wall = wall = None
+        if rigid:
+            self.r_wall = _static_wall(space, aorta_r, 2, e_wall)
+        else:
+            self.wall = wall = _RingBodies(space, aorta_r, 2, WALL_TYPE, e_wall)
+            self.r_wall = wall.radius
+        self.contact_gap = stent.radius + self.r_wall
+        self.seg_tol = (
+            knobs.segment_tolerance * stent.gap,
+            knobs.segment_tolerance * (wall.gap if wall else 0.0),
+        )
+        self.ramp_steps = int(math.ceil(knobs.ramp_s / dt)) if knobs.ramp_s > 0 else 0
+        self.ramp_start = edge_lengths(stent_r.init_xy)
+        if self.ramp_steps:
+            stent.set_ramp(stent_r, 0.0, self.ramp_start)
+
+        # Batch rows: dynamic bodies in add order, the static body somewhere once used
+        # (notes 6): map rows through the body ids, once.
+        self.buf = buf = Buffer()
+        get_space_bodies(space, BodyFields.BODY_ID, buf)
+        row_of = {int(i): k for k, i in enumerate(np.frombuffer(buf.int_buf(), dtype=np.uintp))}
+        self.n_rows = n_rows = len(row_of)
+        all_bodies = stent.bodies + (wall.bodies if wall else [])
+        self.rows = rows = np.array([row_of[b.id] for b in all_bodies])
+        self.ids = ids = np.array([b.id for b in all_bodies], dtype=np.uint64)
+        self.id_order = np.argsort(ids)
+        self.n_bodies = len(all_bodies)
+        lay = get_body_layout(_BODY_FIELDS)
+        self.stride = lay.float_stride
+        self.o_pos, self.o_vel = lay[BodyFields.POSITION][0], lay[BodyFields.VELOCITY][0]
+        self.o_ang, self.o_w = lay[BodyFields.ANGLE][0], lay[BodyFields.ANGULAR_VELOCITY][0]
+        self.alay = get_arbiter_layout(_ARB_FIELDS)
+
+        self.pressure = _Pressure(
+            [(stent_r, slice(0, ns))] + ([] if rigid else [(aorta_r, slice(ns, ns + na))]),
+            rows,
+            n_rows,
+        )
+        self.mass = np.concatenate([stent_r.mass] + ([] if rigid else [aorta_r.mass]))
+        self.moment = np.concatenate(
+            [adapter.body_moments(stent_r)] + ([] if rigid else [adapter.body_moments(aorta_r)])
+        )
+        self._energy = _Energy(stent_r, None if rigid else aorta_r)
+        self.aorta_fixed = aorta_r.init_xy.copy()
+
+        self.p, self.v, self.ang, self.w = self._read()
+        e0 = self.energy()
+        self.guard = Guard(
+            "pymunk",
+            e0,
+            self.energy,
+            dt,
+            f"the pymunk stability bound {choice.dt_stable:.3g} s",
+        )
+        self.n_max = n_steps_max(model.t_max, dt)
+        self.settle_hold = knobs.settle_hold_factor * model.settle_hold
+        self.settle = CalmSettle(model.settle_speed, self.settle_hold, dt, self.ramp_steps)
+        self.frames = Frames(model.record_every, dt)
+        self.frames.first(*self._split(self.p))
+        self.window = ContactWindow(na, dt)
+        self.max_step = 0.0
+        self.steps = 0
+        self.status = "time_limit"
+        self.done = self.n_max <= 0
+        self.error: SimulationUnstable | None = None
+        self.stent_id_set = ids[:ns]
+        self.t_space = 0.0
+        self.law_errors = [stent.law_errors] + ([wall.law_errors] if wall else [])
+        self.wall_time_s = time.perf_counter() - t_start
+
+    def _read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        buf = self.buf
+        buf.clear()
+        get_space_bodies(self.space, _BODY_FIELDS, buf)
+        f = np.frombuffer(buf.float_buf())
+        if len(f) != self.n_rows * self.stride:
+            raise SimulationUnstable("pymunk engine: the space's body list changed")
+        rec = f.reshape(self.n_rows, self.stride)[self.rows]
+        p = rec[:, self.o_pos : self.o_pos + 2]
+        v = rec[:, self.o_vel : self.o_vel + 2]
+        return p, v, rec[:, self.o_ang], rec[:, self.o_w]
+
+    def energy(self) -> float:
+        """Total energy of the current state, mN mm."""
+        return self._energy(self.p, self.v, self.ang, self.w, self.mass, self.moment)
+
+    def _split(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return p[: self.ns], (self.aorta_fixed if self.rigid else p[self.ns :])
+
+    def _one(self) -> None:
+        step = self.steps + 1
+        dt, ns, stent, wall = self.dt, self.ns, self.stent, self.wall
+        p = self.p
+        if step <= self.ramp_steps + 1 and self.ramp_steps:
+            stent.set_ramp(self.model.stent, (step - 1) / self.ramp_steps, self.ramp_start)
+        stent.update_segments(p[:ns], self.seg_tol[0])
+        if wall is not None:
+            wall.update_segments(p[ns:], self.seg_tol[1])
+        if self.pressure:
+            self.pressure.apply(self.space, p)
+        t_s0 = time.perf_counter()
+        self.space.step(dt)
+        self.t_space += time.perf_counter() - t_s0
+        self.steps = step
+        for errs in self.law_errors:
+            if errs:
+                raise InputError(f"pymunk engine: {errs[0]}")
+        self.p, self.v, self.ang, self.w = p, v, _, _ = self._read()
+        t = step * dt
+        self.guard.finite(step, p, v)
+        speeds = np.hypot(v[:, 0], v[:, 1])
+        vmax = float(speeds.max())
+        # Settling ignores each ring's rigid rotation: a frictionless stent in a round or
+        # rigid wall may turn for ever at constant shape.
+        v_settle = float(_derotated_speeds(p, v, ns, self.rigid).max())
+        self.max_step = max(self.max_step, vmax * dt)
+        self.guard.displacement(
+            step,
+            vmax * dt,
+            self.contact_gap,
+            "r_stent + r_wall; pymunk's contacts cannot follow (no continuous collision "
+            f"detection, contact bound {self.choice.dt_contact:.3g} s)",
+        )
+        if self.guard.energy_due(step):
+            self.guard.energy_check(step)
+            _check_sides(*self._split(p), t)
+        calm, settled = self.settle.update(step, t, v_settle)
+        if calm:
+            self.window.add(
+                PymunkEngine._wall_impulses(
+                    self.space,
+                    self.alay,
+                    self._split(p)[1],
+                    self.ids,
+                    self.id_order,
+                    self.stent_id_set,
+                    ns,
+                    self.rigid,
+                )
+            )
+        else:
+            self.window.reset()
+        self.frames.after(step, *self._split(p))
+        if settled:
+            self.status = "settled"
+            self.done = True
+        elif step >= self.n_max:
+            self.done = True
+
+    def state(self) -> RunState:
+        """A copy of the current poses and read-outs (see :class:`.base.RunState`)."""
+        stent_xy, aorta_xy = (x.copy() for x in self._split(self.p))
+        return RunState(
+            steps=self.steps,
+            t_s=self.steps * self.dt,
+            dt_s=self.dt,
+            stent_xy=stent_xy,
+            aorta_xy=aorta_xy,
+            energy_mNmm=self.guard.e_last,
+            settled=self.status == "settled",
+            done=self.done,
+            contact_force_mN=self.window.mean_force(),
+        )
+
+    def finish(self) -> RawRun:
+        """The record of the run (see :class:`.base.Run`)."""
+        if self.error is not None:
+            raise self.error
+        step = self.steps
+        self.frames.last(step, *self._split(self.p))
+        stent_xy, aorta_xy = (x.copy() for x in self._split(self.p))
+        _check_sides(stent_xy, aorta_xy, step * self.dt)
+        res = residual(self.model, stent_xy, aorta_xy, self.contact_gap)
+        space, choice, knobs = self.space, self.choice, self.knobs
+        return RawRun(
+            status=self.status,
+            steps=step,
+            sim_time_s=step * self.dt,
+            dt_s=self.dt,
+            stent_xy=stent_xy,
+            aorta_xy=aorta_xy,
+            contact_force_mN=self.window.mean_force(),
+            frames=self.frames.frames,
+            flags=tuple(choice.flags),
+            diagnostics=PymunkDiagnostics(
+                energy_initial_mNmm=self.guard.e0,
+                energy_final_mNmm=self.energy(),
+                energy_max_mNmm=self.guard.e_max,
+                wall_time_loop_s=self.wall_time_s,
+                dt_source=choice.source,
+                dt_bound_s=choice.dt_stable,
+                solver=self.model.solver,
+                residual_rel=res.rel,
+                residual_max_mN=res.max_mN,
+                kinetic_resets=0,
+                dt_stable_s=choice.dt_stable,
+                dt_damping_s=choice.dt_damping,
+                dt_contact_s=choice.dt_contact,
+                segment_radius_stent_mm=self.stent.radius,
+                segment_radius_aorta_mm=self.r_wall,
+                collision_slop_mm=space.collision_slop,
+                max_step_displacement_mm=self.max_step,
+                n_bodies=self.n_bodies,
+                n_constraints=len(space.constraints),
+                n_shapes=len(space.shapes),
+                wall_time_space_step_s=self.t_space,
+                pymunk_version=pymunk.version,
+                iterations=space.iterations,
+                space_damping=space.damping,
+                ramp_s=knobs.ramp_s,
+                settle_hold_s=self.settle_hold,
+            ),
+        )
+
+
 class PymunkEngine:
     """pymunk engine: construction A bodies, springs and pymunk contacts (module docstring).
 
     Parameters
     ----------
-    quality : str, optional
-        ``'fast'``, ``'balanced'`` or ``'accurate'``: fraction of the binding time-step
-        bound used (:func:`.adapter.choose_dt`). ``model.quality`` wins if the Model has it;
-        default ``'balanced'``.
-    dt_s : float, optional
-        A user-given step, s; checked against the pymunk stability bound.
-    stability_check : str, optional
-        ``'refuse'`` (default) or ``'force'`` for a ``dt_s`` above the bound.
     knobs : adapter.Preset, optional
         Replaces the quality preset's knobs (time-step fraction, solver iterations,
         sheath-release ramp, drag, settle window, segment tolerance); for benchmarks.
+        The quality, a user time step and the stability check come from the Model.
     """
 
     name = "pymunk"
 
-    def __init__(
-        self,
-        *,
-        quality: str | None = None,
-        dt_s: float | None = None,
-        stability_check: str | None = None,
-        knobs: adapter.Preset | None = None,
-    ):
-        self.quality = quality
-        self.dt_s = dt_s
-        self.stability_check = stability_check
+    def __init__(self, *, knobs: adapter.Preset | None = None):
         self.knobs = knobs
-
-    def _quality(self, model: Model) -> str:
-        return getattr(model, "quality", None) or self.quality or "balanced"
 
     def preset(self, model: Model) -> adapter.Preset:
         """The knobs this engine uses for ``model``: ``knobs`` or the quality's preset."""
-        return self.knobs if self.knobs is not None else adapter.preset(self._quality(model))
+        return self.knobs if self.knobs is not None else adapter.preset(model.quality)
 
     def choose_dt(self, model: Model) -> adapter.DtChoice:
         """The time step this engine will use for ``model`` (see :func:`.adapter.choose_dt`)."""
-        quality = self._quality(model)
-        dt_user = self.dt_s if self.dt_s is not None else getattr(model, "dt_user", None)
-        check = self.stability_check or getattr(model, "stability_check", None) or "refuse"
         return adapter.choose_dt(
-            model, quality=quality, dt_user=dt_user, stability_check=check, knobs=self.knobs
+            model,
+            quality=model.quality,
+            dt_user=model.dt_user,
+            stability_check=model.stability_check,
+            knobs=self.knobs,
         )
 
-    def run(self, model: Model, *, progress=None) -> RawRun:
-        """Run the model until it settles or reaches ``model.t_max``.
+    def start(self, model: Model) -> PymunkRun:
+        """Choose the step (refusing a user step above the pymunk bound), build the space."""
+        return PymunkRun(model, self.choose_dt(model), self.preset(model))
 
-        Same semantics as :meth:`.reference.ReferenceEngine.run`: settled when the largest
-        node speed, after removing each ring's rigid rotation, stays below
-        ``model.settle_speed`` for ``model.settle_hold`` s (counted from ``t > settle_hold``;
-        pymunk's contacts do not jitter, so the instantaneous speed works here, where the
-        reference engine needs the window average of ``SettleMonitor``);
-        ``contact_force_mN`` is the normal force the stent
-        exerts on each aorta node, from pymunk's contact impulses, averaged over that
-        window.
+    def run(self, model: Model, *, progress: Progress | None = None) -> RawRun:
+        """Run the model until it settles or reaches ``model.t_max`` (see :class:`PymunkRun`).
 
         Raises
         ------
@@ -323,201 +545,7 @@ class PymunkEngine:
             step (pymunk's contacts could not follow: tunnelling), or when a node ends up
             on the wrong side of the other ring.
         """
-        t_start = time.perf_counter()
-        knobs = self.preset(model)
-        choice = self.choose_dt(model)
-        dt = choice.dt
-        stent_r, aorta_r = model.stent, model.aorta
-        ns, na = stent_r.n, aorta_r.n
-        rigid = bool(aorta_r.rigid)
-
-        space = pymunk.Space()
-        space.gravity = (0.0, 0.0)
-        iters = int(model.iterations)
-        space.iterations = min(iters, knobs.iterations) if knobs.iterations else iters
-        space.damping = float(knobs.drag)
-        space.collision_slop = adapter.collision_slop(model)
-        e_stent, e_wall = adapter.shape_elasticity(model)
-        stent = _RingBodies(space, stent_r, 1, STENT_TYPE, e_stent)
-        wall = None
-        if rigid:
-            r_wall = _static_wall(space, aorta_r, 2, e_wall)
-        else:
-            wall = _RingBodies(space, aorta_r, 2, WALL_TYPE, e_wall)
-            r_wall = wall.radius
-        contact_gap = stent.radius + r_wall
-        seg_tol = (
-            knobs.segment_tolerance * stent.gap,
-            knobs.segment_tolerance * (wall.gap if wall else 0.0),
-        )
-        ramp_steps = int(math.ceil(knobs.ramp_s / dt)) if knobs.ramp_s > 0 else 0
-        ramp_start = edge_lengths(stent_r.init_xy)
-        if ramp_steps:
-            stent.set_ramp(stent_r, 0.0, ramp_start)
-
-        # Batch rows: dynamic bodies in add order, the static body somewhere once used
-        # (notes 6): map rows through the body ids, once.
-        buf = Buffer()
-        get_space_bodies(space, BodyFields.BODY_ID, buf)
-        row_of = {int(i): k for k, i in enumerate(np.frombuffer(buf.int_buf(), dtype=np.uintp))}
-        n_rows = len(row_of)
-        all_bodies = stent.bodies + (wall.bodies if wall else [])
-        rows = np.array([row_of[b.id] for b in all_bodies])
-        ids = np.array([b.id for b in all_bodies], dtype=np.uint64)
-        id_order = np.argsort(ids)
-        nm = len(all_bodies)
-        lay = get_body_layout(_BODY_FIELDS)
-        stride = lay.float_stride
-        o_pos, o_vel = lay[BodyFields.POSITION][0], lay[BodyFields.VELOCITY][0]
-        o_ang, o_w = lay[BodyFields.ANGLE][0], lay[BodyFields.ANGULAR_VELOCITY][0]
-        alay = get_arbiter_layout(_ARB_FIELDS)
-
-        pressure = _Pressure(
-            [(stent_r, slice(0, ns))] + ([] if rigid else [(aorta_r, slice(ns, ns + na))]),
-            rows,
-            n_rows,
-        )
-        mass = np.concatenate([stent_r.mass] + ([] if rigid else [aorta_r.mass]))
-        moment = np.concatenate(
-            [adapter.body_moments(stent_r)] + ([] if rigid else [adapter.body_moments(aorta_r)])
-        )
-        energy = _Energy(stent_r, None if rigid else aorta_r)
-
-        def read() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-            buf.clear()
-            get_space_bodies(space, _BODY_FIELDS, buf)
-            f = np.frombuffer(buf.float_buf())
-            if len(f) != n_rows * stride:
-                raise SimulationUnstable("pymunk engine: the space's body list changed")
-            rec = f.reshape(n_rows, stride)[rows]
-            p = rec[:, o_pos : o_pos + 2]
-            v = rec[:, o_vel : o_vel + 2]
-            return p, v, rec[:, o_ang], rec[:, o_w]
-
-        aorta_fixed = aorta_r.init_xy.copy()
-
-        def split(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return p[:ns], (aorta_fixed if rigid else p[ns:])
-
-        p, v, ang, w = read()
-        e0 = energy(p, v, ang, w, mass, moment)
-        e_allowed = 1.5 * e0 + 1e-9
-        e_max = e0
-        n_max = int(math.ceil(model.t_max / dt))
-        settle_hold = knobs.settle_hold_factor * model.settle_hold
-        hold_steps = max(1, int(round(settle_hold / dt)))
-        rec_every = max(1, int(round(model.record_every / dt))) if model.record_every else None
-        frames = []
-        if rec_every:
-            frames.append(tuple(x.copy() for x in split(p)))
-        calm = 0
-        status = "time_limit"
-        impulse_sum = np.zeros(na)
-        impulse_steps = 0
-        max_step = 0.0
-        step = 0
-        stent_id_set = ids[:ns]
-        t_space = 0.0
-        law_errors = [stent.law_errors] + ([wall.law_errors] if wall else [])
-        for step in range(1, n_max + 1):
-            if step <= ramp_steps + 1 and ramp_steps:
-                stent.set_ramp(stent_r, (step - 1) / ramp_steps, ramp_start)
-            stent.update_segments(p[:ns], seg_tol[0])
-            if wall is not None:
-                wall.update_segments(p[ns:], seg_tol[1])
-            if pressure:
-                pressure.apply(space, p)
-            t_s0 = time.perf_counter()
-            space.step(dt)
-            t_space += time.perf_counter() - t_s0
-            for errs in law_errors:
-                if errs:
-                    raise InputError(f"pymunk engine: {errs[0]}")
-            p, v, ang, w = read()
-            t = step * dt
-            if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
-                raise SimulationUnstable(
-                    f"pymunk engine: NaN or inf at step {step} (t = {t:.4g} s); dt_s = {dt:g} "
-                    f"against the pymunk stability bound {choice.dt_stable:.3g} s"
-                )
-            speeds = np.hypot(v[:, 0], v[:, 1])
-            vmax = float(speeds.max())
-            # Settling ignores each ring's rigid rotation (engines/base.py, SettleMonitor):
-            # a frictionless stent in a round or rigid wall may turn for ever at constant shape.
-            v_settle = float(_derotated_speeds(p, v, ns, rigid).max())
-            max_step = max(max_step, vmax * dt)
-            if vmax * dt > contact_gap:
-                raise SimulationUnstable(
-                    f"pymunk engine: a node moved {vmax * dt:.3g} mm in one step at t = "
-                    f"{t:.4g} s, more than r_stent + r_wall = {contact_gap:.3g} mm; pymunk's "
-                    f"contacts cannot follow (no continuous collision detection). Lower dt_s "
-                    f"(now {dt:g}, contact bound {choice.dt_contact:.3g} s)"
-                )
-            if step % 25 == 0:
-                en = energy(p, v, ang, w, mass, moment)
-                e_max = max(e_max, en)
-                if en > e_allowed:
-                    raise SimulationUnstable(
-                        f"pymunk engine: energy grew from {e0:.4g} to {en:.4g} mN mm by "
-                        f"t = {t:.4g} s (the model has no energy source); dt_s = {dt:g}"
-                    )
-                _check_sides(*split(p), t)
-            if v_settle < model.settle_speed and t > settle_hold and step > ramp_steps:
-                calm += 1
-                impulse_sum += self._wall_impulses(
-                    space, alay, split(p)[1], ids, id_order, stent_id_set, ns, rigid
-                )
-                impulse_steps += 1
-            else:
-                calm = 0
-                impulse_sum[:] = 0
-                impulse_steps = 0
-            if rec_every and step % rec_every == 0:
-                frames.append(tuple(x.copy() for x in split(p)))
-            if progress is not None and step % 1000 == 0:
-                progress(t, model.t_max)
-            if calm >= hold_steps:
-                status = "settled"
-                break
-        if rec_every and (not frames or step % rec_every):
-            frames.append(tuple(x.copy() for x in split(p)))
-        stent_xy, aorta_xy = (x.copy() for x in split(p))
-        _check_sides(stent_xy, aorta_xy, step * dt)
-        force = impulse_sum / (impulse_steps * dt) if impulse_steps else np.zeros(na)
-        return RawRun(
-            status=status,
-            steps=step,
-            sim_time_s=step * dt,
-            dt_s=dt,
-            stent_xy=stent_xy,
-            aorta_xy=aorta_xy,
-            contact_force_mN=force,
-            frames=frames,
-            diagnostics={
-                "energy_initial_mNmm": e0,
-                "energy_final_mNmm": energy(p, v, ang, w, mass, moment),
-                "energy_max_mNmm": e_max,
-                "dt_source": choice.source,
-                "dt_stable_s": choice.dt_stable,
-                "dt_damping_s": choice.dt_damping,
-                "dt_contact_s": choice.dt_contact,
-                "dt_flags": list(choice.flags),
-                "segment_radius_stent_mm": stent.radius,
-                "segment_radius_aorta_mm": r_wall,
-                "collision_slop_mm": space.collision_slop,
-                "max_step_displacement_mm": max_step,
-                "n_bodies": nm,
-                "n_constraints": len(space.constraints),
-                "n_shapes": len(space.shapes),
-                "wall_time_loop_s": time.perf_counter() - t_start,
-                "wall_time_space_step_s": t_space,
-                "pymunk_version": pymunk.version,
-                "iterations": space.iterations,
-                "space_damping": space.damping,
-                "ramp_s": knobs.ramp_s,
-                "settle_hold_s": settle_hold,
-            },
-        )
+        return drive(self.start(model), model.t_max, progress)
 
     @staticmethod
     def _wall_impulses(space, alay, wall_xy, ids, id_order, stent_ids, ns, rigid) -> np.ndarray:

@@ -6,7 +6,7 @@
   the middle node (4.1.2, 4.2-4.3); the damper uses ``b dtheta/dt`` the same way.
 * Tissue springs tie aorta nodes to their initial places (5.1.3).
 * Euler integration, ``x += v dt + a dt^2 / 2``, ``v += a dt`` (4.6-4.7), after a check of
-  the stability bound (4.8) in :func:`~stent_pymunk.engines.model.build_model`.
+  the stability bound (4.8) in :func:`choose_dt`.
 * Collision detection by signed distance and the ``R`` test (4.9-4.11), stent nodes
   against aorta edges and aorta nodes against stent edges.
 * Three collision responses: simple (4.4.1), rigid with restitution (4.4.2, 4.12-4.17) and
@@ -19,17 +19,30 @@ the docstring of the function concerned (``docs/engines.md`` collects them).
 from __future__ import annotations
 
 import math
-import time
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SimulationUnstable
+from .. import geometry as geo
+from ..errors import InputError, SimulationUnstable
 from ..geometry import points_inside
 from ..geometry import signed_area as geo_area
-from .base import RawRun, SettleMonitor
+from . import relax
+from ._run import ContactWindow, Frames, Guard, SettleMonitor, Stepper, drive, n_steps_max
+from .base import Progress, RawRun, ReferenceDiagnostics, RunState
+from .equilibrium import residual
 from .model import Model, Ring
 
-__all__ = ["ReferenceEngine", "ReferenceStepper", "ParticleSystem", "euler_step", "find_contacts"]
+__all__ = [
+    "ReferenceEngine",
+    "ReferenceRun",
+    "ParticleSystem",
+    "euler_step",
+    "find_contacts",
+    "stability_dt",
+    "choose_dt",
+    "DT_FRACTION",
+]
 
 
 def _perp(v: np.ndarray) -> np.ndarray:
@@ -232,182 +245,226 @@ def find_contacts(
     return nodes[bad], ia, ib, Rk, n, depth
 
 
-class ReferenceStepper:
-    """The reference engine's time loop, advanced in chunks of steps.
+#: Quality preset -> fraction of the eq. (4.8) bound used as the time step.
+DT_FRACTION = {"fast": 0.9, "balanced": 0.5, "accurate": 0.15}
+#: Largest time step of a preset, s.
+DT_CAP_S = 0.05
 
-    :meth:`ReferenceEngine.run` drives it to the end; the interactive window
-    (``explore.py``) advances it between redraws. The loop is a generator that yields
-    after every step, so any chunking of :meth:`advance` gives the same final poses, bit
-    for bit (``tests/test_explore.py`` checks it).
+
+def stability_dt(ring: Ring, factor: float = 1.0) -> np.ndarray:
+    """Largest stable time step per node from the report's eq. (4.8), s.
+
+    Eq. (4.8) gives ``K_max ~ M / (pi^2 dt^2)``. The stiffness seen by node ``i`` is that of
+    its worst (zig-zag) mode: ``K = 4 k_edge + 16 k_ang / L^2 + k_tissue`` (the factors are
+    the eigenvalue bounds of the ring's stiffness matrix), with ``L`` the shortest edge at
+    the node in the initial or rest shape. The damping counterpart ``b_eff dt / m <= 1``
+    (explicit damping, ``b_eff = 4 b_edge + 16 b_ang / L^2 + b_tissue``) is applied too.
+    Returns ``inf`` where a node has no stiffness and no damping.
+    """
+    L_init = geo.edge_lengths(ring.init_xy)
+    L = np.minimum(np.minimum(L_init, np.roll(L_init, 1)), ring.rest_length)
+    L = np.minimum(L, np.roll(ring.rest_length, 1))
+    b_e = np.maximum(ring.b_edge, np.roll(ring.b_edge, 1))
+    K = relax.gershgorin(ring)
+    B = 4 * b_e + 16 * ring.b_ang / L**2 + ring.b_tissue
+    with np.errstate(divide="ignore"):
+        dt_k = np.where(K > 0, np.sqrt(ring.mass / (math.pi**2 * np.maximum(K, 1e-300))), np.inf)
+        dt_b = np.where(B > 0, ring.mass / np.maximum(B, 1e-300), np.inf)
+    return factor * np.minimum(dt_k, dt_b)
+
+
+@dataclass(frozen=True)
+class DtChoice:
+    """The reference engine's time step, its eq. (4.8) bound and where the step came from."""
+
+    dt: float
+    dt_limit: float
+    source: str
+    flags: tuple[str, ...] = ()
+
+
+def choose_dt(model: Model) -> DtChoice:
+    """The reference engine's time step for ``model``: the one documented rule.
+
+    Without a user step: ``min(DT_FRACTION[quality] * dt_limit, DT_CAP_S)``, ``dt_limit``
+    the smallest eq. (4.8) bound of the moving rings (:func:`stability_dt`). A user step
+    (``model.dt_user``) above the bound is refused unless ``stability_check == 'force'``,
+    when it is flagged.
+
+    Raises
+    ------
+    InputError
+        For a refused user step.
+    """
+    rings = [model.stent] if model.aorta.rigid else [model.stent, model.aorta]
+    dt_limit = float(min(stability_dt(r).min() for r in rings))
+    flags: list[str] = []
+    if model.dt_user is None:
+        dt = min(DT_FRACTION[model.quality] * dt_limit, DT_CAP_S)
+        source = f"quality {model.quality!r}"
+    else:
+        dt = float(model.dt_user)
+        source = "user"
+        if dt > dt_limit:
+            msg = (
+                f"dt_s = {dt:g}: above the stability bound {dt_limit:.3g} s of report eq. (4.8) "
+                "for these stiffnesses, masses and node counts"
+            )
+            if model.stability_check == "refuse":
+                raise InputError(msg + "; lower dt_s, or set stability_check = 'force' to try")
+            flags.append(msg + " (forced by stability_check = 'force')")
+    if not math.isfinite(dt_limit):
+        dt_limit = float("inf")
+    return DtChoice(dt, dt_limit, source, tuple(flags))
+
+
+class ReferenceRun(Stepper):
+    """One run of the reference engine, advanced step by step (the :class:`.base.Run` protocol).
+
+    Any chunking of :meth:`step` gives the same final poses, bit for bit.
 
     Parameters
     ----------
     model : Model
         From :func:`~stent_pymunk.engines.model.build_model`.
+    choice : DtChoice
+        The time step (:func:`choose_dt`).
     """
 
-    def __init__(self, model: Model):
+    engine = "reference"
+
+    def __init__(self, model: Model, choice: DtChoice):
         self.model = model
+        self.choice = choice
+        self.dt = dt = choice.dt
         self.steps = 0
         self.done = False
-        self.raw: RawRun | None = None
+        self.status = "time_limit"
         self.error: SimulationUnstable | None = None
         self.wall_time_s = 0.0
-        self._sys = ParticleSystem([model.stent, model.aorta])
-        self.x = self._sys.x0.copy()
-        self._gen = self._loop()
-
-    @property
-    def t_s(self) -> float:
-        """Simulated time so far, s."""
-        return self.steps * self.model.dt
-
-    @property
-    def stent_xy(self) -> np.ndarray:
-        """Current stent nodes, ``(n, 2)`` mm."""
-        return self.x[: self.model.stent.n]
-
-    @property
-    def aorta_xy(self) -> np.ndarray:
-        """Current aorta nodes, ``(n, 2)`` mm."""
-        return self.x[self.model.stent.n :]
-
-    def advance(self, n_steps: int) -> bool:
-        """Advance up to ``n_steps`` steps; True once the run has ended (or failed).
-
-        A :class:`~stent_pymunk.errors.SimulationUnstable` is caught and kept in
-        :attr:`error`; the run is then over.
-        """
-        t0 = time.perf_counter()
-        try:
-            for _ in range(int(n_steps)):
-                if self.done:
-                    break
-                try:
-                    next(self._gen)
-                except StopIteration as stop:
-                    self.raw = stop.value
-                    self.done = True
-        except SimulationUnstable as exc:
-            self.error = exc
-            self.done = True
-        self.wall_time_s += time.perf_counter() - t0
-        if self.raw is not None:
-            self.raw.diagnostics["wall_time_loop_s"] = self.wall_time_s
-        return self.done
-
-    def _loop(self):
-        model, sys = self.model, self._sys
-        x = self.x
-        v = np.zeros_like(x)
-        dt = model.dt
-        ns = model.stent.n
-        stent_rows = np.arange(ns)
-        aorta_rows = np.arange(ns, ns + model.aorta.n)
-        inv_m = sys.inv_mass[:, None]
-        e = model.restitution
-        band = 0.5 * min(float(np.min(np.hypot(*(x[sys.e_b] - x[sys.e_a]).T))), float(sys.L0.min()))
-        e0 = sys.energy(x, v)
-        e_allowed = e0 + 0.5 * abs(e0) + 1e-9
-        n_max = int(math.ceil(model.t_max / dt))
-        monitor = SettleMonitor(model.settle_speed, model.settle_hold, dt)
-        monitor.update(0, x)
-        rec_every = None
-        if model.record_every:
-            rec_every = max(1, int(round(model.record_every / dt)))
-        frames = []
-        if rec_every:
-            frames.append((x[:ns].copy(), x[ns:].copy()))
-        status = "time_limit"
-        impulse_sum = np.zeros(len(x))
-        impulse_steps = 0
-        contacts_prev = None
-        step = 0
-        e_max = e0
-        for step in range(1, n_max + 1):
-            f = sys.forces(x, v)
-            jn = np.zeros(len(x))
-            if model.response == "nonrigid" and contacts_prev is not None:
-                f = _transfer_forces(f, contacts_prev, jn, dt)
-            a = f * inv_m
-            x_new, v_new = euler_step(x, v, a, dt)
-            contacts = []
-            for nodes, ring, inside_ok in (
-                (stent_rows, aorta_rows, True),
-                (aorta_rows, stent_rows, False),
-            ):
-                c = find_contacts(x_new, nodes, ring, inside_ok)
-                if len(c[0]):
-                    _respond(
-                        model.response,
-                        e,
-                        x_new,
-                        v_new,
-                        sys.mass,
-                        sys.inv_mass,
-                        c,
-                        jn,
-                        model.bar_inertia,
-                    )
-                    contacts.append(c)
-            contacts_prev = contacts if contacts else None
-            disp = float(np.max(np.abs(x_new - x)))
-            x, v = x_new, v_new
-            self.x, self.steps = x, step
-            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
-                raise SimulationUnstable(
-                    f"reference engine: NaN or inf at step {step} (t = {step * dt:.4g} s); "
-                    f"dt_s = {dt:g} against the eq. (4.8) bound {model.dt_limit:.3g} s"
-                )
-            if disp > band:
-                raise SimulationUnstable(
-                    f"reference engine: a node moved {disp:.3g} mm in one step at t = "
-                    f"{step * dt:.4g} s, more than half an edge ({band:.3g} mm); collision "
-                    f"detection cannot follow (report 4.3, d << l). Lower dt_s (now {dt:g})"
-                )
-            if step % 25 == 0:
-                en = sys.energy(x, v)
-                e_max = max(e_max, en)
-                if en > e_allowed:
-                    raise SimulationUnstable(
-                        f"reference engine: energy grew from {e0:.4g} to {en:.4g} mN mm by "
-                        f"t = {step * dt:.4g} s (the model has no energy source); dt_s = {dt:g}"
-                    )
-            impulse_sum += jn
-            impulse_steps += 1
-            settled = monitor.update(step, x)
-            if rec_every and step % rec_every == 0:
-                frames.append((x[:ns].copy(), x[ns:].copy()))
-            if settled:
-                status = "settled"
-                break
-            if monitor.window_start:
-                impulse_sum[:] = 0
-                impulse_steps = 0
-            yield step
-        if rec_every and (not frames or step % rec_every):
-            frames.append((x[:ns].copy(), x[ns:].copy()))
-        force = (
-            impulse_sum[ns:] / max(impulse_steps * dt, 1e-300)
-            if impulse_steps
-            else (np.zeros(model.aorta.n))
+        self._sys = sys = ParticleSystem([model.stent, model.aorta])
+        self.x = x = sys.x0.copy()
+        self.v = np.zeros_like(x)
+        self.ns = ns = model.stent.n
+        self._stent_rows = np.arange(ns)
+        self._aorta_rows = np.arange(ns, ns + model.aorta.n)
+        self._inv_m = sys.inv_mass[:, None]
+        self._band = 0.5 * min(
+            float(np.min(np.hypot(*(x[sys.e_b] - x[sys.e_a]).T))), float(sys.L0.min())
         )
+        e0 = sys.energy(x, self.v)
+        self.guard = Guard(
+            "reference",
+            e0,
+            lambda: sys.energy(self.x, self.v),
+            dt,
+            f"the eq. (4.8) bound {choice.dt_limit:.3g} s",
+        )
+        self.n_max = n_steps_max(model.t_max, dt)
+        self.monitor = SettleMonitor(model.settle_speed, model.settle_hold, dt)
+        self.monitor.update(0, x)
+        self.frames = Frames(model.record_every, dt)
+        self.frames.first(x[:ns], x[ns:])
+        self.window = ContactWindow(len(x), dt)
+        self._contacts_prev = None
+        if self.n_max <= 0:
+            self.done = True
+
+    def _one(self) -> None:
+        model, sys, dt = self.model, self._sys, self.dt
+        x, v = self.x, self.v
+        step = self.steps + 1
+        f = sys.forces(x, v)
+        jn = np.zeros(len(x))
+        if model.response == "nonrigid" and self._contacts_prev is not None:
+            f = _transfer_forces(f, self._contacts_prev, jn, dt)
+        a = f * self._inv_m
+        x_new, v_new = euler_step(x, v, a, dt)
+        contacts = []
+        for nodes, ring, inside_ok in (
+            (self._stent_rows, self._aorta_rows, True),
+            (self._aorta_rows, self._stent_rows, False),
+        ):
+            c = find_contacts(x_new, nodes, ring, inside_ok)
+            if len(c[0]):
+                _respond(
+                    model.response,
+                    model.restitution,
+                    x_new,
+                    v_new,
+                    sys.mass,
+                    sys.inv_mass,
+                    c,
+                    jn,
+                    model.bar_inertia,
+                )
+                contacts.append(c)
+        self._contacts_prev = contacts if contacts else None
+        disp = float(np.max(np.abs(x_new - x)))
+        self.x, self.v, self.steps = x_new, v_new, step
+        self.guard.finite(step, x_new, v_new)
+        self.guard.displacement(
+            step, disp, self._band, "half an edge; collision detection cannot follow (4.3)"
+        )
+        if self.guard.energy_due(step):
+            self.guard.energy_check(step)
+        self.window.add(jn)
+        settled = self.monitor.update(step, x_new)
+        self.frames.after(step, x_new[: self.ns], x_new[self.ns :])
+        if settled:
+            self.status = "settled"
+            self.done = True
+            return
+        if self.monitor.window_start:
+            self.window.reset()
+        if step >= self.n_max:
+            self.done = True
+
+    def state(self) -> RunState:
+        """A copy of the current poses and read-outs (see :class:`.base.RunState`)."""
+        ns = self.ns
+        return RunState(
+            steps=self.steps,
+            t_s=self.steps * self.dt,
+            dt_s=self.dt,
+            stent_xy=self.x[:ns].copy(),
+            aorta_xy=self.x[ns:].copy(),
+            energy_mNmm=self.guard.e_last,
+            settled=self.status == "settled",
+            done=self.done,
+            contact_force_mN=self.window.mean_force()[ns:],
+        )
+
+    def finish(self) -> RawRun:
+        """The record of the run (see :class:`.base.Run`)."""
+        if self.error is not None:
+            raise self.error
+        x, ns, step = self.x, self.ns, self.steps
+        self.frames.last(step, x[:ns], x[ns:])
+        res = residual(self.model, x[:ns], x[ns:], 0.0, system=self._sys)
         return RawRun(
-            status=status,
+            status=self.status,
             steps=step,
-            sim_time_s=step * dt,
-            dt_s=dt,
+            sim_time_s=step * self.dt,
+            dt_s=self.dt,
             stent_xy=x[:ns].copy(),
             aorta_xy=x[ns:].copy(),
-            contact_force_mN=force,
-            frames=frames,
-            diagnostics={
-                "energy_initial_mNmm": e0,
-                "energy_final_mNmm": sys.energy(x, v),
-                "energy_max_mNmm": e_max,
-                "wall_time_loop_s": 0.0,
-                "settle_speed_last_window_mm_per_s": monitor.last_speed,
-            },
+            contact_force_mN=self.window.mean_force()[ns:],
+            frames=self.frames.frames,
+            flags=self.choice.flags,
+            diagnostics=ReferenceDiagnostics(
+                energy_initial_mNmm=self.guard.e0,
+                energy_final_mNmm=self._sys.energy(x, self.v),
+                energy_max_mNmm=self.guard.e_max,
+                wall_time_loop_s=self.wall_time_s,
+                dt_source=self.choice.source,
+                dt_bound_s=self.choice.dt_limit,
+                solver=self.model.solver,
+                residual_rel=res.rel,
+                residual_max_mN=res.max_mN,
+                kinetic_resets=0,
+                settle_speed_last_window_mm_per_s=self.monitor.last_speed,
+            ),
         )
 
 
@@ -416,23 +473,27 @@ class ReferenceEngine:
 
     name = "reference"
 
-    def run(self, model: Model, *, progress=None) -> RawRun:
+    def choose_dt(self, model: Model) -> DtChoice:
+        """The time step this engine uses for ``model`` (:func:`choose_dt`)."""
+        return choose_dt(model)
+
+    def start(self, model: Model) -> ReferenceRun:
+        """Choose the step (refusing a user step above eq. 4.8) and build the run."""
+        return ReferenceRun(model, choose_dt(model))
+
+    def run(self, model: Model, *, progress: Progress | None = None) -> RawRun:
         """Run the model until it settles or reaches ``model.t_max``.
 
         Raises
         ------
+        InputError
+            For a user time step above the eq. (4.8) bound (``stability_check = 'refuse'``).
         SimulationUnstable
             On NaN or inf, on energy growth (the total energy may only fall: the model has
             no energy source), or when a node moves more than half an edge in one step,
             past which detection by signed distance cannot work (report 4.3: ``d << l``).
         """
-        stepper = ReferenceStepper(model)
-        while not stepper.advance(1000):
-            if progress is not None:
-                progress(stepper.t_s, model.t_max)
-        if stepper.error is not None:
-            raise stepper.error
-        return stepper.raw
+        return drive(self.start(model), model.t_max, progress)
 
 
 def _respond(kind, e, x, v, mass, inv_mass, contact, jn_acc, bar_inertia) -> None:

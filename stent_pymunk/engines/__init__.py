@@ -1,0 +1,52 @@
+"""Simulation engines: the registry, and the names and defaults every module shares.
+
+Two engines run the same :class:`~stent_pymunk.engines.model.Model`: the numpy
+``reference`` engine (the report's chapter 4, literally) and the ``pymunk`` engine (node
+bodies and springs in pymunk, pymunk's contact solver). Both implement the stepping
+interface of :mod:`.base` (``start(model) -> Run``; ``Run.step``, ``state``, ``finish``).
+
+This module imports no engine at import time: :func:`get_engine` loads the one asked for,
+so ``--help`` and ``scenes`` never import pymunk.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .base import Engine
+
+__all__ = ["ENGINES", "DEFAULT_ENGINE", "QUALITIES", "DEFAULT_QUALITY", "SOLVERS", "get_engine"]
+
+#: Engine names, in the order a user sees them.
+ENGINES: tuple[str, ...] = ("reference", "pymunk")
+#: The engine of a scene that names none.
+DEFAULT_ENGINE: str = "pymunk"
+#: Quality presets (each engine maps them onto its own knobs: ``reference.DT_FRACTION``,
+#: ``adapter.PRESETS``; the settle threshold factor ``model.SETTLE_FACTOR`` is shared).
+QUALITIES: tuple[str, ...] = ("fast", "balanced", "accurate")
+#: The quality of a scene that names none.
+DEFAULT_QUALITY: str = "balanced"
+#: Solvers: physical-time dynamics, or the static equilibrium by dynamic relaxation.
+SOLVERS: tuple[str, ...] = ("dynamic", "quasi_static")
+
+
+def get_engine(name: str) -> Engine:
+    """Return the engine called ``name`` (one of :data:`ENGINES`), imported on first use.
+
+    Raises
+    ------
+    InputError
+        For an unknown name.
+    """
+    if name == "reference":
+        from .reference import ReferenceEngine
+
+        return ReferenceEngine()
+    if name == "pymunk":
+        from .pymunk_engine import PymunkEngine
+
+        return PymunkEngine()
+    from ..errors import InputError
+
+    raise InputError(f"engine = {name!r}: must be one of {list(ENGINES)}")

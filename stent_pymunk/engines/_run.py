@@ -1,0 +1,266 @@
+"""The per-step checks every engine's run loop shares, written once.
+
+* :func:`drive`: ``Engine.run`` as a loop over the stepping interface.
+* :class:`Guard`: NaN/inf, the one-step displacement limit, and the energy check every
+  :data:`ENERGY_EVERY` steps (the model has no energy source, so the total energy may only
+  fall; a run that gains more than half its initial energy has blown up).
+* Settling: :class:`SettleMonitor` (window-average speed, the reference engine's rule) and
+  :class:`CalmSettle` (instantaneous speed below the threshold for a hold time, the pymunk
+  engine's rule: pymunk's contacts do not jitter).
+* :class:`ContactWindow`: the contact impulses summed over the settle window, read out as a
+  mean force.
+* :class:`Frames`: the frames of an expansion animation.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ..errors import SimulationUnstable
+from .base import Progress, RawRun, Run
+
+__all__ = [
+    "ENERGY_EVERY",
+    "drive",
+    "Stepper",
+    "Guard",
+    "SettleMonitor",
+    "CalmSettle",
+    "ContactWindow",
+    "Frames",
+    "n_steps_max",
+]
+
+#: Steps between two energy checks.
+ENERGY_EVERY = 25
+#: Steps advanced between two progress calls of :func:`drive`.
+CHUNK = 1000
+
+
+def drive(run: Run, t_max: float, progress: Progress | None = None) -> RawRun:
+    """Advance ``run`` to its end in chunks of :data:`CHUNK` steps; return its record."""
+    while not run.step(CHUNK):
+        if progress is not None:
+            progress(run.state().t_s, t_max)
+    return run.finish()
+
+
+class Stepper:
+    """The stepping loop of a :class:`.base.Run`: subclasses define ``_one()``, one step.
+
+    Sets ``done`` when the run ends; a :class:`SimulationUnstable` raised by ``_one`` ends
+    the run and is raised again by every later :meth:`step` (and by ``finish``).
+    ``wall_time_s`` sums the wall time spent stepping.
+    """
+
+    done: bool = False
+    error: SimulationUnstable | None = None
+    wall_time_s: float = 0.0
+
+    def _one(self) -> None:  # pragma: no cover - defined by the engines
+        raise NotImplementedError
+
+    def step(self, n: int = 1) -> bool:
+        """Advance up to ``n`` steps; True once the run has ended (see :class:`.base.Run`)."""
+        if self.error is not None:
+            raise self.error
+        t0 = time.perf_counter()
+        try:
+            for _ in range(int(n)):
+                if self.done:
+                    break
+                self._one()
+        except SimulationUnstable as exc:
+            self.error = exc
+            self.done = True
+            raise
+        finally:
+            self.wall_time_s += time.perf_counter() - t0
+        return self.done
+
+
+def n_steps_max(t_max: float, dt: float) -> int:
+    """Number of steps of a run that never settles, ``ceil(t_max / dt)``."""
+    return int(math.ceil(t_max / dt))
+
+
+class Guard:
+    """Blow-up checks after every step.
+
+    Parameters
+    ----------
+    engine : str
+        Engine name, for the messages.
+    e0 : float
+        Total energy of the initial pose, mN mm.
+    energy : callable
+        ``energy() -> float``, the current total energy (called every
+        :data:`ENERGY_EVERY` steps).
+    dt : float
+        Time step, s.
+    dt_hint : str
+        Appended to the NaN message: the bound the step was checked against.
+    """
+
+    def __init__(
+        self, engine: str, e0: float, energy: Callable[[], float], dt: float, dt_hint: str
+    ):
+        self.engine = engine
+        self.e0 = e0
+        self.e_allowed = e0 + 0.5 * abs(e0) + 1e-9
+        self.e_max = e0
+        self.e_last = e0
+        self._energy = energy
+        self.dt = dt
+        self.dt_hint = dt_hint
+
+    def finite(self, step: int, *arrays: np.ndarray) -> None:
+        """Raise if any array holds NaN or inf."""
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            raise SimulationUnstable(
+                f"{self.engine} engine: NaN or inf at step {step} (t = {step * self.dt:.4g} s); "
+                f"dt_s = {self.dt:g} against {self.dt_hint}"
+            )
+
+    def displacement(self, step: int, disp: float, limit: float, why: str) -> None:
+        """Raise if a node moved ``disp`` mm in one step, more than ``limit`` mm."""
+        if disp > limit:
+            raise SimulationUnstable(
+                f"{self.engine} engine: a node moved {disp:.3g} mm in one step at t = "
+                f"{step * self.dt:.4g} s, more than {why} ({limit:.3g} mm); {self._lower()}"
+            )
+
+    def _lower(self) -> str:
+        return f"lower dt_s (now {self.dt:g})"
+
+    def energy_due(self, step: int) -> bool:
+        """True on the steps the energy is checked."""
+        return step % ENERGY_EVERY == 0
+
+    def energy_check(self, step: int) -> float:
+        """Measure the energy; raise if it grew above 1.5x the initial (plus 1e-9)."""
+        en = self._energy()
+        self.e_last = en
+        self.e_max = max(self.e_max, en)
+        if en > self.e_allowed:
+            raise SimulationUnstable(
+                f"{self.engine} engine: energy grew from {self.e0:.4g} to {en:.4g} mN mm by "
+                f"t = {step * self.dt:.4g} s (the model has no energy source); "
+                f"dt_s = {self.dt:g}"
+            )
+        return en
+
+
+class SettleMonitor:
+    """The window-average settle rule.
+
+    A run has settled when, over one window of ``hold_s`` seconds, no node moved faster
+    on average than ``settle_speed`` (mm/s): ``max_i |x_i(t) - x_i(t - hold)| / hold``.
+    A window average, not the instantaneous speed, because a node resting on the wall
+    under the rigid response (4.4.2) bounces by a few ``a dt`` every step while the pose
+    no longer changes.
+
+    Call :meth:`update` after every step; it returns True once settled.
+    ``window_start`` is True on the step that opens a new window (the contact-force
+    average is reset there, so the read-out covers the last window).
+    """
+
+    def __init__(self, settle_speed: float, hold_s: float, dt: float):
+        self.speed = settle_speed
+        self.hold_steps = max(1, int(round(max(hold_s, dt) / dt)))
+        self.hold = self.hold_steps * dt
+        self.ref: np.ndarray | None = None
+        self.window_start = True
+        self.last_speed = float("inf")
+
+    def update(self, step: int, x: np.ndarray) -> bool:
+        """Record the positions after ``step``; True when the last window was calm."""
+        self.window_start = False
+        if self.ref is None:
+            self.ref = x.copy()
+            self.window_start = True
+            return False
+        if step % self.hold_steps:
+            return False
+        d = x - self.ref
+        self.last_speed = float(np.sqrt(np.max(np.sum(d * d, axis=1)))) / self.hold
+        self.ref = x.copy()
+        self.window_start = True
+        return self.last_speed < self.speed
+
+
+class CalmSettle:
+    """The hold-time settle rule: every node slower than ``settle_speed`` for ``hold_s``.
+
+    Counted only after ``t > hold_s`` and after ``after_step`` (the end of a release
+    ramp). :meth:`update` returns ``(calm, settled)``: whether this step was calm (the
+    contact window accumulates on calm steps and is reset otherwise) and whether the run
+    has settled.
+    """
+
+    def __init__(self, settle_speed: float, hold_s: float, dt: float, after_step: int = 0):
+        self.speed = settle_speed
+        self.hold_s = hold_s
+        self.hold_steps = max(1, int(round(hold_s / dt)))
+        self.after_step = after_step
+        self.calm = 0
+
+    def update(self, step: int, t: float, v_max: float) -> tuple[bool, bool]:
+        """Record the largest node speed after ``step`` (time ``t``)."""
+        if v_max < self.speed and t > self.hold_s and step > self.after_step:
+            self.calm += 1
+            return True, self.calm >= self.hold_steps
+        self.calm = 0
+        return False, False
+
+
+class ContactWindow:
+    """Normal contact impulses per aorta node summed over a window, read as a mean force."""
+
+    def __init__(self, n: int, dt: float):
+        self.sum = np.zeros(n)
+        self.steps = 0
+        self.dt = dt
+
+    def add(self, impulse: np.ndarray) -> None:
+        """Add one step's impulses (mN s per node)."""
+        self.sum += impulse
+        self.steps += 1
+
+    def reset(self) -> None:
+        """Open a new window."""
+        self.sum[:] = 0
+        self.steps = 0
+
+    def mean_force(self) -> np.ndarray:
+        """Mean normal force per node over the window, mN (zeros for an empty window)."""
+        if not self.steps:
+            return np.zeros(len(self.sum))
+        return self.sum / max(self.steps * self.dt, 1e-300)
+
+
+class Frames:
+    """Frames ``(stent_xy, aorta_xy)`` every ``record_every`` s (None: no recording)."""
+
+    def __init__(self, record_every: float | None, dt: float):
+        self.every = max(1, int(round(record_every / dt))) if record_every else None
+        self.frames: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def first(self, stent_xy: np.ndarray, aorta_xy: np.ndarray) -> None:
+        """Record the initial pose."""
+        if self.every:
+            self.frames.append((stent_xy.copy(), aorta_xy.copy()))
+
+    def after(self, step: int, stent_xy: np.ndarray, aorta_xy: np.ndarray) -> None:
+        """Record the pose after ``step`` if a frame is due."""
+        if self.every and step % self.every == 0:
+            self.frames.append((stent_xy.copy(), aorta_xy.copy()))
+
+    def last(self, step: int, stent_xy: np.ndarray, aorta_xy: np.ndarray) -> None:
+        """Record the final pose unless it was the last frame."""
+        if self.every and (not self.frames or step % self.every):
+            self.frames.append((stent_xy.copy(), aorta_xy.copy()))

@@ -1,0 +1,99 @@
+"""Quasi-static solve by dynamic relaxation: the pieces both engines share.
+
+A sizing run needs only the final pose, the static equilibrium of the ring model, which
+does not depend on the masses or the dampers. Dynamic relaxation ([Underwood1983],
+[Papadrakakis1981], [Barnes1999]) finds it with an explicit pseudo-dynamic iteration whose
+masses and damping are chosen for speed, not physics:
+
+* **Mass scaling** (:func:`relaxation_masses`): node ``i`` gets the fictitious mass
+  ``m_i = S dt^2 G_i / 4`` with ``G_i`` the Gershgorin bound of its row of the stiffness
+  matrix (``4 k_edge + 16 k_ang / L^2 + k_tissue``, the bound of eq. 4.8 in
+  :func:`.reference.stability_dt`) and a safety factor ``S`` = :data:`MASS_SAFETY`, so that
+  every node has the same stable step ``dt`` ([Underwood1983], eq. 26: central differences
+  are stable for ``omega dt <= 2``, and ``omega_i^2 <= G_i / m_i = 4 / (S dt^2)``).
+  The step is then a fixed pseudo-time :data:`DT`, and the number of steps to converge
+  grows with the square root of the stiffness matrix's condition number (about ``N``
+  for a ring of ``N`` nodes), not with the physical step's ``N^-3.9``.
+* **Kinetic damping** (:class:`KineticDamper`, [Barnes1999] section 3): no viscous
+  damping; the kinetic energy is watched every step and all velocities are set to zero
+  when it passes a peak (the pose is then near a minimum of the energy along the path).
+* **Convergence on the residual force** (:func:`.equilibrium.residual`), relative to the
+  largest spring force, checked every :data:`CHECK_EVERY` steps, below :data:`TOL`; not on
+  a speed threshold.
+* **A step-length cap**: contacts are found after each step, so no node may move more than
+  a fraction of the contact thickness (pymunk) or of an edge (reference engine) in one
+  step; faster steps are scaled down (all velocities by one factor), which changes the
+  path only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import edge_lengths
+from .model import Ring
+
+__all__ = [
+    "DT",
+    "MASS_SAFETY",
+    "TOL",
+    "CHECK_EVERY",
+    "MAX_STEPS",
+    "gershgorin",
+    "relaxation_masses",
+    "KineticDamper",
+    "cap_velocities",
+]
+
+#: Pseudo time step of the relaxation, s (a fixed number: the masses are scaled to it).
+DT = 1.0
+#: Safety factor on the fictitious masses (``omega dt <= 2 / sqrt(S)``).
+MASS_SAFETY = 2.0
+#: Convergence tolerance on the relative residual force.
+TOL = 2e-3
+#: Steps between two residual checks.
+CHECK_EVERY = 20
+#: Steps after which an unconverged relaxation stops (status ``time_limit``).
+MAX_STEPS = 200_000
+
+
+def gershgorin(ring: Ring) -> np.ndarray:
+    """Gershgorin bound of every node's stiffness row, mN/mm (the eq. 4.8 ``K``)."""
+    L_init = edge_lengths(ring.init_xy)
+    L = np.minimum(np.minimum(L_init, np.roll(L_init, 1)), ring.rest_length)
+    L = np.minimum(L, np.roll(ring.rest_length, 1))
+    k_e = np.maximum(ring.k_edge, np.roll(ring.k_edge, 1))
+    return 4 * k_e + 16 * ring.k_ang / L**2 + ring.k_tissue
+
+
+def relaxation_masses(ring: Ring, dt: float = DT) -> np.ndarray:
+    """Fictitious node masses ``S dt^2 G_i / 4``, kg (module docstring).
+
+    A node without stiffness gets the ring's smallest positive mass (or 1).
+    """
+    g = MASS_SAFETY * dt * dt * gershgorin(ring) / 4.0
+    pos = g[g > 0]
+    return np.where(g > 0, g, float(pos.min()) if len(pos) else 1.0)
+
+
+class KineticDamper:
+    """Kinetic damping: True from :meth:`peak` when the kinetic energy passed a maximum."""
+
+    def __init__(self) -> None:
+        self.last = 0.0
+        self.resets = 0
+
+    def peak(self, ke: float) -> bool:
+        """Record this step's kinetic energy; True if it fell (zero the velocities then)."""
+        if ke < self.last:
+            self.last = 0.0
+            self.resets += 1
+            return True
+        self.last = ke
+        return False
+
+
+def cap_velocities(v: np.ndarray, dt: float, max_step: float) -> np.ndarray:
+    """``v`` scaled down so that no node moves more than ``max_step`` mm in one step."""
+    s = float(np.sqrt(np.max(np.sum(v * v, axis=1)))) * dt
+    return v * (max_step / s) if s > max_step else v
