@@ -24,11 +24,21 @@ import numpy as np
 from . import geometry as geo
 from .engines import get_engine
 from .engines.base import RawRun
-from .engines.model import Model, build_model
+from .engines.equilibrium import RESIDUAL_TOL
+from .engines.model import Model, build_model, offset_outward
 from .errors import InputError, SimulationUnstable
 from .params import Scene
 
-__all__ = ["SCHEMA", "SCHEMA_VERSION", "SimulationResult", "analyse", "simulate", "write_outputs"]
+__all__ = [
+    "SCHEMA",
+    "SCHEMA_VERSION",
+    "SimulationResult",
+    "analyse",
+    "equilibrium_flags",
+    "seal_stent_xy",
+    "simulate",
+    "write_outputs",
+]
 
 SCHEMA = "stent_pymunk.result"
 SCHEMA_VERSION = 1
@@ -146,6 +156,14 @@ class SimulationResult:
         if self.static is not None:
             d["static"] = self.static.to_dict()
         d["fit"] = self.fit()
+        dg = self.raw.diagnostics
+        d["equilibrium"] = {
+            "residual_rel": float(dg.residual_rel),
+            "residual_max_mN": float(dg.residual_max_mN),
+            "tolerance_rel": RESIDUAL_TOL,
+            "converged": bool(dg.residual_rel <= RESIDUAL_TOL),
+            "contact_thickness_mm": float(self.raw.contact_thickness_mm),
+        }
         d["diagnostics"] = {
             k: (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
             for k, v in self.raw.diagnostics.to_dict().items()
@@ -202,6 +220,27 @@ def simulate(
     return analyse(scene, name, model, raw, time.perf_counter() - t0)
 
 
+def seal_stent_xy(raw: RawRun) -> np.ndarray:
+    """The stent ring the seal is judged on: the engine's contact surface.
+
+    The pose offset outward by the engine's contact thickness (``r_s + r_w`` for pymunk,
+    0 for the reference engine), so that both engines are judged on the same, zero-thickness
+    geometry of the model (:func:`~stent_pymunk.engines.model.offset_outward`).
+    """
+    return offset_outward(raw.stent_xy, raw.contact_thickness_mm)
+
+
+def equilibrium_flags(raw: RawRun) -> list[str]:
+    """A flag when the final pose's residual force is above the documented tolerance."""
+    rel = raw.diagnostics.residual_rel
+    if rel <= RESIDUAL_TOL:
+        return []
+    return [
+        f"residual force {rel:.1%} of the largest spring force (tolerance "
+        f"{RESIDUAL_TOL:.0%}): the final pose is not a converged equilibrium"
+    ]
+
+
 def analyse(
     scene: Scene, engine: str, model: Model, raw: RawRun, wall_time_s: float
 ) -> SimulationResult:
@@ -217,7 +256,7 @@ def analyse(
     for arr, what in ((raw.stent_xy, "stent"), (raw.aorta_xy, "aorta")):
         if not np.all(np.isfinite(arr)):
             raise SimulationUnstable(f"{engine} engine: non-finite {what} coordinates at the end")
-    flags = list(model.flags) + list(raw.flags)
+    flags = list(model.flags) + list(raw.flags) + equilibrium_flags(raw)
     if raw.status != "settled":
         flags.append(
             f"not settled within t_max_s = {model.t_max:g} s (max node speed stayed above "
@@ -226,7 +265,7 @@ def analyse(
     from .sealing import analyse_seal, risk_score
 
     static = _static_section(scene, model)
-    seal = analyse_seal(raw.aorta_xy, raw.stent_xy)
+    seal = analyse_seal(raw.aorta_xy, seal_stent_xy(raw))
     d_aorta = geo.perimeter(model.aorta.init_xy) / math.pi
     oversize = scene.stent.circumference_mm / math.pi / d_aorta - 1.0
     static_fits = getattr(static, "all_fit", None) if static is not None else None

@@ -19,6 +19,8 @@ from stent_pymunk.engines.pymunk_engine import PymunkEngine
 from stent_pymunk.engines.reference import ReferenceEngine
 from stent_pymunk.scenario import builtin_names, load_scene
 
+pytestmark = pytest.mark.slow  # every built-in scene, reference engine: about 2 min
+
 SCENES = builtin_names()
 
 

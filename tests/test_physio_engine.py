@@ -34,6 +34,7 @@ def _pressurised_aorta(engine, preset="elderly", p_mmhg=80.0, n=20):
     return build_model(scene_from_dict(d))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("preset", ["normal_30y", "aneurysmal"])
 def test_ring_from_ep_strains_by_eps_amount(engine, preset):
@@ -55,6 +56,7 @@ def test_ring_from_ep_strains_by_eps_amount(engine, preset):
     assert ep_from_hoop_edge_stiffness(k, r0, 20, 10.0) == pytest.approx(ep, rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("response", ["rigid", "nonrigid"])
 def test_stent_law_presses_the_wall_with_its_pressure(engine, response):

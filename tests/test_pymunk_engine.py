@@ -35,6 +35,7 @@ def round_runs():
     return model, PymunkEngine().run(model), ReferenceEngine().run(model)
 
 
+@pytest.mark.slow
 def test_round_equilibrium_inside_and_equal_to_reference(round_runs):
     model, run, ref = round_runs
     assert run.status == "settled"
@@ -51,6 +52,7 @@ def test_round_equilibrium_inside_and_equal_to_reference(round_runs):
     assert abs(mean_radius(run.stent_xy) - mean_radius(ref.stent_xy)) < 0.02 * diameter
 
 
+@pytest.mark.slow
 def test_round_contact_force_balances_the_stent(round_runs):
     # At rest the wall takes the stent's net internal (edge + angular) force. The read-out
     # sums magnitudes of several slightly non-parallel contacts per node, so it can only

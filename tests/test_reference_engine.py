@@ -65,6 +65,7 @@ def round_run():
     return m, ReferenceEngine().run(m)
 
 
+@pytest.mark.slow
 def test_round_aorta_stent_stays_inside_and_settles(round_run):
     m, r = round_run
     assert r.status == "settled"
@@ -76,6 +77,7 @@ def test_round_aorta_stent_stays_inside_and_settles(round_run):
     assert r.contact_force_mN.sum() > 0
 
 
+@pytest.mark.slow
 def test_round_equilibrium_balances_hoop_forces(round_run):
     """Static check of 3.1: the stent's hoop tension, sum of its radial node forces, is
     carried by the wall (contact force read-out within 10 %)."""
@@ -86,6 +88,7 @@ def test_round_equilibrium_balances_hoop_forces(round_run):
     assert r.contact_force_mN.sum() == pytest.approx(radial, rel=0.1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("response", ["simple", "nonrigid"])
 def test_other_responses_keep_stent_inside(response):
     d = load_scene("round").to_dict()

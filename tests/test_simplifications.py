@@ -95,6 +95,7 @@ def rigid_vs_stiff(request):
     return eng, rigid, stiff
 
 
+@pytest.mark.slow
 def test_rigid_wall_matches_a_very_stiff_wall(rigid_vs_stiff):
     eng, rigid, stiff = rigid_vs_stiff
     # The stiff wall really is (nearly) rigid: its nodes move < 0.01 mm.
@@ -120,6 +121,7 @@ def test_stiff_wall_passes_the_stability_bound():
     assert choice.dt <= choice.dt_stable and not choice.flags
 
 
+@pytest.mark.slow
 def test_rigid_wall_is_built_as_static_segments_and_zero_inverse_mass(rigid_vs_stiff):
     eng, rigid, stiff = rigid_vs_stiff
     ns, na = rigid.model.stent.n, rigid.model.aorta.n
@@ -153,6 +155,7 @@ def test_zero_angular_springs_are_not_built_and_change_nothing(engine):
     assert rms(zero.aorta_xy, full.aorta_xy) / D_STENT < TOL_EPS
 
 
+@pytest.mark.slow
 # -- (c) tissue only where there is tissue ----------------------------------------------
 @pytest.mark.parametrize("engine", ENGINES)
 def test_no_tissue_builds_no_tissue_springs_and_changes_nothing(engine):

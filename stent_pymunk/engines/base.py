@@ -99,7 +99,9 @@ class RawRun:
     Coordinates are ``(n, 2)`` arrays, mm, world frame. ``contact_force_mN`` is the mean
     normal contact force the stent exerts on each aorta node over the last settle window
     (engine force unit, mN, per slice), shape ``(n_aorta,)``. ``flags`` are the engine's
-    notes for the user (e.g. a forced time step).
+    notes for the user (e.g. a forced time step). ``contact_thickness_mm`` is how far the
+    engine's contact surfaces keep the two centrelines apart (0 for the reference engine,
+    ``r_s + r_w`` for the pymunk engine); the seal is judged on the stent offset by it.
     """
 
     status: str
@@ -112,6 +114,7 @@ class RawRun:
     diagnostics: Diagnostics
     frames: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     flags: tuple[str, ...] = ()
+    contact_thickness_mm: float = 0.0
 
 
 @dataclass(frozen=True)

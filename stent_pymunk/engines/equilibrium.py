@@ -72,15 +72,37 @@ def _edge_forces(system, x: np.ndarray) -> np.ndarray:
     return np.abs(mag)
 
 
-def _react(f, x, nodes, ring, inside_is_correct, gap, tol, wall_force, wall_rows, sweeps=20):
+def _nnls_small(N: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``lambda >= 0`` minimising ``|N^T lambda - b|`` for a few normals ``N`` (rows).
+
+    Every subset of active normals is solved by least squares (a node touches at most a
+    few edges, so at most 2^k - 1 = 15 small solves) and the best feasible one is kept.
+    """
+    k = len(N)
+    best, best_r = np.zeros(k), float(b @ b)
+    for mask in range(1, 1 << min(k, 4)):
+        idx = [i for i in range(k) if mask >> i & 1]
+        A = N[idx].T
+        sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+        if np.any(sol < 0):
+            continue
+        r = A @ sol - b
+        if float(r @ r) < best_r - 1e-30:
+            best_r = float(r @ r)
+            best = np.zeros(k)
+            best[idx] = sol
+    return best
+
+
+def _react(f, x, nodes, ring, inside_is_correct, gap, tol, wall_force, wall_rows):
     """Add the best frictionless contact reactions of ``nodes`` on ``ring``'s edges to ``f``.
 
     Every (node, edge) pair closer than ``gap + tol`` is a contact with the edge's normal;
-    a node at a wall corner touches both edges, so the reactions ``lambda_j >= 0`` are found
-    by projected Gauss-Seidel sweeps on the node's balance (the cone of the two normals holds
-    the corner's normal). The magnitude each wall node carries is added to ``wall_force``
-    (indexed by ``row - wall_rows[0]``). Returns the number of contacts with a positive
-    reaction.
+    a node at a wall corner touches both edges, so the node's reactions ``lambda_j >= 0``
+    are the non-negative least-squares balance of its force (:func:`_nnls_small`; the cone
+    of the two normals holds the corner's normal). The magnitude each wall node carries is
+    added to ``wall_force`` as a vector (indexed by ``row - wall_rows[0]``). Returns the number of
+    contacts with a positive reaction.
     """
     q = x[nodes]
     a = x[ring]
@@ -99,15 +121,10 @@ def _react(f, x, nodes, ring, inside_is_correct, gap, tol, wall_force, wall_rows
         n = -n
     Rk = R[qi, kk]
     node = nodes[qi]
-    fq = f[node].copy()  # net force on each pair's node, updated as reactions are added
     lam = np.zeros(len(qi))
-    for _ in range(sweeps):
-        for j in range(len(qi)):
-            new = max(0.0, lam[j] - float(fq[j] @ n[j]))
-            dl = new - lam[j]
-            if dl:
-                lam[j] = new
-                fq[node == node[j]] += dl * n[j]
+    for q_row in np.unique(node):
+        j = np.flatnonzero(node == q_row)
+        lam[j] = _nnls_small(n[j], -f[q_row])
     push = lam[:, None] * n
     ia, ib = ring[kk], ring[(kk + 1) % len(ring)]
     np.add.at(f, node, push)
@@ -115,10 +132,10 @@ def _react(f, x, nodes, ring, inside_is_correct, gap, tol, wall_force, wall_rows
     np.add.at(f, ib, -Rk[:, None] * push)
     w0 = int(wall_rows[0])
     if inside_is_correct:  # stent nodes on wall edges: the edge's end nodes carry it
-        np.add.at(wall_force, ia - w0, (1 - Rk) * lam)
-        np.add.at(wall_force, ib - w0, Rk * lam)
+        np.add.at(wall_force, ia - w0, (1 - Rk)[:, None] * push)
+        np.add.at(wall_force, ib - w0, Rk[:, None] * push)
     else:  # wall nodes on stent edges
-        np.add.at(wall_force, node - w0, lam)
+        np.add.at(wall_force, node - w0, push)
     return int(np.count_nonzero(lam > 0))
 
 
@@ -149,7 +166,7 @@ def residual(
     aorta_rows = np.arange(ns, len(x))
     L = float(np.mean(system.L0[:ns]))
     tol = max(0.05 * gap, 1e-3 * L)
-    wall_force = np.zeros(len(aorta_rows))
+    wall_force = np.zeros((len(aorta_rows), 2))  # force vectors, summed per wall node
     n_c = _react(f, x, stent_rows, aorta_rows, True, gap, tol, wall_force, aorta_rows)
     n_c += _react(f, x, aorta_rows, stent_rows, False, gap, tol, wall_force, aorta_rows)
     mobile = system.inv_mass > 0
@@ -159,4 +176,10 @@ def residual(
     if scale <= 1e-12:
         scale = float(_edge_forces(system, system.x0).max())
     rel = r_max / scale if scale > 0 else 0.0
-    return Residual(rel=rel, max_mN=r_max, scale_mN=scale, n_contacts=n_c, wall_force_mN=wall_force)
+    return Residual(
+        rel=rel,
+        max_mN=r_max,
+        scale_mN=scale,
+        n_contacts=n_c,
+        wall_force_mN=np.hypot(wall_force[:, 0], wall_force[:, 1]),
+    )

@@ -30,7 +30,15 @@ from .. import geometry as geo
 from ..errors import InputError
 from ..params import Scene, range_flags
 
-__all__ = ["Ring", "Model", "build_model", "stent_rest_shape", "aorta_shape", "SETTLE_FACTOR"]
+__all__ = [
+    "Ring",
+    "Model",
+    "build_model",
+    "stent_rest_shape",
+    "aorta_shape",
+    "offset_outward",
+    "SETTLE_FACTOR",
+]
 
 
 @dataclass(frozen=True)
@@ -126,6 +134,25 @@ def aorta_shape(scene: Scene) -> np.ndarray:
     elif a.shape == "blob":
         kw.update(height_mm=a.blob_height_mm, width_mm=a.blob_width_mm, angle_deg=a.blob_angle_deg)
     return geo.make(a.shape, a.circumference_mm, a.n_nodes, **kw)
+
+
+def offset_outward(xy: np.ndarray, d: float) -> np.ndarray:
+    """A counter-clockwise ring with every edge moved ``d`` mm outward (parallel offset).
+
+    Vertex ``i`` moves to ``x_i + d (n_1 + n_2) / (1 + n_1 . n_2)``, ``n_1``, ``n_2`` the
+    outward unit normals of its two edges: the point on both offset edge lines. Used to
+    judge an engine's pose on its contact surface: the pymunk engine's stent centreline
+    rests ``r_s + r_w`` inside the wall's, so its pose offset by that thickness is the
+    zero-thickness geometry of the reference engine (``docs/pymunk_engine.md``).
+    """
+    xy = np.asarray(xy, dtype=float)
+    if d == 0:
+        return xy.copy()
+    e = np.roll(xy, -1, axis=0) - xy
+    n = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.hypot(e[:, 0], e[:, 1])[:, None]
+    n_in = np.roll(n, 1, axis=0)  # normal of the edge ending at the vertex
+    c = 1.0 + np.sum(n * n_in, axis=1)
+    return xy + d * (n + n_in) / np.maximum(c, 1e-12)[:, None]
 
 
 def stent_rest_shape(scene: Scene) -> np.ndarray:

@@ -467,6 +467,7 @@ class PymunkRun(Stepper):
             contact_force_mN=self.window.mean_force(),
             frames=self.frames.frames,
             flags=tuple(choice.flags),
+            contact_thickness_mm=self.contact_gap,
             diagnostics=PymunkDiagnostics(
                 energy_initial_mNmm=self.guard.e0,
                 energy_final_mNmm=self.energy(),
@@ -529,7 +530,19 @@ class PymunkEngine:
         )
 
     def start(self, model: Model) -> PymunkRun:
-        """Choose the step (refusing a user step above the pymunk bound), build the space."""
+        """Choose the step (refusing a user step above the pymunk bound), build the space.
+
+        Raises
+        ------
+        InputError
+            For ``model.solver = 'quasi_static'``: the pymunk engine has no relaxation solve
+            yet (the reference engine has, :class:`.reference.ReferenceRelaxRun`).
+        """
+        if model.solver != "dynamic":
+            raise InputError(
+                f"solver = {model.solver!r}: the pymunk engine runs 'dynamic' only; use "
+                "engine = 'reference' for the quasi-static solve"
+            )
         return PymunkRun(model, self.choose_dt(model), self.preset(model))
 
     def run(self, model: Model, *, progress: Progress | None = None) -> RawRun:

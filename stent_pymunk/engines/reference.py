@@ -19,7 +19,7 @@ the docstring of the function concerned (``docs/engines.md`` collects them).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -380,26 +380,7 @@ class ReferenceRun(Stepper):
             f = _transfer_forces(f, self._contacts_prev, jn, dt)
         a = f * self._inv_m
         x_new, v_new = euler_step(x, v, a, dt)
-        contacts = []
-        for nodes, ring, inside_ok in (
-            (self._stent_rows, self._aorta_rows, True),
-            (self._aorta_rows, self._stent_rows, False),
-        ):
-            c = find_contacts(x_new, nodes, ring, inside_ok)
-            if len(c[0]):
-                _respond(
-                    model.response,
-                    model.restitution,
-                    x_new,
-                    v_new,
-                    sys.mass,
-                    sys.inv_mass,
-                    c,
-                    jn,
-                    model.bar_inertia,
-                )
-                contacts.append(c)
-        self._contacts_prev = contacts if contacts else None
+        self._contacts(x_new, v_new, jn, model.response, model.restitution, sys.mass, sys.inv_mass)
         disp = float(np.max(np.abs(x_new - x)))
         self.x, self.v, self.steps = x_new, v_new, step
         self.guard.finite(step, x_new, v_new)
@@ -419,6 +400,19 @@ class ReferenceRun(Stepper):
             self.window.reset()
         if step >= self.n_max:
             self.done = True
+
+    def _contacts(self, x, v, jn, response, restitution, mass, inv_mass) -> None:
+        """Detect both rings' penetrations at ``x`` and respond in place (4.3-4.4)."""
+        contacts = []
+        for nodes, ring, inside_ok in (
+            (self._stent_rows, self._aorta_rows, True),
+            (self._aorta_rows, self._stent_rows, False),
+        ):
+            c = find_contacts(x, nodes, ring, inside_ok)
+            if len(c[0]):
+                _respond(response, restitution, x, v, mass, inv_mass, c, jn, self.model.bar_inertia)
+                contacts.append(c)
+        self._contacts_prev = contacts if contacts else None
 
     def state(self) -> RunState:
         """A copy of the current poses and read-outs (see :class:`.base.RunState`)."""
@@ -468,6 +462,83 @@ class ReferenceRun(Stepper):
         )
 
 
+class ReferenceRelaxRun(ReferenceRun):
+    """The reference engine's quasi-static solve: dynamic relaxation (:mod:`.relax`).
+
+    The same forces (without the dampers, which do no work at rest), the non-rigid contact
+    response (4.4.3: the node rests on the bar and hands its push to it) with the
+    fictitious masses of :func:`.relax.relaxation_masses`, symplectic Euler with the
+    pseudo step :data:`.relax.DT`, kinetic damping and a step-length cap of a quarter of
+    the shortest edge. Settled when the residual force (:func:`.equilibrium.residual`)
+    falls below :data:`.relax.TOL`, checked every :data:`.relax.CHECK_EVERY` steps.
+    """
+
+    def __init__(self, model: Model, choice: DtChoice):
+        super().__init__(model, choice)
+        sys = self._sys
+        zeros = np.zeros_like(self.x)
+        self.guard = Guard(
+            "reference",
+            sys.energy(self.x, zeros),
+            lambda: sys.energy(self.x, zeros),
+            self.dt,
+            "the relaxation's scaled masses",
+        )
+        g = [float(np.max(relax.gershgorin(r))) for r in (model.stent, model.aorta)]
+        m_s = relax.relaxation_masses(model.stent, self.dt, 0.0 if model.aorta.rigid else g[1])
+        m_a = relax.relaxation_masses(model.aorta, self.dt, g[0])
+        self.m_fict = np.concatenate([m_s, m_a])
+        self.inv_fict = np.concatenate(
+            [1.0 / m_s, np.zeros(model.aorta.n) if model.aorta.rigid else 1.0 / m_a]
+        )
+        self.damper = relax.KineticDamper()
+        self.cap = 0.5 * self._band
+        self.n_max = relax.MAX_STEPS
+        self.last_residual: float = math.inf
+        self._zeros = zeros
+
+    def _one(self) -> None:
+        model, sys, dt = self.model, self._sys, self.dt
+        x, v = self.x, self.v
+        step = self.steps + 1
+        f = sys.forces(x, self._zeros)
+        jn = np.zeros(len(x))
+        if self._contacts_prev is not None:
+            f = _transfer_forces(f, self._contacts_prev, jn, dt)
+        v = relax.cap_velocities(v + f * self.inv_fict[:, None] * dt, dt, self.cap)
+        x_new = x + v * dt
+        self._contacts(x_new, v, jn, "nonrigid", 0.0, self.m_fict, self.inv_fict)
+        if self.damper.peak(0.5 * float(np.sum(self.m_fict * np.sum(v * v, axis=1)))):
+            v = np.zeros_like(v)
+        self.x, self.v, self.steps = x_new, v, step
+        self.guard.finite(step, x_new, v)
+        if self.guard.energy_due(step):
+            self.guard.energy_check(step)
+        self.frames.after(step, x_new[: self.ns], x_new[self.ns :])
+        if step % relax.CHECK_EVERY == 0:
+            ns = self.ns
+            res = residual(model, x_new[:ns], x_new[ns:], 0.0, system=sys)
+            self.last_residual = res.rel
+            if res.rel <= relax.TOL:
+                self.status = "settled"
+                self.done = True
+                return
+        if step >= self.n_max:
+            self.done = True
+
+    def finish(self) -> RawRun:
+        """The record of the relaxation (see :class:`.base.Run`); contact from the reactions."""
+        raw = super().finish()
+        ns = self.ns
+        res = residual(self.model, self.x[:ns], self.x[ns:], 0.0, system=self._sys)
+        diag = replace(
+            raw.diagnostics,
+            kinetic_resets=self.damper.resets,
+            settle_speed_last_window_mm_per_s=0.0,
+        )
+        return replace(raw, contact_force_mN=res.wall_force_mN, diagnostics=diag)
+
+
 class ReferenceEngine:
     """Numpy engine: the report's chapter 4 model, vectorised (see module docstring)."""
 
@@ -478,7 +549,17 @@ class ReferenceEngine:
         return choose_dt(model)
 
     def start(self, model: Model) -> ReferenceRun:
-        """Choose the step (refusing a user step above eq. 4.8) and build the run."""
+        """Choose the step (refusing a user step above eq. 4.8) and build the run.
+
+        ``model.solver == 'quasi_static'``: the dynamic relaxation of
+        :class:`ReferenceRelaxRun`, whose pseudo step is fixed (:data:`.relax.DT`).
+        """
+        if model.solver == "quasi_static":
+            flags = ("dt_s is not used by the quasi-static solve",) if model.dt_user else ()
+            choice = DtChoice(
+                relax.DT, 2.0 * relax.DT / math.sqrt(relax.MASS_SAFETY), "quasi-static", flags
+            )
+            return ReferenceRelaxRun(model, choice)
         return ReferenceRun(model, choose_dt(model))
 
     def run(self, model: Model, *, progress: Progress | None = None) -> RawRun:

@@ -54,7 +54,7 @@ TOL = 2e-3
 #: Steps between two residual checks.
 CHECK_EVERY = 20
 #: Steps after which an unconverged relaxation stops (status ``time_limit``).
-MAX_STEPS = 200_000
+MAX_STEPS = 20_000
 
 
 def gershgorin(ring: Ring) -> np.ndarray:
@@ -66,14 +66,15 @@ def gershgorin(ring: Ring) -> np.ndarray:
     return 4 * k_e + 16 * ring.k_ang / L**2 + ring.k_tissue
 
 
-def relaxation_masses(ring: Ring, dt: float = DT) -> np.ndarray:
-    """Fictitious node masses ``S dt^2 G_i / 4``, kg (module docstring).
+def relaxation_masses(ring: Ring, dt: float = DT, contact_g: float = 0.0) -> np.ndarray:
+    """Fictitious node masses ``S dt^2 max(G_i, G_c) / 4``, kg (module docstring).
 
-    A node without stiffness gets the ring's smallest positive mass (or 1).
+    ``contact_g`` is the largest Gershgorin bound of the other ring: a node in contact is
+    tied to the other ring's nodes, so it must be as heavy as they are for the coupled
+    pair to keep the common stable step. A node without stiffness gets 1.
     """
-    g = MASS_SAFETY * dt * dt * gershgorin(ring) / 4.0
-    pos = g[g > 0]
-    return np.where(g > 0, g, float(pos.min()) if len(pos) else 1.0)
+    g = MASS_SAFETY * dt * dt * np.maximum(gershgorin(ring), contact_g) / 4.0
+    return np.where(g > 0, g, 1.0)
 
 
 class KineticDamper:

@@ -20,7 +20,12 @@ from stent_pymunk.engines.model import Model, Ring, build_model
 from stent_pymunk.errors import InputError, SimulationUnstable
 from stent_pymunk.scenario import load_scene, scene_from_dict
 
-pytestmark = pytest.mark.parametrize("engine", ENGINES)
+#: Every engine; the reference engine's multi-second runs are in the slow tier.
+ALL = pytest.mark.parametrize("engine", ENGINES)
+HEAVY = pytest.mark.parametrize(
+    "engine",
+    [pytest.param(e, marks=[pytest.mark.slow] if e == "reference" else []) for e in ENGINES],
+)
 
 
 def _ring(name, init_xy, rest_xy, *, m, k=0.0, b=0.0, ka=0.0, ba=0.0, kt=0.0, bt=0.0, rigid=False):
@@ -76,6 +81,7 @@ def _oscillator(k, b, m, x0, dt, T):
     return _model(stent, aorta, t_max=T, dt_user=dt)
 
 
+@ALL
 def test_registry_names_every_engine(engine):
     assert get_engine(engine).name == engine
     assert DEFAULT_ENGINE in ENGINES
@@ -83,6 +89,7 @@ def test_registry_names_every_engine(engine):
         get_engine("nope")
 
 
+@ALL
 def test_damped_oscillator_through_the_engine_converges_with_first_order(engine):
     # Table 5.1-like values (k = 0.2 N/m, b = 0.05 Ns/m, m = 0.1 kg), underdamped, 2.5 s.
     # Both engines integrate first order in dt (reference: eq. 4.6-4.7, forward-Euler
@@ -106,6 +113,7 @@ def test_damped_oscillator_through_the_engine_converges_with_first_order(engine)
     assert 0.8 < order < 1.2, (errors, order)
 
 
+@HEAVY
 def test_free_ring_reexpands_to_its_rest_polygon(engine):
     # A 100 mm stent in a 400 mm rigid wall never touches it: it must settle to its rest
     # polygon, every edge and turning angle within 0.5 % (conftest TOL).
@@ -124,6 +132,7 @@ def test_free_ring_reexpands_to_its_rest_polygon(engine):
     np.testing.assert_array_equal(r.aorta_xy, m.aorta.init_xy)
 
 
+@HEAVY
 def test_round_equilibrium_matches_the_closed_form(engine):
     # A 100 mm, 10-node stent in a rigid round wall of 90 mm (120 nodes). At equilibrium the
     # stent is the regular 10-gon whose nodes touch the wall: radius R_w (minus the pymunk
@@ -152,6 +161,7 @@ def test_round_equilibrium_matches_the_closed_form(engine):
     assert r.contact_force_mN.sum() == pytest.approx(total, rel=0.01)
 
 
+@ALL
 def test_a_time_step_above_the_engines_bound_is_refused_or_forced(engine):
     # Above the engine's own bound a user step is refused (InputError naming dt_s); forced,
     # the run is flagged, and far above it (10x) the blow-up is caught, never returned.
@@ -170,6 +180,7 @@ def test_a_time_step_above_the_engines_bound_is_refused_or_forced(engine):
             pass
 
 
+@ALL
 def test_runs_are_deterministic_in_any_chunking(engine):
     # Same model, same numbers: twice through run(), and once stepped in random chunks.
     scene = scene_from_dict(
@@ -197,6 +208,7 @@ def test_runs_are_deterministic_in_any_chunking(engine):
         assert all(np.array_equal(p[0], q[0]) for p, q in zip(x.frames, a.frames, strict=True))
 
 
+@HEAVY
 @pytest.mark.parametrize("scene", ["blob", "asymmetric"])
 def test_no_node_on_the_wrong_side_and_energy_never_grows(engine, scene):
     # Checked every 25 steps along the whole run: every stent node inside the wall, no wall

@@ -42,7 +42,8 @@ def test_builtin_scene_matches_golden_bit_for_bit(scene, engine):
     assert got["stent"] == want["stent"]  # exact float equality, node by node
     assert got["aorta"] == want["aorta"]
     assert got["contact_total_force_mN"] == want["contact_total_force_mN"]
-    assert got["seal"] == want["seal"]
+    assert got["seal"] == want["seal"]  # the seal of the raw pose
+    assert got["seal_verdict"] == want["seal_verdict"]  # the result's verdict
 
 
 def test_golden_files_cover_every_builtin_scene():

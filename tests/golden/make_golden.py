@@ -19,10 +19,13 @@ SEAL_KEYS = ("sealed", "rule", "n_gaps", "gap_area_mm2", "max_gap_mm", "appositi
 def golden_record(scene_name: str, engine: str) -> dict:
     """The numbers of one run that the refactor must not change."""
     from stent_pymunk.scenario import load_scene
+    from stent_pymunk.sealing import analyse_seal
     from stent_pymunk.simulation import simulate
 
     res = simulate(load_scene(scene_name), engine=engine)
     d = res.to_dict()
+    # The seal of the raw pose (before issue 18's contact-surface correction of pymunk).
+    raw_seal = analyse_seal(res.raw.aorta_xy, res.raw.stent_xy).to_dict()
     return {
         "status": d["status"],
         "steps": d["steps"],
@@ -31,7 +34,8 @@ def golden_record(scene_name: str, engine: str) -> dict:
         "stent": d["stent"],
         "aorta": d["aorta"],
         "contact_total_force_mN": d["contact"]["total_force_mN"],
-        "seal": {k: d["seal"][k] for k in SEAL_KEYS},
+        "seal": {k: raw_seal[k] for k in SEAL_KEYS},
+        "seal_verdict": d["seal"]["sealed"],
     }
 
 
