@@ -887,6 +887,22 @@ def run_explore_command(args) -> int:
     )
 
 
+def _interactive_backend() -> bool:
+    """Whether matplotlib's current backend opens windows."""
+    import matplotlib
+
+    try:  # matplotlib >= 3.9
+        from matplotlib.backends import BackendFilter, backend_registry
+
+        interactive = backend_registry.list_builtin(BackendFilter.INTERACTIVE)
+    except ImportError:  # pragma: no cover - older matplotlib
+        from matplotlib import rcsetup
+
+        interactive = rcsetup.interactive_bk
+    name = matplotlib.get_backend().lower()
+    return name in {b.lower() for b in interactive} or name.startswith("module://")
+
+
 def main(
     scene_name_or_path: str | None = None,
     *,
@@ -894,11 +910,25 @@ def main(
     steps_per_tick: int | None = None,
     engine: str | None = DEFAULT_ENGINE,
 ) -> int:
-    """Open the explore window on a scene and block in ``plt.show()``; 0, or 2 on bad input."""
+    """Open the explore window on a scene and block in ``plt.show()``; 0, or 2 on bad input.
+
+    Without a display (a non-interactive matplotlib backend such as Agg) it says so on one
+    line and returns 2 instead of opening nothing.
+    """
     import sys
 
     import matplotlib.pyplot as plt
 
+    if not _interactive_backend():
+        import matplotlib
+
+        print(
+            f"stent-pymunk: error: explore needs a display; matplotlib backend "
+            f"{matplotlib.get_backend()!r} is not interactive (set DISPLAY, or MPLBACKEND to "
+            "e.g. TkAgg or QtAgg)",
+            file=sys.stderr,
+        )
+        return 2
     try:
         scene = load_scene(scene_name_or_path or "round")
         explorer = Explorer(

@@ -307,14 +307,19 @@ def test_every_engine_is_animated_live(engine):
     assert st["steps"] == 80
 
 
-def test_cli_wiring(monkeypatch, tmp_path):
+def test_cli_wiring(monkeypatch, tmp_path, capsys):
     import matplotlib.pyplot as plt
+
+    from stent_pymunk import explore
 
     parser = argparse.ArgumentParser()
     add_explore_arguments(parser)
     args = parser.parse_args(["blob", "--out", str(tmp_path), "--steps-per-tick", "10"])
     assert (args.scene, args.steps_per_tick, args.engine) == ("blob", 10, DEFAULT_ENGINE)
     shown = []
+    assert main("round") == 2  # Agg here: no display, says so and exits 2
+    assert "needs a display" in capsys.readouterr().err
+    monkeypatch.setattr(explore, "_interactive_backend", lambda: True)
     monkeypatch.setattr(plt, "show", lambda *a, **k: shown.append(plt.gcf()))
     assert run_explore_command(args) == 0
     assert len(shown) == 1
