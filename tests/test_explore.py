@@ -145,6 +145,7 @@ def test_sliders_cover_table_5_1_ranges():
     )
 
 
+@pytest.mark.slow
 def test_slider_start_save_and_cli_rerun_give_the_same_result(tmp_path):
     ex = make_explorer()
     ex.sliders["stent.circumference_mm"].set_val(104.0)  # drives the slider callback
@@ -174,6 +175,7 @@ def test_slider_start_save_and_cli_rerun_give_the_same_result(tmp_path):
     assert rerun["seal"] == saved["seal"] == st["seal"]
 
 
+@pytest.mark.slow
 def test_draw_undo_close_save_polygon_and_rerun(tmp_path):
     ex = make_explorer()
     press(ex, "draw")

@@ -88,6 +88,7 @@ def test_stent_law_presses_the_wall_with_its_pressure(engine, response):
     assert r.contact_force_mN.sum() == pytest.approx(expected_mN, rel=0.03)
 
 
+@pytest.mark.slow
 def test_free_stent_with_law_reexpands_to_nominal():
     d = {
         "aorta": {"shape": "round", "circumference_mm": 400.0, "n_nodes": 40, "rigid": True},

@@ -46,6 +46,7 @@ def blob_runs():
     return {q: PymunkEngine().run(_blob(q)) for q in ("fast", "accurate")}
 
 
+@pytest.mark.slow
 def test_fast_preset_keeps_the_blob_verdict(blob_runs):
     # Figure 5.3: the 100 mm stent does not push the blob out, with every preset; the fast
     # preset's gaps are those of the accurate one within 0.2 mm (measured 0.05 mm).
@@ -56,6 +57,7 @@ def test_fast_preset_keeps_the_blob_verdict(blob_runs):
     assert seals["fast"].max_gap_mm == pytest.approx(seals["accurate"].max_gap_mm, abs=0.2)
 
 
+@pytest.mark.slow
 def test_fast_preset_releases_the_stent_over_its_ramp(blob_runs):
     r = blob_runs["fast"]
     assert r.diagnostics.ramp_s == adapter.PRESETS["fast"].ramp_s

@@ -61,6 +61,7 @@ def _free_model():
     )
 
 
+@pytest.mark.slow
 def test_pressure_expands_the_aorta_to_the_closed_form_strain():
     # Edge-normal load on a regular N-gon of linear edges k: each node gets q L cos(pi/N)
     # radially, balanced by 2 k (L - L0) sin(pi/N), so
