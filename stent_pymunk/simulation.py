@@ -8,6 +8,7 @@ that ``stent-pymunk run result.json`` reproduces it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import platform
@@ -19,12 +20,23 @@ from typing import Any
 import numpy as np
 
 from . import geometry as geo
-from .engines.base import RawRun, get_engine
-from .engines.model import Model, build_model
+from .engines import get_engine
+from .engines.base import RawRun
+from .engines.equilibrium import RESIDUAL_TOL
+from .engines.model import Model, build_model, offset_outward
 from .errors import InputError, SimulationUnstable
 from .params import Scene
 
-__all__ = ["SCHEMA", "SCHEMA_VERSION", "SimulationResult", "analyse", "simulate", "write_outputs"]
+__all__ = [
+    "SCHEMA",
+    "SCHEMA_VERSION",
+    "SimulationResult",
+    "analyse",
+    "equilibrium_flags",
+    "seal_stent_xy",
+    "simulate",
+    "write_outputs",
+]
 
 SCHEMA = "stent_pymunk.result"
 SCHEMA_VERSION = 1
@@ -142,9 +154,17 @@ class SimulationResult:
         if self.static is not None:
             d["static"] = self.static.to_dict()
         d["fit"] = self.fit()
+        dg = self.raw.diagnostics
+        d["equilibrium"] = {
+            "residual_rel": float(dg.residual_rel),
+            "residual_max_mN": float(dg.residual_max_mN),
+            "tolerance_rel": RESIDUAL_TOL,
+            "converged": bool(dg.residual_rel <= RESIDUAL_TOL),
+            "contact_thickness_mm": float(self.raw.contact_thickness_mm),
+        }
         d["diagnostics"] = {
             k: (float(v) if isinstance(v, (int, float, np.floating)) else str(v))
-            for k, v in self.raw.diagnostics.items()
+            for k, v in self.raw.diagnostics.to_dict().items()
             if not isinstance(v, float) or math.isfinite(v)
         }
         d.update(self.extra)
@@ -190,12 +210,33 @@ def simulate(
     """
     name = engine or scene.simulation.engine
     eng = get_engine(name)
-    model = build_model(scene, engine=name)
+    model = build_model(scene)
     if record and not model.record_every:
-        model.record_every = max(model.dt, min(model.t_max, 120.0) / 300.0)
+        model = dataclasses.replace(model, record_every=min(model.t_max, 120.0) / 300.0)
     t0 = time.perf_counter()
     raw = eng.run(model, progress=progress)
     return analyse(scene, name, model, raw, time.perf_counter() - t0)
+
+
+def seal_stent_xy(raw: RawRun) -> np.ndarray:
+    """The stent ring the seal is judged on: the engine's contact surface.
+
+    The pose offset outward by the engine's contact thickness (``r_s + r_w`` for pymunk,
+    0 for the reference engine), so that both engines are judged on the same, zero-thickness
+    geometry of the model (:func:`~stent_pymunk.engines.model.offset_outward`).
+    """
+    return offset_outward(raw.stent_xy, raw.contact_thickness_mm)
+
+
+def equilibrium_flags(raw: RawRun) -> list[str]:
+    """A flag when the final pose's residual force is above the documented tolerance."""
+    rel = raw.diagnostics.residual_rel
+    if rel <= RESIDUAL_TOL:
+        return []
+    return [
+        f"residual force {rel:.1%} of the largest spring force (tolerance "
+        f"{RESIDUAL_TOL:.0%}): the final pose is not a converged equilibrium"
+    ]
 
 
 def analyse(
@@ -213,7 +254,7 @@ def analyse(
     for arr, what in ((raw.stent_xy, "stent"), (raw.aorta_xy, "aorta")):
         if not np.all(np.isfinite(arr)):
             raise SimulationUnstable(f"{engine} engine: non-finite {what} coordinates at the end")
-    flags = list(model.flags)
+    flags = list(model.flags) + list(raw.flags) + equilibrium_flags(raw)
     if raw.status != "settled":
         flags.append(
             f"not settled within t_max_s = {model.t_max:g} s (max node speed stayed above "
@@ -223,7 +264,7 @@ def analyse(
     from .sealing import analyse_seal
 
     static = _static_section(scene, model)
-    seal = analyse_seal(raw.aorta_xy, raw.stent_xy)
+    seal = analyse_seal(raw.aorta_xy, seal_stent_xy(raw))
     d_aorta = geo.perimeter(model.aorta.init_xy) / math.pi
     oversize = scene.stent.circumference_mm / math.pi / d_aorta - 1.0
     risk = risk_score(seal, oversize)

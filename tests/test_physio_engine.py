@@ -7,15 +7,13 @@ import pytest
 
 from stent_pymunk import geometry as geo
 from stent_pymunk.criteria import default_stent_law
-from stent_pymunk.engines.base import get_engine
+from stent_pymunk.engines import ENGINES, get_engine
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.errors import InputError
 from stent_pymunk.params import ModelParams
 from stent_pymunk.physio import ep_from_hoop_edge_stiffness, ep_preset_pa, ring_equilibrium_strain
 from stent_pymunk.scenario import scene_from_dict
 from stent_pymunk.units import mmhg_to_pa
-
-ENGINES = ["reference", "pymunk"]
 
 
 def _pressurised_aorta(engine, preset="elderly", p_mmhg=80.0, n=20):
@@ -36,6 +34,7 @@ def _pressurised_aorta(engine, preset="elderly", p_mmhg=80.0, n=20):
     return build_model(scene_from_dict(d))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("preset", ["normal_30y", "aneurysmal"])
 def test_ring_from_ep_strains_by_eps_amount(engine, preset):
@@ -57,6 +56,7 @@ def test_ring_from_ep_strains_by_eps_amount(engine, preset):
     assert ep_from_hoop_edge_stiffness(k, r0, 20, 10.0) == pytest.approx(ep, rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("response", ["rigid", pytest.param("nonrigid", marks=pytest.mark.slow)])
 def test_stent_law_presses_the_wall_with_its_pressure(engine, response):
@@ -88,6 +88,7 @@ def test_stent_law_presses_the_wall_with_its_pressure(engine, response):
     assert r.contact_force_mN.sum() == pytest.approx(expected_mN, rel=0.03)
 
 
+@pytest.mark.slow
 def test_free_stent_with_law_reexpands_to_nominal():
     d = {
         "aorta": {"shape": "round", "circumference_mm": 400.0, "n_nodes": 40, "rigid": True},
