@@ -77,6 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
     selection_cli.add_select_arguments(sel)
     dev = sub.add_parser("devices", help="list the catalog's device families, bands and sources")
     selection_cli.add_devices_arguments(dev)
+    siz = sub.add_parser("sizes", help="sizing chart: one section simulated at a range of sizes")
+    selection_cli.add_sizes_arguments(siz)
 
     from . import centerline
 
@@ -182,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     _io.install_signal_handlers()  # SIGTERM unwinds, so temporary files are removed
     _io.set_command_line(["stent-pymunk", *(sys.argv[1:] if argv is None else argv)])
-    from .selection.cli import run_devices_command, run_select_command
+    from .selection.cli import run_devices_command, run_select_command, run_sizes_command
     from .sizing.cli import run_criteria_command
 
     handlers = {
@@ -191,6 +193,7 @@ def main(argv: list[str] | None = None) -> int:
         "criteria": run_criteria_command,
         "select": run_select_command,
         "devices": run_devices_command,
+        "sizes": run_sizes_command,
         "explore": _cmd_explore,
         "centerline": _cmd_centerline,
     }

@@ -1,4 +1,4 @@
-"""The ``select`` and ``devices`` commands: argument parsing and printing only."""
+"""The ``select``, ``devices`` and ``sizes`` commands: argument parsing and printing only."""
 
 from __future__ import annotations
 
@@ -22,6 +22,8 @@ __all__ = [
     "run_select_command",
     "add_devices_arguments",
     "run_devices_command",
+    "add_sizes_arguments",
+    "run_sizes_command",
 ]
 
 #: Output formats of ``select``, ``criteria`` and ``devices``.
@@ -448,4 +450,95 @@ def run_devices_command(args: argparse.Namespace) -> int:
                 print(f"  limits source: {r['limits_source']}")
             if r["iliac_source"]:
                 print(f"  iliac source: {r['iliac_source']}")
+    return 0
+
+
+def add_sizes_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the options of ``stent-pymunk sizes`` (the sizing chart) to ``parser``; returns it."""
+    parser.add_argument("--section", required=True, help="section CSV (x_mm,y_mm), lumen")
+    parser.add_argument(
+        "--oversize",
+        default="-5:40:5",
+        help="oversizes on D_area, %%: FROM:TO:STEP or a comma list (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--engine",
+        choices=[e for e in ENGINES if e != "none"],
+        default="pymunk",
+        help="simulation engine (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--quality", choices=list(QUALITIES), default="fast", help="default: %(default)s"
+    )
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="parallel simulations (0 = all cores; default 1)"
+    )
+    parser.add_argument("--catalog", help="device catalog TOML whose IFU sizes are marked")
+    parser.add_argument(
+        "--out", default=str(Path("out") / "sizes"), help="output folder (default: %(default)s)"
+    )
+    parser.add_argument("--no-picture", action="store_true", help="do not write sizes.png")
+    return parser
+
+
+def _oversizes(text: str) -> tuple[float, ...]:
+    """``FROM:TO:STEP`` or ``a,b,c`` (percent) -> fractions."""
+    bad = InputError(
+        f"--oversize {text!r}: must be FROM:TO:STEP (percent, STEP > 0, at most 100 values) "
+        "or a comma list of percents, e.g. -5:40:5 or 0,10,20"
+    )
+    try:
+        if ":" in text:
+            lo, hi, step = (float(v) for v in text.split(":"))
+            if not (step > 0 and hi >= lo and (hi - lo) / step <= 99):
+                raise bad
+            n = int(math.floor((hi - lo) / step + 1e-9)) + 1
+            vals = [lo + k * step for k in range(n)]
+        else:
+            vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise bad from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise bad
+    return tuple(round(v, 9) / 100.0 for v in vals)
+
+
+def run_sizes_command(args: argparse.Namespace) -> int:
+    """Handler of ``stent-pymunk sizes``: simulate the section at each oversize, write the chart.
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    InputError
+        Missing section file, bad oversize list or job count.
+    """
+    from .sweep import size_sweep, sweep_csv, write_sweep_outputs
+
+    ovs = _oversizes(args.oversize)
+    jobs = args.jobs
+    if jobs is None or jobs < 0:
+        raise InputError(f"--jobs {jobs}: must be >= 0 (0 = all cores)")
+    jobs = jobs or (os.cpu_count() or 1)
+    poly = _require_file("--section", args.section)
+    out = _io.prepare_output_dir(args.out)
+    print(
+        f"sizes: {len(ovs)} simulation(s), {args.engine} engine, {args.quality} quality; "
+        "not for clinical use",
+        file=sys.stderr,
+    )
+    sweep = size_sweep(
+        poly,
+        oversizes=ovs,
+        engine=args.engine,
+        quality=args.quality,
+        jobs=jobs,
+        catalog=args.catalog,
+    )
+    print(sweep_csv(sweep), end="")
+    for key, path in write_sweep_outputs(sweep, out, picture=not args.no_picture).items():
+        print(f"{key}: {path}", file=sys.stderr)
     return 0

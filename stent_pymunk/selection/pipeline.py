@@ -26,7 +26,7 @@ from ..sizing.inputs import PatientAnatomy
 from .options import ENGINES, NECK_MEASURES, QUALITIES
 from .records import Candidate, SelectionResult, SimRun
 
-__all__ = ["ENGINES", "QUALITIES", "select_devices"]
+__all__ = ["ENGINES", "QUALITIES", "select_devices", "simulate_diameters"]
 
 
 ProgressFn = Callable[[int, int, SimRun], None]
@@ -111,6 +111,57 @@ def _run_all(tasks: list[dict], jobs: int, progress: ProgressFn | None) -> tuple
             if progress is not None:
                 progress(i + 1, len(tasks), _sim_run(r))
     return results, used
+
+
+def simulate_diameters(
+    polygon_mm: np.ndarray,
+    diameters: Sequence[float],
+    *,
+    engine: str,
+    quality: str,
+    jobs: int,
+    n_stent_nodes: int,
+    n_wall_nodes: int,
+    progress: ProgressFn | None = None,
+) -> tuple[tuple[SimRun, ...], int]:
+    """Simulate each stent diameter once in one section (in memory, ``Scene.from_section``).
+
+    Parameters
+    ----------
+    polygon_mm : numpy.ndarray
+        The section, (N, 2) mm, already validated.
+    diameters : sequence of float
+        Free stent diameters, mm; one run each, results in this order.
+    engine, quality : str
+        Engine (not ``"none"``) and quality of every run.
+    jobs : int
+        Worker processes (1 = this process); results do not depend on it.
+    n_stent_nodes, n_wall_nodes : int
+        Ring discretisation.
+    progress : callable, optional
+        ``progress(done, total, sim_run)``.
+
+    Returns
+    -------
+    tuple
+        (runs in the order of ``diameters``, jobs used).
+    """
+    tasks = [
+        {
+            "section": "proximal",
+            "polygon": np.asarray(polygon_mm, dtype=float).tolist(),
+            "diameter": float(d),
+            "n_stent_nodes": n_stent_nodes,
+            "n_wall_nodes": n_wall_nodes,
+            "engine": engine,
+            "quality": quality,
+        }
+        for d in diameters
+    ]
+    if not tasks:
+        return (), 1
+    results, used = _run_all(tasks, jobs, progress)
+    return tuple(_sim_run(r) for r in results), used
 
 
 def _sim_run(d: dict) -> SimRun:
@@ -213,20 +264,16 @@ def select_devices(
     diameters = sorted(
         {a.device.proximal_diameter_mm for a in sizing.assessments if a.device is not None}
     )
-    tasks = [
-        {
-            "section": "proximal",
-            "polygon": prox.tolist(),
-            "diameter": d,
-            "n_stent_nodes": n_stent_nodes,
-            "n_wall_nodes": n_wall_nodes,
-            "engine": engine,
-            "quality": quality,
-        }
-        for d in (diameters if engine != "none" else [])
-    ]
-    results, used = _run_all(tasks, jobs, progress) if tasks else ([], 1)
-    runs = tuple(_sim_run(r) for r in results)
+    runs, used = simulate_diameters(
+        prox,
+        diameters if engine != "none" else [],
+        engine=engine,
+        quality=quality,
+        jobs=jobs,
+        n_stent_nodes=n_stent_nodes,
+        n_wall_nodes=n_wall_nodes,
+        progress=progress,
+    )
     by_d = {r.stent_diameter_mm: r for r in runs}
     cands = tuple(
         Candidate(a, None if a.device is None else by_d.get(a.device.proximal_diameter_mm))

@@ -1,0 +1,290 @@
+"""The sizing chart: one section simulated at a range of stent diameters (``stent-pymunk sizes``).
+
+The oversize of each run is ``D_stent / D_area - 1`` with D_area the section's area-equivalent
+lumen diameter (report eq. 2.1's oversizing on the lumen; a device's own convention may differ:
+the IFU sizes marked on the chart are each family's size for this neck, placed at their
+oversize on D_area). Every diameter is one in-memory simulation through
+:func:`~stent_pymunk.selection.pipeline.simulate_diameters`, the same runs ``select`` makes.
+The 2D ring model is an uncalibrated illustration: the chart shows trends, not a seal
+guarantee. Not for clinical use.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import _io
+from ..anatomy.sections import SectionMetrics, section_from_points, section_metrics
+from ..errors import InputError
+from ..sizing.verdicts import OVERSIZE_GREEN
+from .options import ENGINES, QUALITIES
+from .pipeline import ProgressFn, simulate_diameters
+from .records import SimRun
+
+__all__ = [
+    "DEFAULT_OVERSIZES",
+    "CSV_COLUMNS",
+    "SizeSweep",
+    "size_sweep",
+    "sweep_csv",
+    "figure_sweep",
+    "write_sweep_outputs",
+]
+
+#: Default oversizes of the chart: -5 % to +40 % in 5 % steps.
+DEFAULT_OVERSIZES: tuple[float, ...] = tuple(round(0.05 * k, 2) for k in range(-1, 9))
+
+#: Columns of ``sizes.csv``.
+CSV_COLUMNS: tuple[str, ...] = (
+    "oversize_pct",
+    "stent_diameter_mm",
+    "status",
+    "gap_area_mm2",
+    "max_gap_mm",
+    "apposition",
+    "sealed",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class SizeSweep:
+    """One section simulated at several stent diameters.
+
+    Attributes
+    ----------
+    metrics : SectionMetrics
+        The section's metrics (D_area is the oversize's reference).
+    oversizes : tuple of float
+        ``D_stent / D_area - 1`` of each run (fractions).
+    runs : tuple of SimRun
+        One per oversize, same order.
+    ifu_sizes : tuple of tuple
+        ``(family label, graft diameter mm, oversize on D_area)`` of each family's IFU size
+        for this neck (empty when no catalog was assessed).
+    engine, quality : str
+        Simulation settings.
+    jobs : int
+        Worker processes used.
+    """
+
+    metrics: SectionMetrics
+    oversizes: tuple[float, ...]
+    runs: tuple[SimRun, ...]
+    ifu_sizes: tuple[tuple[str, float, float], ...]
+    engine: str
+    quality: str
+    jobs: int
+
+    def rows(self) -> list[dict]:
+        """One dict per run with the :data:`CSV_COLUMNS` (None where the run failed)."""
+        out = []
+        for o, r in zip(self.oversizes, self.runs, strict=True):
+            seal = r.seal or {}
+            out.append(
+                {
+                    "oversize_pct": round(100.0 * o, 6),
+                    "stent_diameter_mm": round(r.stent_diameter_mm, 6),
+                    "status": r.status,
+                    "gap_area_mm2": seal.get("gap_area_mm2"),
+                    "max_gap_mm": seal.get("max_gap_mm"),
+                    "apposition": seal.get("apposition"),
+                    "sealed": seal.get("sealed"),
+                }
+            )
+        return out
+
+
+def _ifu_sizes(polygon: np.ndarray, d_area: float, catalog) -> tuple:
+    from ..sizing.inputs import PatientAnatomy
+    from .pipeline import select_devices
+
+    res = select_devices(polygon, anatomy=PatientAnatomy(), catalog=catalog, engine="none", jobs=1)
+    seen: dict[tuple[str, float], tuple[str, float, float]] = {}
+    for a in res.sizing.assessments:
+        if a.device is None:
+            continue
+        name = a.family_label.split(" (")[0]
+        g = a.device.proximal_diameter_mm
+        seen.setdefault((name, g), (name, g, g / d_area - 1.0))
+    return tuple(sorted(seen.values(), key=lambda t: (t[1], t[0])))
+
+
+def size_sweep(
+    polygon_mm,
+    *,
+    oversizes=DEFAULT_OVERSIZES,
+    engine: str = "pymunk",
+    quality: str = "fast",
+    jobs: int = 1,
+    catalog=None,
+    mark_ifu: bool = True,
+    n_stent_nodes: int = 10,
+    n_wall_nodes: int = 40,
+    progress: ProgressFn | None = None,
+) -> SizeSweep:
+    """Simulate one section at ``D_area * (1 + o)`` for every oversize ``o``.
+
+    Parameters
+    ----------
+    polygon_mm : array_like or str or Path
+        Lumen section, (N, 2) mm, or a CSV ``x_mm,y_mm``.
+    oversizes : sequence of float
+        Oversizes as fractions (default -5 % to +40 % in 5 % steps), each > -0.5 and < 1.
+    engine : str
+        ``"pymunk"`` (default) or ``"reference"``.
+    quality : str
+        ``"fast"`` (default), ``"balanced"`` or ``"accurate"``.
+    jobs : int
+        Worker processes; the numbers do not depend on it.
+    catalog : Catalog or path, optional
+        Catalog whose IFU sizes for this neck are marked (default: the packaged one).
+    mark_ifu : bool
+        Assess the catalog (sizes only, no simulation) to mark its sizes.
+    n_stent_nodes, n_wall_nodes : int
+        Ring discretisation (as ``select``).
+    progress : callable, optional
+        ``progress(done, total, sim_run)``.
+
+    Returns
+    -------
+    SizeSweep
+
+    Raises
+    ------
+    InputError
+        Bad polygon, oversize, engine, quality or job count.
+    """
+    if engine not in ENGINES or engine == "none":
+        raise InputError(f"engine = {engine!r}: must be pymunk or reference")
+    if quality not in QUALITIES:
+        raise InputError(f"quality = {quality!r}: must be one of {', '.join(QUALITIES)}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise InputError(f"jobs = {jobs!r}: must be an integer >= 1")
+    try:
+        ovs = tuple(float(o) for o in oversizes)
+    except (TypeError, ValueError):
+        raise InputError(f"oversizes = {oversizes!r}: must be numbers (fractions)") from None
+    if not ovs or any(not (math.isfinite(o) and -0.5 < o < 1.0) for o in ovs):
+        raise InputError(
+            f"oversizes = {list(oversizes)!r}: need at least one, each in (-0.5, 1) "
+            "(fractions: 0.2 is +20 %)"
+        )
+    poly = np.asarray(section_from_points(polygon_mm), dtype=float)
+    m = section_metrics(poly)
+    d = float(m.diameter_area_eq_mm)
+    runs, used = simulate_diameters(
+        poly,
+        [d * (1.0 + o) for o in ovs],
+        engine=engine,
+        quality=quality,
+        jobs=jobs,
+        n_stent_nodes=n_stent_nodes,
+        n_wall_nodes=n_wall_nodes,
+        progress=progress,
+    )
+    ifu = _ifu_sizes(poly, d, catalog) if mark_ifu else ()
+    return SizeSweep(m, ovs, runs, ifu, engine, quality, used)
+
+
+def sweep_csv(sweep: SizeSweep) -> str:
+    """``sizes.csv`` text: header :data:`CSV_COLUMNS`, one row per diameter (empty = failed)."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(CSV_COLUMNS), lineterminator="\n")
+    w.writeheader()
+    for row in sweep.rows():
+        w.writerow({k: "" if v is None else v for k, v in row.items()})
+    return buf.getvalue()
+
+
+#: Colour of the green oversizing band on the chart.
+BAND_COLOUR = "#3a9d23"
+
+
+def figure_sweep(sweep: SizeSweep, *, dpi: int = 100):
+    """The sizing chart: gap area, widest gap and apposition against oversize.
+
+    The green band is the oversizing window :data:`~stent_pymunk.sizing.verdicts.OVERSIZE_GREEN`
+    ([Sternbergh2004], see ``docs/criteria.md``); dashed lines mark each family's IFU size
+    for this neck (at its oversize on D_area).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    rows = sweep.rows()
+    x = np.array([r["oversize_pct"] for r in rows], dtype=float)
+
+    def col(k: str) -> np.ndarray:
+        return np.array([np.nan if r[k] is None else float(r[k]) for r in rows], dtype=float)
+
+    fig = Figure(figsize=(8.0, 7.2), dpi=dpi)
+    axes = fig.subplots(3, 1, sharex=True)
+    series = [
+        ("gap_area_mm2", "gap area (mm²)", 1.0, "#d62828"),
+        ("max_gap_mm", "widest gap (mm)", 1.0, "#7b2cbf"),
+        ("apposition", "apposition (%)", 100.0, "#1f5fbf"),
+    ]
+    lo, hi = (100.0 * OVERSIZE_GREEN[0], 100.0 * OVERSIZE_GREEN[1])
+    for ax, (key, label, scale, colour) in zip(axes, series, strict=True):
+        ax.axvspan(lo, hi, color=BAND_COLOUR, alpha=0.22, lw=0, label="oversizing 10-25 %")
+        ax.plot(x, scale * col(key), "o-", color=colour, lw=1.6, ms=4)
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3)
+        for j, (_name, _g, o) in enumerate(sweep.ifu_sizes):
+            ax.axvline(
+                100.0 * o, color="0.35", ls="--", lw=0.8, label="IFU size" if j == 0 else None
+            )
+    top = axes[0]
+    ymax = top.get_ylim()[1]
+    by_size: dict[float, list[str]] = {}
+    for name, g, _o in sweep.ifu_sizes:  # one label per graft diameter
+        by_size.setdefault(g, []).append(name)
+    d_area = sweep.metrics.diameter_area_eq_mm
+    for g in by_size:
+        top.text(
+            100.0 * (g / d_area - 1.0),
+            ymax,
+            f" {g:g} mm",
+            rotation=90,
+            fontsize=7,
+            va="top",
+            ha="right",
+            color="0.25",
+        )
+    if by_size:
+        listing = "; ".join(f"{g:g} mm: {', '.join(n)}" for g, n in by_size.items())
+        fig.text(0.01, 0.005, f"IFU sizes for this neck: {listing}", fontsize=6, wrap=True)
+    axes[0].legend(loc="upper right", fontsize=7)
+    axes[-1].set_xlabel("oversize on D_area (%)")
+    m = sweep.metrics
+    fig.suptitle(
+        f"sizing chart: D_area {m.diameter_area_eq_mm:.2f} mm, caliper "
+        f"{m.caliper_min_mm:.1f}/{m.caliper_max_mm:.1f} mm ({sweep.engine} engine, "
+        f"{sweep.quality})\nuncalibrated 2D illustration, not for clinical use",
+        fontsize=9,
+    )
+    fig.tight_layout(rect=(0, 0.03, 1, 0.95))
+    return fig
+
+
+def write_sweep_outputs(sweep: SizeSweep, out_dir: str | Path, *, picture: bool = True) -> dict:
+    """Write ``sizes.csv`` and (``picture``) ``sizes.png`` atomically into ``out_dir``.
+
+    Returns
+    -------
+    dict[str, Path]
+        ``"sizes_csv"`` and possibly ``"sizes_png"``.
+    """
+    out = _io.prepare_output_dir(out_dir)
+    paths = {"sizes_csv": _io.write_text(out / "sizes.csv", sweep_csv(sweep))}
+    if picture:
+        paths["sizes_png"] = _io.savefig(figure_sweep(sweep), out / "sizes.png")
+    return paths
