@@ -4,7 +4,9 @@
 * :mod:`~stent_pymunk.selection.pipeline`: :func:`select_devices` (sections -> anatomy ->
   IFU lights -> one simulation per distinct stent diameter, in memory);
 * :mod:`~stent_pymunk.selection.report`: the terminal table, CSV/JSON rows, the pictures;
-* :mod:`~stent_pymunk.selection.cli`: the ``select`` and ``devices`` commands.
+* :mod:`~stent_pymunk.selection.html`: ``report.html``, the self-contained planning page;
+* :mod:`~stent_pymunk.selection.sweep`: the sizing chart (one section, a range of sizes);
+* :mod:`~stent_pymunk.selection.cli`: the ``select``, ``devices`` and ``sizes`` commands.
 
 Not for clinical use.
 """

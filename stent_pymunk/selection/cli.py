@@ -145,6 +145,12 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         "--out", default=str(Path("out") / "select"), help="output folder (default: %(default)s)"
     )
     parser.add_argument("--no-picture", action="store_true", help="do not write the pictures")
+    parser.add_argument(
+        "--report",
+        action="store_true",
+        help="also write report.html (self-contained planning page) with the sizing chart "
+        "(sizes.csv, sizes.png; one more simulation per oversize step)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 
@@ -351,10 +357,35 @@ def run_select_command(args: argparse.Namespace) -> int:
             )
             for name, sec in sections.items():
                 paths[f"section_{name}"] = plots.save_section_png(out / f"section_{name}.png", sec)
+    if args.report:
+        paths.update(_write_report(args, result, prox_poly, jobs, out, paths))
     stream = sys.stdout if args.format == "table" else sys.stderr
     for key, path in paths.items():
         print(f"{key}: {path}", file=stream)
     return 0
+
+
+def _write_report(args, result, prox_poly, jobs: int, out: Path, pictures: dict) -> dict:
+    """The sizing chart (when an engine runs) and ``report.html``; returns their paths."""
+    from .html import write_report_html
+
+    paths: dict = {}
+    sweep = None
+    if args.engine != "none":
+        from .sweep import size_sweep, write_sweep_outputs
+
+        if not args.quiet:
+            print(
+                f"sizing chart: simulating the proximal section at each oversize step "
+                f"({args.engine}, {args.quality})",
+                file=sys.stderr,
+            )
+        sweep = size_sweep(
+            prox_poly, engine=args.engine, quality=args.quality, jobs=jobs, catalog=args.catalog
+        )
+        paths.update(write_sweep_outputs(sweep, out, picture=not args.no_picture))
+    paths["report"] = write_report_html(result, out, pictures=pictures, sweep=sweep)
+    return paths
 
 
 def add_devices_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:

@@ -1,0 +1,402 @@
+"""The planning report of ``select --report``: one self-contained ``report.html``.
+
+Everything is inside the file: the pictures are PNG ``data:`` URIs (base64), the style sheet is
+inline, and no URL points outside it, so the page opens the same on a machine without network
+and can be mailed as one file. Every text from the inputs or the catalog is escaped with
+:func:`html.escape`. Sections of the page: the "not for clinical use" banner, the patient's
+section metrics with the calipers drawn, the hostile-neck panel, the device table (one coloured
+cell with its letter per light, the reasons and the reference keys of ``docs/references.md``),
+the candidate poses, the anatomy picture and neck morphology (mesh input), the sizing chart
+(:mod:`~stent_pymunk.selection.sweep`), and the provenance (software versions, date, commit,
+command line, input hashes) with the inputs.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import re
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from .. import _io
+from ..geometry.calipers import convex_hull
+from .records import SelectionResult
+from .report import COLUMNS
+
+__all__ = ["LIGHT_CSS", "render_report_html", "write_report_html", "caliper_segments"]
+
+#: Background colour of each light's cell (the same as ``candidates.png``).
+LIGHT_CSS: dict[str, str] = {
+    "green": "#3a9d23",
+    "amber": "#f0a202",
+    "red": "#d62828",
+    "grey": "#b0b0b0",
+    "info": "#dbe7f5",
+}
+_KEY_RE = re.compile(r"\[([A-Za-z][A-Za-z0-9_.\-]*)\]")
+
+_CSS = """
+body{font-family:DejaVu Sans,Arial,sans-serif;margin:18px;color:#222;max-width:1360px}
+h1{font-size:22px;margin:4px 0}h2{font-size:17px;border-bottom:1px solid #999;margin-top:22px}
+.banner{background:#d62828;color:#fff;font-weight:bold;font-size:20px;padding:10px;
+text-align:center;letter-spacing:1px}
+table{border-collapse:collapse;font-size:12px;margin:6px 0}
+td,th{border:1px solid #bbb;padding:2px 5px;vertical-align:top}th{background:#eee}
+td.light{text-align:center;font-weight:bold;min-width:26px}
+td.reasons{font-size:10.5px;max-width:520px}
+.note{font-size:12px;color:#444}img{max-width:100%;border:1px solid #ccc}
+.row{display:flex;gap:18px;flex-wrap:wrap;align-items:flex-start}
+"""
+
+
+def _e(v) -> str:
+    return html.escape(str(v), quote=True)
+
+
+def _png_uri(data: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+
+
+def _img(data: bytes | None, alt: str, width: int | None = None) -> str:
+    if not data:
+        return f'<p class="note">({_e(alt)}: not drawn)</p>'
+    w = f' width="{width}"' if width else ""
+    return f'<img alt="{_e(alt)}" src="{_png_uri(data)}"{w}>'
+
+
+def _fig_png(fig, dpi: int = 100) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def caliper_segments(polygon_mm) -> tuple[np.ndarray, np.ndarray]:
+    """End points of the maximum and minimum caliper of a section, for drawing.
+
+    The maximum caliper is the longest chord between hull vertices; the minimum is the
+    narrowest width over the hull's edge normals (rotating calipers), drawn from the farthest
+    vertex perpendicular to that edge. Their lengths equal
+    :func:`~stent_pymunk.geometry.calipers.caliper_diameters`.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (max segment, min segment), each (2, 2) mm.
+    """
+    h = np.asarray(convex_hull(polygon_mm), dtype=float)
+    dd = np.linalg.norm(h[:, None, :] - h[None, :, :], axis=2)
+    i, j = np.unravel_index(int(np.argmax(dd)), dd.shape)
+    seg_max = np.array([h[i], h[j]])
+    best = None
+    for k in range(len(h)):
+        a, b = h[k], h[(k + 1) % len(h)]
+        t = b - a
+        n = np.linalg.norm(t)
+        if n == 0:
+            continue
+        nrm = np.array([-t[1], t[0]]) / n
+        dist = (h - a) @ nrm
+        far = int(np.argmax(np.abs(dist)))
+        w = abs(dist[far])
+        if best is None or w < best[0]:
+            best = (w, h[far], h[far] - dist[far] * nrm)
+    seg_min = np.array([best[1], best[2]]) if best is not None else seg_max.copy()
+    return seg_max, seg_min
+
+
+def _section_png(result: SelectionResult) -> bytes:
+    from matplotlib.figure import Figure
+
+    poly = np.asarray(result.proximal_polygon_mm, dtype=float)
+    m = result.proximal_metrics
+    fig = Figure(figsize=(4.6, 4.6), dpi=100)
+    ax = fig.add_subplot()
+    closed = np.vstack([poly, poly[:1]])
+    ax.fill(closed[:, 0], closed[:, 1], color="#f4d6d3", lw=0)
+    ax.plot(closed[:, 0], closed[:, 1], "-", color="#a33", lw=1.5, label="lumen")
+    seg_max, seg_min = caliper_segments(poly)
+    ax.plot(*seg_max.T, "-", color="#1f5fbf", lw=1.6, marker="|", ms=10)
+    ax.plot(*seg_min.T, "-", color="#2a9d3a", lw=1.6, marker="_", ms=10)
+    box = {"boxstyle": "round", "fc": "white", "ec": "none", "alpha": 0.8}
+    for seg, lab, col, frac in (
+        (seg_max, f"D_max {m.caliper_max_mm:.1f} mm", "#1f5fbf", 0.25),
+        (seg_min, f"D_min {m.caliper_min_mm:.1f} mm", "#2a9d3a", 0.75),
+    ):
+        at = seg[0] + frac * (seg[1] - seg[0])
+        ax.annotate(lab, at, color=col, fontsize=8, ha="center", bbox=box)
+    r = m.diameter_area_eq_mm / 2.0
+    cx, cy = m.centroid_mm
+    t = np.linspace(0.0, 2.0 * np.pi, 181)
+    ax.plot(cx + r * np.cos(t), cy + r * np.sin(t), ":", color="0.3", lw=1.0, label="D_area circle")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title(f"proximal section: D_area {m.diameter_area_eq_mm:.2f} mm", fontsize=9)
+    ax.legend(loc="lower right", fontsize=7)
+    ax.grid(True, lw=0.3)
+    fig.tight_layout()
+    return _fig_png(fig)
+
+
+def _kv_table(rows: Mapping | list[tuple], head: tuple[str, str] = ("", "")) -> str:
+    items = rows.items() if isinstance(rows, Mapping) else rows
+    body = "".join(f"<tr><td>{_e(k)}</td><td>{_e(_fmt(v))}</td></tr>" for k, v in items)
+    th = "" if not any(head) else f"<tr><th>{_e(head[0])}</th><th>{_e(head[1])}</th></tr>"
+    return f"<table>{th}{body}</table>"
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "not assessed / not given"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list | tuple):
+        return ", ".join(_fmt(x) for x in v)
+    return str(v)
+
+
+def _keys(source: str) -> list[str]:
+    return list(dict.fromkeys(_KEY_RE.findall(source or "")))
+
+
+def _light_cell(x) -> str:
+    if x is None:
+        return '<td class="light"></td>'
+    bg = LIGHT_CSS.get(x.colour, "#fff")
+    fg = "#fff" if x.colour in ("green", "red") else "#111"
+    tip = _e(f"{x.criterion}: {x.reason}")
+    return (
+        f'<td class="light light-{_e(x.colour)}" style="background:{bg};color:{fg}" '
+        f'title="{tip}">{_e(x.letter)}</td>'
+    )
+
+
+def _device_table(result: SelectionResult, cited: dict[str, None]) -> str:
+    crit = list(COLUMNS)
+    head = "".join(f"<th>{_e(COLUMNS[k])}</th>" for k in crit)
+    out = [
+        '<table class="devices"><tr><th>rank</th><th>device</th><th>oversize (D_area)</th>'
+        f"<th>IFU status</th>{head}<th>reasons (sources)</th></tr>"
+    ]
+    for c in result.candidates:
+        a = c.assessment
+        lights = {x.criterion: x for x in c.lights}
+        o = a.oversize.get("d_area")
+        reasons, grey, full = [], [], []
+        for x in c.lights:
+            keys = _keys(x.source)
+            for k in keys:
+                cited[k] = None
+            ref = f" [{', '.join(keys)}]" if keys else ""
+            name = _e(COLUMNS.get(x.criterion, x.criterion))
+            line = f"<b>{name}</b> {_e(x.colour)}: {_e(x.reason)}{_e(ref)}"
+            full.append(line)
+            if x.colour in ("red", "amber"):
+                reasons.append(line)
+            elif x.colour == "grey":
+                grey.append(name)
+        if a.ifu_reasons:
+            reasons.insert(0, "<b>IFU</b>: " + _e("; ".join(a.ifu_reasons)))
+        if grey:
+            reasons.append("<b>not assessed</b>: " + ", ".join(grey))
+        reasons.append("<details><summary>every light</summary>" + "<br>".join(full) + "</details>")
+        out.append(
+            f'<tr class="device"><td>{a.rank}{"=" if a.tied else ""}</td><td>{_e(a.label)}</td>'
+            f"<td>{'-' if o is None else f'{o:+.1%}'}</td><td>{_e(a.ifu_status)}</td>"
+            + "".join(_light_cell(lights.get(k)) for k in crit)
+            + f'<td class="reasons">{"<br>".join(reasons)}</td></tr>'
+        )
+    out.append("</table>")
+    return "".join(out)
+
+
+def _hostile(result: SelectionResult, cited: dict[str, None]) -> str:
+    rows = []
+    for x in result.sizing.hostile:
+        keys = _keys(x.source)
+        for k in keys:
+            cited[k] = None
+        rows.append(
+            f"<tr>{_light_cell(x)}<td>{_e(x.criterion)}</td><td>{_e(x.reason)}</td>"
+            f"<td>{_e(', '.join(keys))}</td></tr>"
+        )
+    stab = f'<p class="note">{_e(result.sizing.stability)}</p>' if result.sizing.stability else ""
+    return (
+        f"<p><b>{_e(result.sizing.hostile_summary)}</b></p>"
+        "<table><tr><th></th><th>feature</th><th>finding</th><th>sources</th></tr>"
+        + "".join(rows)
+        + f"</table>{stab}"
+    )
+
+
+def _metrics(result: SelectionResult) -> str:
+    m = result.proximal_metrics
+    anat = result.sizing.anatomy
+    rows = [
+        ("D_area (area-equivalent diameter)", f"{m.diameter_area_eq_mm:.2f} mm"),
+        ("D_perim (perimeter-equivalent diameter)", f"{m.diameter_perimeter_eq_mm:.2f} mm"),
+        ("D_min / D_max (calipers)", f"{m.caliper_min_mm:.1f} / {m.caliper_max_mm:.1f} mm"),
+        ("perimeter", f"{m.perimeter_mm:.1f} mm"),
+        ("area", f"{m.area_mm2:.0f} mm²"),
+        (f"neck diameter used ({result.neck_measure}, lumen)", f"{anat.neck_diameter_mm:.2f} mm"),
+        ("measurement uncertainty sigma", f"{anat.sigma_mm:g} mm"),
+    ]
+    if result.distal_metrics is not None:
+        d = result.distal_metrics
+        rows.append(("distal (iliac) D_area", f"{d.diameter_area_eq_mm:.2f} mm"))
+    return _kv_table(rows)
+
+
+def _provenance(result: SelectionResult) -> str:
+    prov = result.extra.get("provenance") or {}
+    parts = []
+    if prov:
+        parts.append(_kv_table(prov.get("software", {}), ("software", "version")))
+        parts.append(
+            _kv_table(
+                [
+                    ("date (UTC)", prov.get("date_utc")),
+                    ("git commit", prov.get("git_commit")),
+                    ("command line", " ".join(map(str, prov.get("command_line") or []))),
+                ]
+            )
+        )
+        ins = [
+            (role, f"{v.get('path')} (sha256 {v.get('sha256')}, {v.get('bytes')} bytes)")
+            for role, v in (prov.get("inputs") or {}).items()
+        ]
+        if ins:
+            parts.append(_kv_table(ins, ("input file", "path and hash")))
+    inp = {k: v for k, v in (result.extra.get("input") or {}).items() if k != "planes"}
+    if inp:
+        parts.append(_kv_table(inp, ("input", "value")))
+    parts.append(
+        _kv_table(
+            [
+                ("engine / quality", f"{result.engine} / {result.quality}"),
+                ("simulations", len(result.runs)),
+                ("ring nodes (stent / wall)", f"{result.n_stent_nodes} / {result.n_wall_nodes}"),
+            ],
+            ("simulation", ""),
+        )
+    )
+    return "".join(parts)
+
+
+def _morphology(result: SelectionResult) -> str:
+    morph = result.extra.get("neck_morphology")
+    if not morph:
+        return ""
+    flat = {k: v for k, v in morph.items() if k not in ("rows", "notes")}
+    notes = "".join(f"<li>{_e(n)}</li>" for n in morph.get("notes", []))
+    return _kv_table(flat, ("neck morphology", "value")) + (f"<ul>{notes}</ul>" if notes else "")
+
+
+def render_report_html(
+    result: SelectionResult,
+    *,
+    pictures: Mapping[str, str | Path] | None = None,
+    sweep=None,
+) -> str:
+    """The report page as one HTML string (no external resource).
+
+    Parameters
+    ----------
+    result : SelectionResult
+        The selection (its ``extra`` gives provenance, inputs and neck morphology).
+    pictures : mapping, optional
+        PNG files already written by ``select`` to embed: ``"candidates"``, ``"anatomy"``.
+    sweep : SizeSweep, optional
+        The sizing chart of the proximal section (drawn and embedded).
+
+    Returns
+    -------
+    str
+        The page.
+    """
+    pictures = dict(pictures or {})
+
+    def read(key: str) -> bytes | None:
+        p = pictures.get(key)
+        return Path(p).read_bytes() if p is not None and Path(p).is_file() else None
+
+    cited: dict[str, None] = {}
+    devices = _device_table(result, cited)
+    hostile = _hostile(result, cited)
+    chart = ""
+    if sweep is not None:
+        from .sweep import figure_sweep
+
+        chart = (
+            _img(_fig_png(figure_sweep(sweep)), "sizing chart", 900)
+            + '<p class="note">One simulation per diameter (oversize on D_area); green band: '
+            "the oversizing window; dashed lines: each family's IFU size for this neck. The "
+            "2D ring model is an uncalibrated illustration, not a seal guarantee. Data: "
+            "sizes.csv.</p>"
+        )
+    else:
+        chart = '<p class="note">No sizing chart (no simulation engine).</p>'
+    anatomy = ""
+    if read("anatomy") is not None or result.extra.get("neck_morphology"):
+        anatomy = (
+            "<h2>Anatomy and neck morphology (mesh input)</h2>"
+            + _img(read("anatomy"), "anatomy", 1000)
+            + _morphology(result)
+        )
+    warn = "NOT FOR CLINICAL USE"
+    body = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>stent_pymunk planning report ({warn.lower()})</title>
+<style>{_CSS}</style></head><body>
+<div class="banner" id="not-for-clinical-use">{warn}: research planning aid; check every size
+against the device's current IFU</div>
+<h1>EVAR stent-graft sizing report</h1>
+<p class="note">IFU first, in each device's measurement convention; one traffic light per
+criterion (G green, A amber, R red, - not assessed: a missing input is never a pass; * advisory,
+never ranks). Ranking is lexicographic: inside IFU before outside, then fewer red, then fewer
+amber device lights.</p>
+<h2>Patient section</h2>
+<div class="row"><div>{_metrics(result)}</div>
+<div>{_img(_section_png(result), "proximal section with calipers", 420)}</div></div>
+<h2>Hostile neck</h2>
+{hostile}
+<h2>Devices</h2>
+{devices}
+{"".join(f'<p class="note">left out: {_e(x)}</p>' for x in result.sizing.excluded)}
+<h2>Candidate poses (2D simulation, advisory)</h2>
+{_img(read("candidates"), "candidate poses", 1100)}
+{anatomy}
+<h2>Sizing chart</h2>
+{chart}
+<h2>References cited on this page</h2>
+<p class="note">Keys of the project's <code>docs/references.md</code>:
+{_e(", ".join(cited) or "none")}</p>
+<h2>Provenance and inputs</h2>
+{_provenance(result)}
+<p class="banner">{warn}</p>
+</body></html>
+"""
+    return body
+
+
+def write_report_html(
+    result: SelectionResult,
+    out_dir: str | Path,
+    *,
+    pictures: Mapping[str, str | Path] | None = None,
+    sweep=None,
+) -> Path:
+    """Write ``report.html`` into ``out_dir`` atomically (:mod:`stent_pymunk._io`).
+
+    Returns
+    -------
+    Path
+        The report's path.
+    """
+    out = _io.prepare_output_dir(out_dir)
+    text = render_report_html(result, pictures=pictures, sweep=sweep)
+    return _io.write_text(out / "report.html", text)

@@ -1,0 +1,123 @@
+"""``select --report``: the self-contained ``report.html``, parsed and rendered in Chromium."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from html.parser import HTMLParser
+
+import numpy as np
+import pytest
+from conftest import REPO
+from PIL import Image
+
+from stent_pymunk.anatomy.sections import section_metrics
+from stent_pymunk.cli import main
+from stent_pymunk.selection.html import LIGHT_CSS, caliper_segments
+
+ROUND22 = REPO / "examples" / "neck_round22.csv"
+ELLIPSE = REPO / "examples" / "neck_ellipse26x22.csv"
+
+
+class _Page(HTMLParser):
+    """Rows of the device table, the light cells' classes, every src/href, all text."""
+
+    def __init__(self):
+        super().__init__()
+        self.rows, self.cells, self.urls, self.text = 0, [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        cls = a.get("class") or ""
+        if tag == "tr" and cls == "device":
+            self.rows += 1
+        if tag == "td" and "light-" in cls:
+            self.cells.append(cls.split("light-")[1])
+        for k in ("src", "href"):
+            if k in a:
+                self.urls.append(a[k])
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def _report(tmp_path, *extra) -> tuple[_Page, str]:
+    out = tmp_path / "sel"
+    argv = ["select", "--section", str(ROUND22), "--out", str(out), "--quiet", "--report"]
+    argv += ["--infrarenal-angle", "70", "--neck-length", "20", *extra]
+    assert main(argv) == 0
+    text = (out / "report.html").read_text()
+    page = _Page()
+    page.feed(text)
+    return page, text
+
+
+def test_report_is_self_contained_and_lists_every_device(tmp_path, capsys):
+    page, text = _report(tmp_path, "--engine", "none")
+    capsys.readouterr()
+    import json
+
+    sel = json.loads((tmp_path / "sel" / "selection.json").read_text())
+    assert page.rows == len(sel["candidates"]) > 3
+    body = " ".join(page.text)
+    assert "NOT FOR CLINICAL USE" in body
+    assert "hostile neck: " in body and "sha256" in body
+    # the 70 deg neck: red angle lights, green oversizing lights
+    assert "red" in page.cells and "green" in page.cells
+    assert all(u.startswith("data:image/png;base64,") for u in page.urls)
+    assert not re.search(r"(?i)(https?:|//)[a-z]", re.sub(r"data:[^\"]+", "", text))
+    m = section_metrics(np.loadtxt(ROUND22, delimiter=",", skiprows=1))
+    assert f"{m.diameter_area_eq_mm:.2f} mm" in body
+    assert "No sizing chart" in body  # engine none: said, not drawn
+
+
+def test_caliper_segments_have_the_caliper_lengths():
+    poly = np.loadtxt(ELLIPSE, delimiter=",", skiprows=1)
+    m = section_metrics(poly)
+    seg_max, seg_min = caliper_segments(poly)
+    assert np.linalg.norm(seg_max[1] - seg_max[0]) == pytest.approx(m.caliper_max_mm, abs=1e-6)
+    assert np.linalg.norm(seg_min[1] - seg_min[0]) == pytest.approx(m.caliper_min_mm, abs=1e-6)
+
+
+def _near(img: np.ndarray, hex_colour: str, tol: float = 12.0) -> int:
+    rgb = np.array([int(hex_colour[i : i + 2], 16) for i in (1, 3, 5)], dtype=float)
+    return int((np.abs(img - rgb).max(axis=2) < tol).sum())
+
+
+@pytest.mark.slow
+def test_report_renders_in_headless_chromium(tmp_path, capsys):
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        pytest.skip("chromium not installed (apt-get install chromium)")
+    _, text = _report(tmp_path)
+    capsys.readouterr()
+    assert 'alt="sizing chart" src="data:image/png;base64,' in text
+    shot = tmp_path / "shot.png"
+    cmd = [
+        chromium,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        f"--screenshot={shot}",
+        "--window-size=1400,2000",
+        (tmp_path / "sel" / "report.html").as_uri(),
+    ]
+    try:
+        subprocess.run(cmd, capture_output=True, timeout=120, check=False)
+    except subprocess.TimeoutExpired:
+        pytest.skip("chromium did not finish")
+    if not shot.is_file():
+        pytest.skip("chromium could not take a screenshot here")
+    img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+    assert img.shape[:2] == (2000, 1400)
+    assert img.std() > 20  # not a blank page
+    # red (banner and angle lights), green, amber and grey cells are painted
+    for colour in ("red", "green", "amber", "grey"):
+        assert _near(img, LIGHT_CSS[colour]) > 400, colour
