@@ -19,6 +19,11 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+if __package__ in (None, ""):  # run as a script: make the repository importable
+    sys.path.insert(0, str(ROOT))
+
+from stent_pymunk.selection.html import chromium_screenshot_command  # noqa: E402
+
 OUT = ROOT / "out" / "report-example"
 SHOT = ROOT / "docs" / "images" / "report.png"
 SELECT = [
@@ -50,21 +55,7 @@ def main() -> int:
     )
     with tempfile.TemporaryDirectory() as profile:
         subprocess.run(
-            [
-                chromium,
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--disable-quic",
-                "--no-first-run",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
-                f"--user-data-dir={profile}",
-                f"--screenshot={SHOT}",
-                "--window-size=1400,2000",
-                (OUT / "report.html").as_uri(),
-            ],
+            chromium_screenshot_command(chromium, OUT / "report.html", SHOT, profile),
             check=True,
             capture_output=True,
             timeout=120,

@@ -14,7 +14,7 @@ from PIL import Image
 
 from stent_pymunk.anatomy.sections import section_metrics
 from stent_pymunk.cli import main
-from stent_pymunk.selection.html import LIGHT_CSS, caliper_segments
+from stent_pymunk.selection.html import LIGHT_CSS, caliper_segments, chromium_screenshot_command
 
 ROUND22 = REPO / "examples" / "neck_round22.csv"
 ELLIPSE = REPO / "examples" / "neck_ellipse26x22.csv"
@@ -94,21 +94,9 @@ def test_report_renders_in_headless_chromium(tmp_path, capsys):
     capsys.readouterr()
     assert 'alt="sizing chart" src="data:image/png;base64,' in text
     shot = tmp_path / "shot.png"
-    cmd = [
-        chromium,
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        f"--user-data-dir={tmp_path / 'profile'}",
-        f"--screenshot={shot}",
-        "--window-size=1400,2000",
-        (tmp_path / "sel" / "report.html").as_uri(),
-    ]
+    cmd = chromium_screenshot_command(
+        chromium, tmp_path / "sel" / "report.html", shot, tmp_path / "profile"
+    )
     try:
         subprocess.run(cmd, capture_output=True, timeout=120, check=False)
     except subprocess.TimeoutExpired:
@@ -121,3 +109,21 @@ def test_report_renders_in_headless_chromium(tmp_path, capsys):
     # red (banner and angle lights), green, amber and grey cells are painted
     for colour in ("red", "green", "amber", "grey"):
         assert _near(img, LIGHT_CSS[colour]) > 400, colour
+
+
+@pytest.mark.slow
+def test_mesh_report_has_the_anatomy_and_the_neck_morphology(tmp_path, capsys):
+    from stent_pymunk.anatomy.mesh_io import write_centerline, write_surface
+    from stent_pymunk.anatomy.synthetic import aaa_neck
+
+    neck = aaa_neck(11.0, 25.0, infrarenal_angle_deg=45.0)
+    mesh = write_surface(tmp_path / "neck.vtp", neck.mesh)
+    cl = write_centerline(tmp_path / "cl.vtp", neck.centerline)
+    out = tmp_path / "out"
+    argv = ["select", "--mesh", str(mesh), "--centerline", str(cl), "--quiet", "--report"]
+    argv += ["--proximal", f"{neck.proximal_s_mm}", "--engine", "none", "--out", str(out)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    text = (out / "report.html").read_text()
+    assert 'alt="anatomy" src="data:image/png;base64,' in text
+    assert "infrarenal_angle_deg" in text and "neck_length_mm" in text

@@ -27,7 +27,13 @@ from ..geometry.calipers import convex_hull
 from .records import SelectionResult
 from .report import COLUMNS
 
-__all__ = ["LIGHT_CSS", "render_report_html", "write_report_html", "caliper_segments"]
+__all__ = [
+    "LIGHT_CSS",
+    "render_report_html",
+    "write_report_html",
+    "caliper_segments",
+    "chromium_screenshot_command",
+]
 
 #: Background colour of each light's cell (the same as ``candidates.png``).
 LIGHT_CSS: dict[str, str] = {
@@ -400,3 +406,28 @@ def write_report_html(
     out = _io.prepare_output_dir(out_dir)
     text = render_report_html(result, pictures=pictures, sweep=sweep)
     return _io.write_text(out / "report.html", text)
+
+
+def chromium_screenshot_command(
+    chromium: str, page: str | Path, shot: str | Path, profile: str | Path
+) -> list[str]:
+    """The headless-Chromium command that screenshots ``page`` (1400 x 2000 px) to ``shot``.
+
+    No network, no first-run work, no sync; ``profile`` is a throw-away user-data folder. Used
+    by the rendering test and ``docs/make_report_figure.py``.
+    """
+    return [
+        chromium,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={profile}",
+        f"--screenshot={shot}",
+        "--window-size=1400,2000",
+        Path(page).resolve().as_uri(),
+    ]
