@@ -41,12 +41,24 @@ def test_sizes_command_writes_the_chart(tmp_path, capsys):
     assert near.sum() > 5000
 
 
-def test_sweep_marks_ifu_sizes_without_simulating():
-    # a sweep needs at least one oversize; the IFU sizes come from the catalog alone
+def test_sweep_refuses_bad_inputs():
     with pytest.raises(InputError, match="oversizes"):
         size_sweep(str(ROUND22), oversizes=[])
+    with pytest.raises(InputError, match="oversizes"):
+        size_sweep(str(ROUND22), oversizes=[1.5])
     with pytest.raises(InputError, match="engine"):
         size_sweep(str(ROUND22), engine="none")
+
+
+def test_sweep_marks_each_family_ifu_size_at_its_oversize():
+    sw = size_sweep(str(ROUND22), oversizes=(0.1,))
+    d_area = sw.metrics.diameter_area_eq_mm
+    assert len(sw.runs) == 1
+    assert sw.runs[0].stent_diameter_mm == pytest.approx(1.1 * d_area)
+    assert len(sw.ifu_sizes) >= 3
+    for _name, graft, oversize in sw.ifu_sizes:
+        assert oversize == pytest.approx(graft / d_area - 1.0)
+        assert 0.0 < oversize < 0.5  # a 22 mm neck gets 23-28.5 mm grafts
 
 
 @pytest.mark.parametrize("bad", ["1:0:1", "0:10:0", "a,b", "0:10"])
@@ -60,3 +72,11 @@ def test_bad_oversize_is_one_line_exit_2(bad, tmp_path, capsys):
 def test_missing_section_is_exit_2(tmp_path, capsys):
     assert main(["sizes", "--section", str(tmp_path / "no.csv"), "--out", str(tmp_path)]) == 2
     assert "--section" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_sweep_is_the_same_with_two_workers():
+    one = size_sweep(str(ROUND22), oversizes=(0.0, 0.15), jobs=1, mark_ifu=False)
+    two = size_sweep(str(ROUND22), oversizes=(0.0, 0.15), jobs=2, mark_ifu=False)
+    assert two.jobs == 2
+    assert one.rows() == two.rows()
