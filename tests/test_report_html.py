@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import re
 import shutil
 import subprocess
@@ -93,6 +94,8 @@ def test_report_renders_in_headless_chromium(tmp_path, capsys):
     _, text = _report(tmp_path)
     capsys.readouterr()
     assert 'alt="sizing chart" src="data:image/png;base64,' in text
+    chart = base64.b64encode((tmp_path / "sel" / "sizes.png").read_bytes()).decode()
+    assert chart in text  # the chart embedded is the sizes.png written beside it
     shot = tmp_path / "shot.png"
     cmd = chromium_screenshot_command(
         chromium, tmp_path / "sel" / "report.html", shot, tmp_path / "profile"

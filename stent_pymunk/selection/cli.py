@@ -384,7 +384,8 @@ def _write_report(args, result, prox_poly, jobs: int, out: Path, pictures: dict)
             prox_poly, engine=args.engine, quality=args.quality, jobs=jobs, catalog=args.catalog
         )
         paths.update(write_sweep_outputs(sweep, out, picture=not args.no_picture))
-    paths["report"] = write_report_html(result, out, pictures=pictures, sweep=sweep)
+    pics = {**pictures, **paths}
+    paths["report"] = write_report_html(result, out, pictures=pics, sweep=sweep)
     return paths
 
 

@@ -315,7 +315,8 @@ def render_report_html(
     result : SelectionResult
         The selection (its ``extra`` gives provenance, inputs and neck morphology).
     pictures : mapping, optional
-        PNG files already written by ``select`` to embed: ``"candidates"``, ``"anatomy"``.
+        PNG files already written by ``select`` to embed: ``"candidates"``, ``"anatomy"``,
+        ``"sizes_png"`` (else the chart is drawn from ``sweep``).
     sweep : SizeSweep, optional
         The sizing chart of the proximal section (drawn and embedded).
 
@@ -337,8 +338,9 @@ def render_report_html(
     if sweep is not None:
         from .sweep import figure_sweep
 
+        png = read("sizes_png") or _fig_png(figure_sweep(sweep))  # the file when written
         chart = (
-            _img(_fig_png(figure_sweep(sweep)), "sizing chart", 900)
+            _img(png, "sizing chart", 900)
             + '<p class="note">One simulation per diameter (oversize on D_area); green band: '
             "the oversizing window; dashed lines: each family's IFU size for this neck. The "
             "2D ring model is an uncalibrated illustration, not a seal guarantee. Data: "
