@@ -199,7 +199,7 @@ def reproduction_markdown() -> str:
     w("")
     w(
         "Every number of chapters 2-3 that can be recomputed, recomputed by "
-        "`stent_pymunk.criteria` / `stent_pymunk.physio`, next to the report's value. "
+        "`stent_pymunk.sizing` / `stent_pymunk.laws`, next to the report's value. "
         "Regenerate with `PYTHONPATH=. .venv/bin/python docs/make_reproduction.py`; "
         "`tests/test_reproduction.py` fails if this page and the code drift apart."
     )

@@ -129,7 +129,7 @@ class ModelParams:
                 if v is not None:
                     _check_number(errors, f.name, v, positive=True)
             elif f.name == "aorta_ep_preset":
-                from .physio import EP_PRESETS
+                from .laws.aorta import EP_PRESETS
 
                 if v is not None and v not in EP_PRESETS:
                     errors.append(f"aorta_ep_preset = {v!r}: must be one of {list(EP_PRESETS)}")
@@ -163,7 +163,7 @@ class ModelParams:
     @property
     def aorta_ep_pa(self) -> float | None:
         """The aorta's pressure-strain modulus in Pa, if the physiological mode sets one."""
-        from .physio import ep_preset_pa
+        from .laws.aorta import ep_preset_pa
         from .units import n_per_cm2_to_pa
 
         if self.aorta_ep_preset is not None:

@@ -614,12 +614,3 @@ def analyse_seal(
         n_wall_nodes=len(wall),
         lumen_centroid_mm=(float(centre[0]), float(centre[1])),
     )
-
-
-def __getattr__(name: str):
-    # Compatibility: the risk score moved to stent_pymunk.risk (imported lazily: no circle).
-    if name in ("RiskScore", "oversize_penalty", "risk_score"):
-        from . import risk
-
-        return getattr(risk, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

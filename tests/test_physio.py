@@ -1,4 +1,4 @@
-"""Tests of stent_pymunk.physio: presets, the hoop relation both ways, edge force law."""
+"""Tests of laws.aorta and laws.ring: presets, the hoop relation both ways, edge force law."""
 
 from __future__ import annotations
 
@@ -8,18 +8,18 @@ import math
 import numpy as np
 import pytest
 
-from stent_pymunk.criteria import StentPressureLaw, bramwell_hill_wave_speed, default_stent_law
 from stent_pymunk.errors import InputError
-from stent_pymunk.physio import (
+from stent_pymunk.laws.aorta import EP_PRESETS, ep_preset_pa
+from stent_pymunk.laws.ring import (
     DEFAULT_SLICE_HEIGHT_MM,
-    EP_PRESETS,
     edge_tension_from_pressure_law,
     ep_from_hoop_edge_stiffness,
-    ep_preset_pa,
     hoop_edge_stiffness_from_ep,
     rest_edge_length_mm,
     ring_equilibrium_strain,
 )
+from stent_pymunk.laws.stent import StentPressureLaw, default_stent_law
+from stent_pymunk.sizing.formulas import bramwell_hill_wave_speed
 
 #: Measured aortic PWV band, m/s ([RVASC2010], [Negoita2018]; upper end widened to 12.5 so
 #: the aneurysmal preset, 12.2 m/s, is "at the upper end").

@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 
 from stent_pymunk import geometry as geo
-from stent_pymunk.criteria import default_stent_law
 from stent_pymunk.engines import ENGINES, get_engine
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.errors import InputError
+from stent_pymunk.laws.aorta import ep_preset_pa
+from stent_pymunk.laws.ring import ep_from_hoop_edge_stiffness, ring_equilibrium_strain
+from stent_pymunk.laws.stent import default_stent_law
 from stent_pymunk.params import ModelParams
-from stent_pymunk.physio import ep_from_hoop_edge_stiffness, ep_preset_pa, ring_equilibrium_strain
 from stent_pymunk.scenario import scene_from_dict
 from stent_pymunk.units import mmhg_to_pa
 
@@ -40,7 +41,7 @@ def _pressurised_aorta(engine, preset="elderly", p_mmhg=80.0, n=20):
 def test_ring_from_ep_strains_by_eps_amount(engine, preset):
     """A wall ring built from Ep (k = Ep R h / L0) under lumen pressure P strains by
     P'/(Ep - P'), P' = P cos(pi/N) for a pressure on the polygon's edges
-    (physio.ring_equilibrium_strain); to first order P/Ep, eq. (2.1). Tolerance 0.2 %."""
+    (laws.ring.ring_equilibrium_strain); to first order P/Ep, eq. (2.1). Tolerance 0.2 %."""
     model = _pressurised_aorta(engine, preset)
     r = get_engine(engine).run(model)
     r0 = np.hypot(*model.aorta.init_xy.T).mean()

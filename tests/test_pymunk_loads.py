@@ -66,7 +66,7 @@ def test_pressure_expands_the_aorta_to_the_closed_form_strain():
     # Edge-normal load on a regular N-gon of linear edges k: each node gets q L cos(pi/N)
     # radially, balanced by 2 k (L - L0) sin(pi/N), so
     # eps = q cos(pi/N) / (2 k sin(pi/N) - q cos(pi/N))
-    # (physio.ring_equilibrium_strain(n_nodes=N) with P/Ep = q / (2 k sin(pi/N))).
+    # (laws.ring.ring_equilibrium_strain(n_nodes=N) with P/Ep = q / (2 k sin(pi/N))).
     m = _free_model()
     q = 0.003  # mN/mm
     m = dataclasses.replace(m, aorta=dataclasses.replace(m.aorta, pressure_line_load=q))

@@ -216,14 +216,14 @@ SETTLE_FACTOR = {"fast": 1.0, "balanced": 1.0, "accurate": 0.1}
 class EdgeLaw:
     """A stent pressure-diameter law as the push of a ring edge (report 2.2, figure 2.2).
 
-    Wraps :func:`stent_pymunk.physio.edge_tension_from_pressure_law`: ``T(L) = P(D) D h / 2``
+    Wraps :func:`stent_pymunk.laws.ring.edge_tension_from_pressure_law`: ``T(L) = P(D) D h / 2``
     with ``D = L / sin(pi/N)`` (Laplace's law for a thin ring), in mN, positive pushing the
     edge's nodes apart. :meth:`tangent` is ``-dT/dL`` (mN/mm) and :meth:`energy` the elastic
     energy ``int_L^L0 T dl`` (mN mm), tabulated once.
     """
 
     def __init__(self, law, n_nodes: int, slice_height_mm: float, rest_length_mm: float):
-        from ..physio import edge_tension_from_pressure_law
+        from ..laws.ring import edge_tension_from_pressure_law
 
         self.law = law
         self.n = int(n_nodes)
@@ -260,7 +260,7 @@ def _apply_physiology(
     """Physiological mode: ring constants from chapter 2's physical quantities.
 
     * ``aorta_ep_*``: the aorta's hoop edge stiffness from its pressure-strain modulus,
-      ``k = Ep R h / L0`` (thin ring, Laplace; ``physio.hoop_edge_stiffness_from_ep``).
+      ``k = Ep R h / L0`` (thin ring, Laplace; ``laws.ring.hoop_edge_stiffness_from_ep``).
     * ``stent_law = 'report'``: the stent's edges follow the report's pressure-diameter law
       (Table 2.1 with the shape of figure 2.2) scaled to the stent's nominal diameter;
       ``k_edge`` then holds the law's largest tangent stiffness, used by the stability bounds.
@@ -268,7 +268,7 @@ def _apply_physiology(
 
     Returns the changed ``(stent, aorta)`` rings; ``flags`` gets a note per change.
     """
-    from ..physio import hoop_edge_stiffness_from_ep
+    from ..laws.ring import hoop_edge_stiffness_from_ep
     from ..units import mmhg_to_pa, pa_to_engine_pressure
 
     p = scene.params
@@ -283,7 +283,7 @@ def _apply_physiology(
             f"(k = {k:.4g} N/m per edge at {aorta.n} nodes, slice {h:g} mm)"
         )
     if p.stent_law == "report":
-        from ..criteria import default_stent_law
+        from ..laws.stent import default_stent_law
 
         law = default_stent_law(scene.stent.circumference_mm / math.pi)
         L0 = float(stent.rest_length.mean())

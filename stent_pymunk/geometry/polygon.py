@@ -176,7 +176,7 @@ def as_ring(xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3) -> Floa
 def _is_simple(p: FloatArray) -> bool:
     """True if the closed ring does not touch or cross itself (GEOS, via shapely).
 
-    shapely is imported here, not at module level: ``stent_pymunk.criteria`` and the physics
+    shapely is imported here, not at module level: ``stent_pymunk.sizing`` and the physics
     import this module and must stay free of it (``tests/test_criteria.py``).
     """
     import shapely

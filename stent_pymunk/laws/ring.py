@@ -223,7 +223,7 @@ class EdgeTensionLaw:
     ----------
     law : object
         Anything with ``pressure_pa(d_mm)``, normally a
-        :class:`stent_pymunk.criteria.StentPressureLaw`.
+        :class:`stent_pymunk.laws.stent.StentPressureLaw`.
     n_nodes : int
         Number of ring nodes (= edges).
     slice_height_mm : float

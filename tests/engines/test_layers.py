@@ -1,5 +1,5 @@
-"""Architecture guards of the engines package (issue 14): no import circle, no sizing,
-selection or rendering inside ``engines/``, and the registry imports no engine eagerly."""
+"""Architecture guards (issue 14): no import circle in the package, no sizing, selection,
+rendering, sweep or anatomy inside ``engines/``, and the registry imports no engine eagerly."""
 
 from __future__ import annotations
 
@@ -10,10 +10,23 @@ import sys
 from conftest import REPO
 
 ENGINES_DIR = REPO / "stent_pymunk" / "engines"
+PACKAGE_DIR = REPO / "stent_pymunk"
 #: Package modules ``engines/`` must never import (sizing, selection, rendering, the app).
-FORBIDDEN = {"selection", "render", "sealing", "catalog", "explore", "simulation", "cli"}
-#: Imported by name only until the sizing split lands (``laws/``); the lead re-points it.
-TRANSITIONAL = {"criteria"}
+FORBIDDEN = {
+    "anatomy",
+    "catalog",
+    "cli",
+    "explore",
+    "render",
+    "risk",
+    "sealing",
+    "selection",
+    "simulation",
+    "sizing",
+    "sweep",
+}
+#: The only package modules ``engines/`` may import.
+ALLOWED = {"errors", "geometry", "laws", "params", "units"}
 
 
 def _imports(path):
@@ -37,10 +50,7 @@ def test_engines_import_nothing_from_sizing_selection_or_rendering():
             if level == 2 or mod.startswith("stent_pymunk."):
                 name = top if level == 2 else mod.split(".")[1]
                 assert name not in FORBIDDEN, (path.name, mod)
-                assert name in TRANSITIONAL | {"errors", "geometry", "params", "physio", "units"}, (
-                    path.name,
-                    mod,
-                )
+                assert name in ALLOWED, (path.name, mod)
 
 
 def test_no_engine_module_imports_its_implementations_back():
@@ -59,3 +69,108 @@ def test_registry_loads_no_engine_until_asked():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def _module_name(path):
+    """Dotted module name of a file of the package (``pkg/__init__.py`` -> ``pkg``)."""
+    parts = list(path.relative_to(REPO).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _resolve(importer, is_package, level, mod):
+    """Absolute name of ``from <level dots><mod> import ...`` inside module ``importer``."""
+    if level == 0:
+        return mod
+    base = importer.split(".")
+    if not is_package:
+        base.pop()
+    base = base[: len(base) - (level - 1)]
+    return ".".join([*base, mod]) if mod else ".".join(base)
+
+
+def _import_nodes(tree, lazy):
+    """Import statements run when the module is imported (``lazy``: also those in functions).
+
+    ``if TYPE_CHECKING:`` blocks never run and are skipped.
+    """
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            yield node
+        elif isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            todo += node.orelse
+        elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda) and not lazy:
+            continue
+        else:
+            todo += [c for c in ast.iter_child_nodes(node) if isinstance(c, ast.AST)]
+
+
+def _package_import_graph(lazy=False):
+    """Module -> package modules it imports, from the source with ``ast``.
+
+    ``from .x import y`` is an edge to ``pkg.x.y`` when that is a module of the package, else to
+    ``pkg.x``. ``lazy`` adds the imports inside functions (run on first call, not on import).
+    """
+    files = {_module_name(p): p for p in PACKAGE_DIR.rglob("*.py")}
+    graph = {}
+    for name, path in files.items():
+        is_package = path.name == "__init__.py"
+        targets = set()
+        for node in _import_nodes(ast.parse(path.read_text(encoding="utf-8")), lazy):
+            if isinstance(node, ast.ImportFrom):
+                base = _resolve(name, is_package, node.level, node.module or "")
+                for alias in node.names:
+                    sub = f"{base}.{alias.name}"
+                    targets.add(sub if sub in files else base)
+            else:
+                targets |= {a.name for a in node.names}
+        edges = set()
+        for t in targets:
+            while t and t not in files:  # ``import stent_pymunk.x.y`` names a module or a parent
+                t = t.rpartition(".")[0]
+            if t and t != name and t.startswith("stent_pymunk"):
+                edges.add(t)
+        graph[name] = edges
+    return graph
+
+
+def _find_cycle(graph):
+    """One import cycle as a list of modules, or None (iterative depth-first search)."""
+    state = dict.fromkeys(graph, 0)  # 0 new, 1 on the stack, 2 done
+    for root in sorted(graph):
+        if state[root]:
+            continue
+        stack = [(root, iter(sorted(graph[root])))]
+        path = [root]
+        state[root] = 1
+        while stack:
+            node, children = stack[-1]
+            for child in children:
+                if state[child] == 1:
+                    return [*path[path.index(child) :], child]
+                if state[child] == 0:
+                    state[child] = 1
+                    path.append(child)
+                    stack.append((child, iter(sorted(graph[child]))))
+                    break
+            else:
+                state[node] = 2
+                path.pop()
+                stack.pop()
+    return None
+
+
+def test_find_cycle_sees_a_cycle():
+    assert _find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_package_import_graph_is_acyclic():
+    # Import time: the module-level imports (a parent package is not an edge of its children,
+    # Python imports it first by itself; an ``__init__`` importing its submodules is an edge).
+    graph = _package_import_graph()
+    assert "stent_pymunk.errors" in graph["stent_pymunk.engines.model"]
+    assert _find_cycle(graph) is None, _find_cycle(graph)
