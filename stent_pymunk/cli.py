@@ -138,7 +138,8 @@ def _cmd_run(args) -> int:
     paths = write_outputs(result, out, picture=not args.no_picture, gif=args.gif)
     if not args.quiet:
         seal = result.seal.to_dict() if result.seal is not None else {}
-        verdict = {True: "sealed", False: "NOT sealed"}.get(seal.get("sealed"), "")
+        sealed = seal.get("sealed")
+        verdict = "" if sealed is None else "sealed" if sealed else "NOT sealed"
         print(
             f"{scene.name}: {result.engine} engine, {result.raw.status} after "
             f"{result.raw.steps} steps ({result.raw.sim_time_s:.2f} s simulated, "

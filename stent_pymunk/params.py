@@ -394,7 +394,7 @@ class Scene:
         out = {}
         for k, v in changes.items():
             cur = getattr(self, k)
-            if isinstance(v, dict) and dataclasses.is_dataclass(cur):
+            if isinstance(v, dict) and dataclasses.is_dataclass(cur) and not isinstance(cur, type):
                 known = {f.name for f in fields(cur)}
                 bad = sorted(set(v) - known)
                 if bad:
@@ -442,6 +442,7 @@ class Scene:
         aorta = AortaSpec(shape="points", points_mm=xy, n_nodes=n_wall_nodes, resample=True)
         from . import geometry as geo
 
+        assert aorta.points_mm is not None  # AortaSpec has checked and stored xy
         cx, cy = (float(v) for v in geo.centroid(geo.validate_polygon(aorta.points_mm, "section")))
         stent = StentSpec(
             circumference_mm=math.pi * float(stent_diameter_mm),

@@ -463,6 +463,7 @@ def write_animation(
     Path
         The file written.
     """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.patches import PathPatch
     from PIL import Image
 
@@ -523,8 +524,10 @@ def write_animation(
                         PathPatch(_gap_path(rings), facecolor=GAP_COLOR, ec="none", alpha=0.55)
                     )
             heading.set_text(final_heading)
-        fig.canvas.draw()
-        rgba = np.asarray(fig.canvas.buffer_rgba())
+        canvas = fig.canvas
+        assert isinstance(canvas, FigureCanvasAgg)  # set by _new_figure
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
         images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
     fig.clear()
 

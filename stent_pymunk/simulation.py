@@ -174,14 +174,15 @@ class SimulationResult:
 def _static_section(scene: Scene, model: Model):
     """Static criteria (chapters 2-3) on the initial wall; the scene's Ep if it gives one."""
     from .sizing.criteria import static_criteria
+    from .sizing.formulas import DEFAULT_AORTA_EP_PA
 
     wall = model.aorta.init_xy
-    kw = {} if scene.params.aorta_ep_pa is None else {"aorta_ep_pa": scene.params.aorta_ep_pa}
+    ep = scene.params.aorta_ep_pa
     return static_criteria(
         aorta_circumference_mm=geo.perimeter(wall),
         aorta_area_mm2=abs(geo.signed_area(wall)),
         stent_circumference_mm=scene.stent.circumference_mm,
-        **kw,
+        aorta_ep_pa=DEFAULT_AORTA_EP_PA if ep is None else ep,
     )
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -39,6 +40,19 @@ __all__ = [
     "offset_outward",
     "SETTLE_FACTOR",
 ]
+
+
+class EdgeForceLaw(Protocol):
+    """What a ring's ``edge_law`` provides (:class:`EdgeLaw` is the one the model builds)."""
+
+    def __call__(self, L: Any, /) -> Any:
+        """Edge push ``T(L)``, mN, for edge lengths ``L`` (mm; scalar or array)."""
+
+    def tangent(self, L: Any, /) -> Any:
+        """``-dT/dL``, mN/mm."""
+
+    def energy(self, L: Any, /) -> Any:
+        """Elastic energy relative to the rest length, mN mm."""
 
 
 @dataclass(frozen=True)
@@ -69,7 +83,7 @@ class Ring:
     #: lengths (mm, numpy array) to the edge's push (mN; positive pushes its two nodes
     #: apart, as a compressed spring does), with a ``tangent(L)`` method giving ``-dT/dL``
     #: (mN/mm) for the stability bounds. Set from a stent pressure-diameter law (5.3).
-    edge_law: object | None = None
+    edge_law: EdgeForceLaw | None = None
     #: Internal pressure times slice height (mN/mm = N/m), acting outward on every edge
     #: along its normal, half on each end node (a lumen pressure; 0 = none).
     pressure_line_load: float = 0.0
@@ -122,6 +136,8 @@ def aorta_shape(scene: Scene) -> np.ndarray:
             xy = geo.validate_polygon(geo.resample_closed(xy, a.n_nodes), "aorta points_mm")
         return xy
     if a.shape == "points":
+        if not a.points_file:  # AortaSpec requires points_file or points_mm
+            raise InputError("aorta points_file = None: shape = 'points' needs a file or points_mm")
         path = Path(a.points_file)
         if not path.is_absolute() and scene.base_dir:
             path = Path(scene.base_dir) / path

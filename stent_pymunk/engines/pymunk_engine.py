@@ -121,25 +121,25 @@ class _RingBodies:
                 h = self.bodies[i - 1]
                 cons.append(pymunk.DampedRotarySpring(h, self.bodies[i], float(rest_rot[i]), k, c))
         cons += self._tissue(space, ring)
-        for c in cons:
-            c.collide_bodies = False
+        for con in cons:
+            con.collide_bodies = False
         space.add(*cons)
         self.constraints = cons
         L = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
         self.segments = []
         shapes: list[pymunk.Shape] = []
         for i in range(n):
-            s = pymunk.Segment(
+            seg = pymunk.Segment(
                 self.bodies[i], (self.gap, 0.0), (float(L[i]) - self.gap, 0.0), self.radius
             )
-            c = pymunk.Circle(self.bodies[i], self.radius)
-            for sh in (s, c):
+            circ = pymunk.Circle(self.bodies[i], self.radius)
+            for sh in (seg, circ):
                 sh.filter = pymunk.ShapeFilter(group=group)
                 sh.collision_type = ctype
                 sh.friction = 0.0
                 sh.elasticity = elast
-            self.segments.append(s)
-            shapes += [s, c]
+            self.segments.append(seg)
+            shapes += [seg, circ]
         space.add(*shapes)
         self._cshapes = [s._shape for s in self.segments]
         self._next = np.roll(np.arange(n), -1)
@@ -153,6 +153,7 @@ class _RingBodies:
         loop raises it after the step) and replaced by 0.
         """
         law, scale, errors, name = ring.edge_law, self.law_scale, self.law_errors, ring.name
+        assert law is not None  # only called for rings with an edge law
 
         def force(_spring, dist: float) -> float:
             try:
@@ -213,6 +214,7 @@ class _RingBodies:
         """
         d = p[self._next] - p
         d = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) - self.gap
+        idx: range | np.ndarray
         if tol > 0:
             idx = np.flatnonzero(np.abs(d - self._set_len) > tol)
         else:
@@ -232,7 +234,9 @@ def _static_wall(space: pymunk.Space, ring: Ring, group: int, elast: float) -> f
     segs = []
     for i in range(ring.n):
         a, b = xy[i], xy[(i + 1) % ring.n]
-        s = pymunk.Segment(space.static_body, tuple(map(float, a)), tuple(map(float, b)), r)
+        s = pymunk.Segment(
+            space.static_body, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), r
+        )
         s.filter = pymunk.ShapeFilter(group=group)
         s.collision_type = WALL_TYPE
         s.friction = 0.0

@@ -366,7 +366,7 @@ class ReferenceRun(Stepper):
         self.frames = Frames(model.record_every, dt)
         self.frames.first(x[:ns], x[ns:])
         self.window = ContactWindow(len(x), dt)
-        self._contacts_prev = None
+        self._contacts_prev: list[tuple[np.ndarray, ...]] | None = None
         if self.n_max <= 0:
             self.done = True
 
@@ -403,7 +403,7 @@ class ReferenceRun(Stepper):
 
     def _contacts(self, x, v, jn, response, restitution, mass, inv_mass) -> None:
         """Detect both rings' penetrations at ``x`` and respond in place (4.3-4.4)."""
-        contacts = []
+        contacts: list[tuple[np.ndarray, ...]] = []
         for nodes, ring, inside_ok in (
             (self._stent_rows, self._aorta_rows, True),
             (self._aorta_rows, self._stent_rows, False),
@@ -531,6 +531,7 @@ class ReferenceRelaxRun(ReferenceRun):
         raw = super().finish()
         ns = self.ns
         res = residual(self.model, self.x[:ns], self.x[ns:], 0.0, system=self._sys)
+        assert isinstance(raw.diagnostics, ReferenceDiagnostics)  # made by the reference run
         diag = replace(
             raw.diagnostics,
             kinetic_resets=self.damper.resets,
