@@ -13,11 +13,11 @@ quantity of the built-in scenes is within a few decades of 1 in these units, far
 double-precision limits; the only unit-bearing defaults of pymunk (``collision_slop =
 0.1`` length units, the sleep thresholds) are set explicitly here.
 
-Construction "A" of ``../shared/notes/pymunk-notes.md`` (section 0, 2.1a, 8): one body
+Construction "A" (``docs/pymunk_behaviour.md`` §0): one body
 per node, body ``i`` aligned with edge ``i`` by a groove joint, a ``DampedSpring`` per
 edge, a ``DampedRotarySpring`` per node between bodies ``i-1`` and ``i``; for contact a ``Circle``
 of radius ``r`` on every node and a ``Segment`` of radius ``r`` per edge, stopped one tip
-gap short of both nodes (this project's change to the notes' construction, see
+gap short of both nodes (this project's change to the plain construction, see
 :data:`TIP_GAP_FRACTION`).
 """
 
@@ -71,19 +71,21 @@ __all__ = [
 SEGMENT_RADIUS_FRACTION: float = 0.01
 #: Tip gap, in radii: segment ``i`` runs from ``g`` past node ``i`` to ``g`` short of node
 #: ``i+1``, and each node is covered by a circle of radius ``r`` on its own body. A contact
-#: at a node is then always taken by that node's body (notes 3.4: with a gap >= 0.5 r the
-#: contact-force error is <= 0.1 %), and the surface around a node is mirror-symmetric
-#: (with the notes' one-sided gap the round scene's stent was spun up by its first impact
-#: and turned 21 deg before settling; with both gaps 0.4 deg, as the reference). Circle and
+#: at a node is then always taken by that node's body (docs/pymunk_behaviour.md §3.4: the
+#: contact-force readout is 1.026 x the analytic one without a gap, 1.0001 x with 0.5 r;
+#: measured by benchmarks/pymunk_behaviour.py), and the surface around a node is
+#: mirror-symmetric (a one-sided gap spins the stent up at its first impact,
+#: docs/pymunk_engine.md "Contact surface"). Circle and
 #: capsule overlap; the notch between them is ``(1 - sqrt(1 - (g/2)^2)) r`` = 3 % of ``r``
 #: at ``g = 0.5``, and the centreline is covered everywhere, so no node can slip through.
 TIP_GAP_FRACTION: float = 0.5
 #: ``space.collision_slop`` as a fraction of ``r_stent + r_wall``: resting penetration is
-#: about the slop (notes 3.4 table, 4); pymunk's default 0.1 would be 0.1 mm here.
+#: the slop (docs/pymunk_behaviour.md §4); pymunk's default 0.1 would be 0.1 mm here.
 SLOP_FRACTION: float = 0.01
 #: Largest damping exponent ``c dt (1/m_a + 1/m_b)`` for which the exponential damper of
-#: ``cpDampedSpring.c`` still behaves as physical damping (notes 1.2: at 0.5 the 1/e time is
-#: 1.4x the exact one, at 2 already 3.2x; above that the spring freezes).
+#: ``cpDampedSpring.c`` still behaves as physical damping (docs/pymunk_behaviour.md §1.2: at
+#: 0.5 the 1/e time is 1.3x the exact one, at 2 already 3.2x, at 10 the spring freezes;
+#: measured by benchmarks/pymunk_behaviour.py).
 DAMPING_EXPONENT_MAX: float = 0.5
 
 
@@ -103,7 +105,7 @@ class Preset:
         node speed, so the contact bound is taken from the ramp (:func:`dt_contact`).
     drag : float
         ``space.damping``, the velocity kept per second (1: none). Drag vanishes at rest
-        but biases spring impulses by ``drag**dt`` (notes 1.3).
+        but biases spring impulses by ``drag**dt`` (docs/pymunk_behaviour.md §1.3).
     settle_hold_factor : float
         The settle window is ``settle_hold_factor * model.settle_hold``.
     damping_bound : bool
@@ -158,7 +160,8 @@ def preset(quality: str) -> Preset:
 
 
 #: ``space.damping`` (velocity kept per second). The report's model has no drag to ground,
-#: and drag biases equilibrium spring forces by ``damping**dt`` (notes 1.3), so none.
+#: and drag biases equilibrium spring forces by ``damping**dt``
+#: (docs/pymunk_behaviour.md §1.3), so none.
 SPACE_DAMPING: float = 1.0
 #: Tissue springs are built as two orthogonal ``DampedSpring`` whose static anchors sit this
 #: many ring circumferences away (``pymunk_engine._RingBodies._tissue``): a single
@@ -167,7 +170,7 @@ SPACE_DAMPING: float = 1.0
 TISSUE_ARM_FACTOR: float = 100.0
 #: Groove of body ``i``: node ``i+1`` may slide from this fraction of the rest length...
 GROOVE_MIN_FRACTION: float = 0.05
-#: ... to this one (notes 0: the groove ends are hard min/max edge lengths).
+#: ... to this one (docs/pymunk_behaviour.md §0: the groove ends are hard edge-length stops).
 GROOVE_MAX_FRACTION: float = 3.0
 
 
@@ -188,9 +191,7 @@ def body_moments(ring: Ring) -> np.ndarray:
 
     The report's nodes are point masses; in construction A the body's angle is locked to
     its edge, so the moment only adds inertia to the bending modes and does not change any
-    equilibrium. ``m L^2`` is the value that the notes found robust (2.3: ``I <= 1e-2 m L^2``
-    crumples or blows up the ring under Gauss-Seidel; ``0.1 m L^2`` works only with light
-    rotary damping).
+    equilibrium. ``m L^2`` is the moment of construction A (docs/pymunk_behaviour.md §0).
     """
     return ring.mass * ring.rest_length**2
 
@@ -202,7 +203,7 @@ def rotary_rest_angles(ring: Ring) -> np.ndarray:
     wrapped, ``cpDampedRotarySpring.c``), and ``a.angle - b.angle`` is minus the turning
     angle at node ``i``. The rest value ``-rest_turn[i]`` is moved by a multiple of 2 pi
     onto the branch of the bodies' initial angles, otherwise the closing pair is 2 pi off
-    and the ring twists (notes 2.3, "Rest-angle wrap").
+    and the ring twists (docs/pymunk_behaviour.md §2.3).
     """
     ang = body_angles(ring.init_xy)
     cur = np.roll(ang, 1) - ang
@@ -251,8 +252,8 @@ def omega_max(ring: Ring) -> np.ndarray:
     The first term is the zig-zag stretching mode of a ring of edge springs (eigenvalue
     bound ``4 k/m``) with the tissue spring in parallel; the second the bending zig-zag
     mode (node displacements ``+-d`` across the ring turn every angle by ``4 d / L``; the
-    node body adds the kinetic term ``I (2 d'/L)^2 / 2``), notes 0 and 1.2 (measured:
-    construction-A rings blew up within 5 % of this bound). The sum bounds the largest
+    node body adds the kinetic term ``I (2 d'/L)^2 / 2``), docs/pymunk_behaviour.md §0 and
+    §1.2. The sum bounds the largest
     eigenvalue of the sum. ``k_e`` is the stiffer edge at the node, ``L`` the shorter
     edge at the node in the initial (crimped) or rest shape. With an ``edge_law`` the
     edge stiffness is its tangent ``-dT/dL`` at its stiffest point
@@ -324,9 +325,10 @@ def dt_stable(model: Model) -> float:
 
     pymunk applies every spring force once per step, explicitly, inside a symplectic
     Euler step (``cpDampedSpring.c`` preStep, ``cpSpaceStep.c``), so an undamped mode of
-    angular frequency ``omega`` is stable for ``omega dt < 2`` (notes 1.2, measured: 1.99
-    stable, 2.01 blows up). Damping widens this range; the undamped bound is used. The
-    implicit (exponential) dampers and the rigid contacts do not enter.
+    angular frequency ``omega`` is stable for ``omega dt < 2`` (docs/pymunk_behaviour.md §1.2,
+    measured by benchmarks/pymunk_behaviour.py: 1.99 stable, 2.01 blows up). Damping widens
+    this range; the undamped bound is used. The implicit (exponential) dampers and the rigid
+    contacts do not enter.
     """
     w = max(float(np.max(omega_max(r))) for r in _rings(model))
     return 2.0 / w if w > 0 else math.inf
@@ -338,7 +340,7 @@ def dt_damping(model: Model) -> float:
     The exponents are ``b_e dt (1/m_i + 1/m_{i+1})`` per edge damper, ``b_ang dt (1/I_{i-1}
     + 1/I_i)`` per rotary damper (``cpDampedRotarySpring.c``) and ``b_t dt / m`` per tissue
     damper (one of the two is the static body). This is an accuracy bound, not a stability
-    one: the exponential damper is unconditionally stable (notes 1.2).
+    one: the exponential damper is unconditionally stable (docs/pymunk_behaviour.md §1.2).
     """
     worst = 0.0
     for r in _rings(model):
@@ -373,12 +375,12 @@ def initial_energy(model: Model) -> float:
 def dt_contact(model: Model, ramp_s: float = 0.0) -> float:
     r"""Largest dt that keeps contacts detectable, ``v_close dt < r_stent + r_wall``, s.
 
-    pymunk has no continuous collision detection (notes 6): a node that crosses a segment's
-    centreline within one step is pushed out on the wrong side. The closing speed is
-    estimated from the energy: the model has no energy source, so the kinetic energy never
-    exceeds the initial elastic energy ``E0``, and the crimped stent (a scaled copy of its
-    rest polygon) releases it in its breathing mode, in which all its nodes move together.
-    With the rings' total masses ``M_s``, ``M_w`` this gives
+    pymunk has no continuous collision detection (docs/pymunk_behaviour.md §6): a node that
+    crosses a segment's centreline within one step is pushed out on the wrong side. The
+    closing speed is estimated from the energy: the model has no energy source, so the
+    kinetic energy never exceeds the initial elastic energy ``E0``, and the crimped stent (a
+    scaled copy of its rest polygon) releases it in its breathing mode, in which all its
+    nodes move together. With the rings' total masses ``M_s``, ``M_w`` this gives
 
     .. math::
 
@@ -462,7 +464,7 @@ def choose_dt(
         if dt > dd:
             flags.append(
                 f"dt_s = {dt:g}: above the damping bound {dd:.3g} s; dampers act slower "
-                "than the physical ones (notes 1.2)"
+                "than the physical ones (docs/pymunk_behaviour.md §1.2)"
             )
         return DtChoice(dt, ds, dd, dc, "user", flags)
     dt = p.dt_fraction * min(ds, dd if p.damping_bound else math.inf, dc, model.t_max / 100.0)

@@ -1,7 +1,6 @@
 """The pymunk engine: node bodies, springs and pymunk's contact solver (project issue 3).
 
-Construction "A" of ``../shared/notes/pymunk-notes.md`` (sections 0, 2.1a, 8), for
-each ring that moves:
+Construction "A" (``docs/pymunk_behaviour.md`` §0), for each ring that moves:
 
 * one dynamic body per node, mass ``m_i``, moment ``m_i L0_i^2``, angle = direction of
   edge ``i`` (:mod:`.adapter`);
@@ -148,9 +147,10 @@ class _RingBodies:
     def _law_func(self, ring: Ring, i: int):
         """A guarded ``force_func`` for edge ``i``: the ring's ``edge_law`` at its length.
 
-        cffi swallows exceptions raised in a ``force_func`` and uses 0 (notes 1.4), so any
-        exception or non-finite value is caught here, recorded in ``law_errors`` (the run
-        loop raises it after the step) and replaced by 0.
+        cffi swallows exceptions raised in a ``force_func`` and uses 0
+        (docs/pymunk_behaviour.md §1.4), so any exception or non-finite value is caught
+        here, recorded in ``law_errors`` (the run loop raises it after the step) and
+        replaced by 0.
         """
         law, scale, errors, name = ring.edge_law, self.law_scale, self.law_errors, ring.name
         assert law is not None  # only called for rings with an edge law
@@ -304,7 +304,7 @@ class PymunkRun(Stepper):
             stent.set_ramp(stent_r, 0.0, self.ramp_start)
 
         # Batch rows: dynamic bodies in add order, the static body somewhere once used
-        # (notes 6): map rows through the body ids, once.
+        # (docs/pymunk_behaviour.md §6): map rows through the body ids, once.
         self.buf = buf = Buffer()
         get_space_bodies(space, BodyFields.BODY_ID, buf)
         row_of = {int(i): k for k, i in enumerate(np.frombuffer(buf.int_buf(), dtype=np.uintp))}
@@ -568,12 +568,13 @@ class PymunkEngine:
     def _wall_impulses(space, alay, wall_xy, ids, id_order, stent_ids, ns, rigid) -> np.ndarray:
         """Normal impulse the stent gave each wall node in the last step, mN s.
 
-        Rows of ``get_space_arbiters`` are in native order (notes 3.5), so the wall side of
-        each row is found from the body ids. Cached rows of separated pairs have zero
-        impulse and add nothing. The impulse of an arbiter is split over its (one or two)
-        contact points equally, and each point's share over the wall edge's end nodes by
-        its position along the edge, ``(1 - R, R)``, as the reference engine does. The wall
-        edge is the wall body's own edge; on a rigid (static) wall the nearest edge.
+        Rows of ``get_space_arbiters`` are in native order (docs/pymunk_behaviour.md §3.5),
+        so the wall side of each row is found from the body ids. Cached rows of separated
+        pairs have zero impulse and add nothing. The impulse of an arbiter is split over its
+        (one or two) contact points equally, and each point's share over the wall edge's end
+        nodes by its position along the edge, ``(1 - R, R)``, as the reference engine does.
+        The wall edge is the wall body's own edge; on a rigid (static) wall the nearest
+        edge.
         """
         buf = Buffer()
         get_space_arbiters(space, _ARB_FIELDS, buf)
@@ -652,7 +653,7 @@ class _Pressure:
     node, as in the reference engine. The forces of all bodies are set with one
     ``pymunk.batch.set_space_bodies(FORCE)`` call per step (pymunk clears body forces after
     every step); the buffer covers every row of the space, the static body's row with 0
-    (notes 6: a short buffer is read past its end).
+    (docs/pymunk_behaviour.md §6: ``set_space_bodies`` walks the same list).
     """
 
     def __init__(self, parts: list[tuple[Ring, slice]], rows: np.ndarray, n_rows: int):
