@@ -129,7 +129,7 @@ class ModelParams:
                 if v is not None:
                     _check_number(errors, f.name, v, positive=True)
             elif f.name == "aorta_ep_preset":
-                from .physio import EP_PRESETS
+                from .laws.aorta import EP_PRESETS
 
                 if v is not None and v not in EP_PRESETS:
                     errors.append(f"aorta_ep_preset = {v!r}: must be one of {list(EP_PRESETS)}")
@@ -163,7 +163,7 @@ class ModelParams:
     @property
     def aorta_ep_pa(self) -> float | None:
         """The aorta's pressure-strain modulus in Pa, if the physiological mode sets one."""
-        from .physio import ep_preset_pa
+        from .laws.aorta import ep_preset_pa
         from .units import n_per_cm2_to_pa
 
         if self.aorta_ep_preset is not None:
@@ -394,7 +394,7 @@ class Scene:
         out = {}
         for k, v in changes.items():
             cur = getattr(self, k)
-            if isinstance(v, dict) and dataclasses.is_dataclass(cur):
+            if isinstance(v, dict) and dataclasses.is_dataclass(cur) and not isinstance(cur, type):
                 known = {f.name for f in fields(cur)}
                 bad = sorted(set(v) - known)
                 if bad:
@@ -442,6 +442,7 @@ class Scene:
         aorta = AortaSpec(shape="points", points_mm=xy, n_nodes=n_wall_nodes, resample=True)
         from . import geometry as geo
 
+        assert aorta.points_mm is not None  # AortaSpec has checked and stored xy
         cx, cy = (float(v) for v in geo.centroid(geo.validate_polygon(aorta.points_mm, "section")))
         stent = StentSpec(
             circumference_mm=math.pi * float(stent_diameter_mm),

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -39,6 +40,19 @@ __all__ = [
     "offset_outward",
     "SETTLE_FACTOR",
 ]
+
+
+class EdgeForceLaw(Protocol):
+    """What a ring's ``edge_law`` provides (:class:`EdgeLaw` is the one the model builds)."""
+
+    def __call__(self, L: Any, /) -> Any:
+        """Edge push ``T(L)``, mN, for edge lengths ``L`` (mm; scalar or array)."""
+
+    def tangent(self, L: Any, /) -> Any:
+        """``-dT/dL``, mN/mm."""
+
+    def energy(self, L: Any, /) -> Any:
+        """Elastic energy relative to the rest length, mN mm."""
 
 
 @dataclass(frozen=True)
@@ -69,7 +83,7 @@ class Ring:
     #: lengths (mm, numpy array) to the edge's push (mN; positive pushes its two nodes
     #: apart, as a compressed spring does), with a ``tangent(L)`` method giving ``-dT/dL``
     #: (mN/mm) for the stability bounds. Set from a stent pressure-diameter law (5.3).
-    edge_law: object | None = None
+    edge_law: EdgeForceLaw | None = None
     #: Internal pressure times slice height (mN/mm = N/m), acting outward on every edge
     #: along its normal, half on each end node (a lumen pressure; 0 = none).
     pressure_line_load: float = 0.0
@@ -122,6 +136,8 @@ def aorta_shape(scene: Scene) -> np.ndarray:
             xy = geo.validate_polygon(geo.resample_closed(xy, a.n_nodes), "aorta points_mm")
         return xy
     if a.shape == "points":
+        if not a.points_file:  # AortaSpec requires points_file or points_mm
+            raise InputError("aorta points_file = None: shape = 'points' needs a file or points_mm")
         path = Path(a.points_file)
         if not path.is_absolute() and scene.base_dir:
             path = Path(scene.base_dir) / path
@@ -216,14 +232,14 @@ SETTLE_FACTOR = {"fast": 1.0, "balanced": 1.0, "accurate": 0.1}
 class EdgeLaw:
     """A stent pressure-diameter law as the push of a ring edge (report 2.2, figure 2.2).
 
-    Wraps :func:`stent_pymunk.physio.edge_tension_from_pressure_law`: ``T(L) = P(D) D h / 2``
+    Wraps :func:`stent_pymunk.laws.ring.edge_tension_from_pressure_law`: ``T(L) = P(D) D h / 2``
     with ``D = L / sin(pi/N)`` (Laplace's law for a thin ring), in mN, positive pushing the
     edge's nodes apart. :meth:`tangent` is ``-dT/dL`` (mN/mm) and :meth:`energy` the elastic
     energy ``int_L^L0 T dl`` (mN mm), tabulated once.
     """
 
     def __init__(self, law, n_nodes: int, slice_height_mm: float, rest_length_mm: float):
-        from ..physio import edge_tension_from_pressure_law
+        from ..laws.ring import edge_tension_from_pressure_law
 
         self.law = law
         self.n = int(n_nodes)
@@ -260,7 +276,7 @@ def _apply_physiology(
     """Physiological mode: ring constants from chapter 2's physical quantities.
 
     * ``aorta_ep_*``: the aorta's hoop edge stiffness from its pressure-strain modulus,
-      ``k = Ep R h / L0`` (thin ring, Laplace; ``physio.hoop_edge_stiffness_from_ep``).
+      ``k = Ep R h / L0`` (thin ring, Laplace; ``laws.ring.hoop_edge_stiffness_from_ep``).
     * ``stent_law = 'report'``: the stent's edges follow the report's pressure-diameter law
       (Table 2.1 with the shape of figure 2.2) scaled to the stent's nominal diameter;
       ``k_edge`` then holds the law's largest tangent stiffness, used by the stability bounds.
@@ -268,7 +284,7 @@ def _apply_physiology(
 
     Returns the changed ``(stent, aorta)`` rings; ``flags`` gets a note per change.
     """
-    from ..physio import hoop_edge_stiffness_from_ep
+    from ..laws.ring import hoop_edge_stiffness_from_ep
     from ..units import mmhg_to_pa, pa_to_engine_pressure
 
     p = scene.params
@@ -283,7 +299,7 @@ def _apply_physiology(
             f"(k = {k:.4g} N/m per edge at {aorta.n} nodes, slice {h:g} mm)"
         )
     if p.stent_law == "report":
-        from ..criteria import default_stent_law
+        from ..laws.stent import default_stent_law
 
         law = default_stent_law(scene.stent.circumference_mm / math.pi)
         L0 = float(stent.rest_length.mean())

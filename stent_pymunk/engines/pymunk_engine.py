@@ -1,7 +1,6 @@
 """The pymunk engine: node bodies, springs and pymunk's contact solver (project issue 3).
 
-Construction "A" of ``../shared/notes/pymunk-notes.md`` (sections 0, 2.1a, 8), for
-each ring that moves:
+Construction "A" (``docs/pymunk_behaviour.md`` §0), for each ring that moves:
 
 * one dynamic body per node, mass ``m_i``, moment ``m_i L0_i^2``, angle = direction of
   edge ``i`` (:mod:`.adapter`);
@@ -121,25 +120,25 @@ class _RingBodies:
                 h = self.bodies[i - 1]
                 cons.append(pymunk.DampedRotarySpring(h, self.bodies[i], float(rest_rot[i]), k, c))
         cons += self._tissue(space, ring)
-        for c in cons:
-            c.collide_bodies = False
+        for con in cons:
+            con.collide_bodies = False
         space.add(*cons)
         self.constraints = cons
         L = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
         self.segments = []
         shapes: list[pymunk.Shape] = []
         for i in range(n):
-            s = pymunk.Segment(
+            seg = pymunk.Segment(
                 self.bodies[i], (self.gap, 0.0), (float(L[i]) - self.gap, 0.0), self.radius
             )
-            c = pymunk.Circle(self.bodies[i], self.radius)
-            for sh in (s, c):
+            circ = pymunk.Circle(self.bodies[i], self.radius)
+            for sh in (seg, circ):
                 sh.filter = pymunk.ShapeFilter(group=group)
                 sh.collision_type = ctype
                 sh.friction = 0.0
                 sh.elasticity = elast
-            self.segments.append(s)
-            shapes += [s, c]
+            self.segments.append(seg)
+            shapes += [seg, circ]
         space.add(*shapes)
         self._cshapes = [s._shape for s in self.segments]
         self._next = np.roll(np.arange(n), -1)
@@ -148,11 +147,13 @@ class _RingBodies:
     def _law_func(self, ring: Ring, i: int):
         """A guarded ``force_func`` for edge ``i``: the ring's ``edge_law`` at its length.
 
-        cffi swallows exceptions raised in a ``force_func`` and uses 0 (notes 1.4), so any
-        exception or non-finite value is caught here, recorded in ``law_errors`` (the run
-        loop raises it after the step) and replaced by 0.
+        cffi swallows exceptions raised in a ``force_func`` and uses 0
+        (docs/pymunk_behaviour.md §1.4), so any exception or non-finite value is caught
+        here, recorded in ``law_errors`` (the run loop raises it after the step) and
+        replaced by 0.
         """
         law, scale, errors, name = ring.edge_law, self.law_scale, self.law_errors, ring.name
+        assert law is not None  # only called for rings with an edge law
 
         def force(_spring, dist: float) -> float:
             try:
@@ -213,6 +214,7 @@ class _RingBodies:
         """
         d = p[self._next] - p
         d = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) - self.gap
+        idx: range | np.ndarray
         if tol > 0:
             idx = np.flatnonzero(np.abs(d - self._set_len) > tol)
         else:
@@ -232,7 +234,9 @@ def _static_wall(space: pymunk.Space, ring: Ring, group: int, elast: float) -> f
     segs = []
     for i in range(ring.n):
         a, b = xy[i], xy[(i + 1) % ring.n]
-        s = pymunk.Segment(space.static_body, tuple(map(float, a)), tuple(map(float, b)), r)
+        s = pymunk.Segment(
+            space.static_body, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), r
+        )
         s.filter = pymunk.ShapeFilter(group=group)
         s.collision_type = WALL_TYPE
         s.friction = 0.0
@@ -300,7 +304,7 @@ class PymunkRun(Stepper):
             stent.set_ramp(stent_r, 0.0, self.ramp_start)
 
         # Batch rows: dynamic bodies in add order, the static body somewhere once used
-        # (notes 6): map rows through the body ids, once.
+        # (docs/pymunk_behaviour.md §6): map rows through the body ids, once.
         self.buf = buf = Buffer()
         get_space_bodies(space, BodyFields.BODY_ID, buf)
         row_of = {int(i): k for k, i in enumerate(np.frombuffer(buf.int_buf(), dtype=np.uintp))}
@@ -564,12 +568,13 @@ class PymunkEngine:
     def _wall_impulses(space, alay, wall_xy, ids, id_order, stent_ids, ns, rigid) -> np.ndarray:
         """Normal impulse the stent gave each wall node in the last step, mN s.
 
-        Rows of ``get_space_arbiters`` are in native order (notes 3.5), so the wall side of
-        each row is found from the body ids. Cached rows of separated pairs have zero
-        impulse and add nothing. The impulse of an arbiter is split over its (one or two)
-        contact points equally, and each point's share over the wall edge's end nodes by
-        its position along the edge, ``(1 - R, R)``, as the reference engine does. The wall
-        edge is the wall body's own edge; on a rigid (static) wall the nearest edge.
+        Rows of ``get_space_arbiters`` are in native order (docs/pymunk_behaviour.md §3.5),
+        so the wall side of each row is found from the body ids. Cached rows of separated
+        pairs have zero impulse and add nothing. The impulse of an arbiter is split over its
+        (one or two) contact points equally, and each point's share over the wall edge's end
+        nodes by its position along the edge, ``(1 - R, R)``, as the reference engine does.
+        The wall edge is the wall body's own edge; on a rigid (static) wall the nearest
+        edge.
         """
         buf = Buffer()
         get_space_arbiters(space, _ARB_FIELDS, buf)
@@ -648,7 +653,7 @@ class _Pressure:
     node, as in the reference engine. The forces of all bodies are set with one
     ``pymunk.batch.set_space_bodies(FORCE)`` call per step (pymunk clears body forces after
     every step); the buffer covers every row of the space, the static body's row with 0
-    (notes 6: a short buffer is read past its end).
+    (docs/pymunk_behaviour.md §6: ``set_space_bodies`` walks the same list).
     """
 
     def __init__(self, parts: list[tuple[Ring, slice]], rows: np.ndarray, n_rows: int):
