@@ -28,4 +28,4 @@ __all__ = [
     "write_outputs",
 ]
 
-__version__ = "0.1.0"
+from ._version import __version__ as __version__

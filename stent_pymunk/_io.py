@@ -395,7 +395,7 @@ def provenance(
         nibabel, pynrrd versions), ``date_utc`` (ISO 8601), ``git_commit`` (or None),
         ``command_line`` and ``inputs`` (role -> ``{"path", "sha256", "bytes"}``).
     """
-    from stent_pymunk import __version__
+    from stent_pymunk._version import __version__
 
     software: dict[str, str | None] = {
         "stent_pymunk": __version__,

@@ -15,7 +15,7 @@ import dataclasses
 import math
 from dataclasses import asdict, dataclass, field, fields
 
-from .engines import DEFAULT_ENGINE, DEFAULT_QUALITY, ENGINES, QUALITIES, SOLVERS
+from .engines.names import DEFAULT_ENGINE, DEFAULT_QUALITY, ENGINES, QUALITIES, SOLVERS
 from .errors import InputError
 
 __all__ = [

@@ -441,13 +441,14 @@ def test_names_of_the_old_sections_module_still_import():
     from stent_pymunk.anatomy import landing, sections
 
     old = [
-        "Plane", "SectionMetrics", "Section", "LandingZone", "make_plane", "plane_at",
+        "Plane", "SectionMetrics", "Section", "make_plane", "plane_at",
         "centerline_tangents", "cut_loops", "cut_section", "section_at", "sections_at",
         "section_metrics", "section_from_points", "convex_hull", "caliper_diameters",
-        "distance_along_centerline", "landing_zone",
     ]  # fmt: skip
     for name in old:
         assert getattr(sections, name) is getattr(anatomy, name)
-    assert sections.landing_zone is landing.landing_zone
+    # the landing-zone names live in anatomy.landing (no shim in sections: that was a circle)
+    for name in ("LandingZone", "distance_along_centerline", "landing_zone"):
+        assert getattr(landing, name) is getattr(anatomy, name)
     with pytest.raises(AttributeError):
-        _ = sections.no_such_name
+        _ = sections.landing_zone

@@ -331,19 +331,3 @@ def section_from_points(source) -> np.ndarray:
     if isinstance(source, (str, Path)):
         return read_section_points(source)
     return orient_ccw(validate_polygon(source, "polygon", orient=False), keep_first=False)
-
-
-_LANDING_NAMES = ("LandingZone", "distance_along_centerline", "landing_zone")
-
-
-def __getattr__(name: str):
-    """Old home of the landing-zone names (now :mod:`stent_pymunk.anatomy.landing`).
-
-    Imported on first use: ``landing`` imports this module, so a top-level import would be a
-    circle.
-    """
-    if name in _LANDING_NAMES:
-        from stent_pymunk.anatomy import landing
-
-        return getattr(landing, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -18,17 +18,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ENGINES", "DEFAULT_ENGINE", "QUALITIES", "DEFAULT_QUALITY", "SOLVERS", "get_engine"]
 
-#: Engine names, in the order a user sees them.
-ENGINES: tuple[str, ...] = ("reference", "pymunk")
-#: The engine of a scene that names none.
-DEFAULT_ENGINE: str = "pymunk"
-#: Quality presets (each engine maps them onto its own knobs: ``reference.DT_FRACTION``,
-#: ``adapter.PRESETS``; the settle threshold factor ``model.SETTLE_FACTOR`` is shared).
-QUALITIES: tuple[str, ...] = ("fast", "balanced", "accurate")
-#: The quality of a scene that names none.
-DEFAULT_QUALITY: str = "balanced"
-#: Solvers: physical-time dynamics, or the static equilibrium by dynamic relaxation.
-SOLVERS: tuple[str, ...] = ("dynamic", "quasi_static")
+from .names import DEFAULT_ENGINE, DEFAULT_QUALITY, ENGINES, QUALITIES, SOLVERS
 
 
 def get_engine(name: str) -> Engine:

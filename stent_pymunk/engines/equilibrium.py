@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import Model
+from .particles import ParticleSystem
 
 __all__ = ["RESIDUAL_TOL", "Residual", "residual", "static_forces"]
 
@@ -156,8 +157,6 @@ def residual(
         The model's :class:`.reference.ParticleSystem`, if the caller has one.
     """
     if system is None:
-        from .reference import ParticleSystem  # numpy only: the model's force law
-
         system = ParticleSystem([model.stent, model.aorta])
     ns = model.stent.n
     x = np.vstack([stent_xy, aorta_xy])

@@ -174,3 +174,7 @@ def test_package_import_graph_is_acyclic():
     graph = _package_import_graph()
     assert "stent_pymunk.errors" in graph["stent_pymunk.engines.model"]
     assert _find_cycle(graph) is None, _find_cycle(graph)
+    # ... and with the imports inside functions too (the lazy loads that keep start-up light
+    # must not close a circle either: issue 14, "the import graph has no circle")
+    lazy = _package_import_graph(lazy=True)
+    assert _find_cycle(lazy) is None, _find_cycle(lazy)
