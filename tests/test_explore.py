@@ -38,7 +38,9 @@ from stent_pymunk.explore import (
     available_engines,
     main,
     run_explore_command,
+    window_figsize,
 )
+from stent_pymunk.explore.window import DECORATIONS_PX, SCREEN_PX
 from stent_pymunk.params import REPORT_RANGES, SimSettings
 from stent_pymunk.scenario import load_scene, scene_from_dict
 
@@ -312,7 +314,7 @@ def test_every_engine_is_animated_live(engine):
 def test_cli_wiring(monkeypatch, tmp_path, capsys):
     import matplotlib.pyplot as plt
 
-    from stent_pymunk import explore
+    from stent_pymunk.explore import cli as explore  # main looks its backend check up here
 
     parser = argparse.ArgumentParser()
     add_explore_arguments(parser)
@@ -328,6 +330,43 @@ def test_cli_wiring(monkeypatch, tmp_path, capsys):
     plt.close("all")
     assert main("no-such-scene") == 2
     assert main("round", engine="no-such-engine") == 2
+
+
+@pytest.mark.parametrize("dpi", [72.0, 100.0, 96.0, 144.0])
+def test_default_window_fits_a_1366x768_screen(dpi, monkeypatch):
+    # The computed size, not a real screen: inches x dpi within the screen less the room
+    # of the window frame, toolbar and desktop panel, for the figure pyplot builds too.
+    import matplotlib.pyplot as plt
+
+    budget = np.subtract(SCREEN_PX, DECORATIONS_PX)
+    assert tuple(SCREEN_PX) == (1366, 768) and np.all(budget > 0)
+    w, h = window_figsize(dpi)
+    assert w * dpi <= budget[0] + 1e-9 and h * dpi <= budget[1] + 1e-9
+    assert w * dpi > 0.9 * budget[0]  # and it uses the screen, not a corner of it
+    monkeypatch.setitem(plt.rcParams, "figure.dpi", dpi)
+    ex = Explorer(scene_from_dict(SMALL), engine="reference")
+    try:
+        assert ex.fig.dpi == dpi
+        assert np.all(np.asarray(ex.fig.canvas.get_width_height()) <= budget)
+    finally:
+        plt.close(ex.fig)
+    with pytest.raises(InputError, match="dpi"):
+        window_figsize(0.0)
+
+
+def test_session_is_headless_and_drives_like_the_window():
+    # The session runs a scene to its verdict with no figure and no matplotlib import.
+    from stent_pymunk.explore import ExploreSession
+
+    session = ExploreSession(scene_from_dict(SMALL), steps_per_tick=1500, engine="reference")
+    assert not hasattr(session, "fig")
+    code = "import sys, stent_pymunk.explore; assert 'matplotlib' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)  # no matplotlib until a window
+    session.start()
+    assert session.advance(1)["steps"] == 1500
+    st = session.run_to_end()
+    assert st["state"] == "finished" and st["verdict"] in ("sealed", "NOT sealed")
+    assert st["steps"] == session.result().raw.steps > 1500
 
 
 def test_window_engine_overrides_scene_engine():

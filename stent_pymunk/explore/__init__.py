@@ -1,0 +1,32 @@
+"""``stent-pymunk explore``: the report's 2D test environment (chapter 5.1-5.2).
+
+* :mod:`~stent_pymunk.explore.session`: the headless core (:class:`ExploreSession`: scene
+  edits, the drawing tool, run control through the engines' stepping interface, status,
+  save); no matplotlib.
+* :mod:`~stent_pymunk.explore.window`: the matplotlib window (:class:`Explorer`), widgets
+  and drawing only, built on the session.
+* :mod:`~stent_pymunk.explore.cli`: the command's arguments and :func:`main`.
+
+matplotlib is imported only when a window is built.
+"""
+
+from __future__ import annotations
+
+from .cli import add_explore_arguments, main, run_explore_command
+from .session import MANUAL, SLIDERS, ExploreSession, analyse_run, available_engines
+from .window import DECORATIONS_PX, SCREEN_PX, Explorer, window_figsize
+
+__all__ = [
+    "DECORATIONS_PX",
+    "MANUAL",
+    "SCREEN_PX",
+    "SLIDERS",
+    "ExploreSession",
+    "Explorer",
+    "add_explore_arguments",
+    "analyse_run",
+    "available_engines",
+    "main",
+    "run_explore_command",
+    "window_figsize",
+]
