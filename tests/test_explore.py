@@ -348,6 +348,11 @@ def test_default_window_fits_a_1366x768_screen(dpi, monkeypatch):
     try:
         assert ex.fig.dpi == dpi
         assert np.all(np.asarray(ex.fig.canvas.get_width_height()) <= budget)
+        ex._message = "a long message " * 30  # the status line wraps left of the buttons
+        ex._show_status()
+        renderer = ex.fig.canvas.get_renderer()
+        text = ex._status_text.get_window_extent(renderer)
+        assert text.x1 <= ex.buttons["draw"].ax.get_window_extent(renderer).x0
     finally:
         plt.close(ex.fig)
     with pytest.raises(InputError, match="dpi"):
@@ -393,12 +398,13 @@ WINDOW_SCRIPT = textwrap.dedent(
     from stent_pymunk.scenario import scene_from_dict
 
     out = sys.argv[1]
-    ex = Explorer(scene_from_dict(json.loads(sys.argv[2])))
-    ex.start()
+    # A fixed chunk: the run spans a known number of the window's ticks on any machine.
+    ex = Explorer(scene_from_dict(json.loads(sys.argv[2])), steps_per_tick=50)
     ticks = []
+    ex._timer.add_callback(lambda: ticks.append(ex.status()["steps"]))  # after each tick
+    ex.start()
 
     def check():
-        ticks.append(ex.status()["steps"])
         if ex.status()["state"] == "running":
             return
         ex.fig.canvas.draw()
@@ -427,7 +433,7 @@ def xvfb_display():
         pytest.skip("tkinter is not available")
     r, w = os.pipe()
     proc = subprocess.Popen(
-        ["Xvfb", "-displayfd", str(w), "-screen", "0", "1600x1000x24", "-nolisten", "tcp"],
+        ["Xvfb", "-displayfd", str(w), "-screen", "0", "1366x768x24", "-nolisten", "tcp"],
         pass_fds=(w,),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -471,6 +477,7 @@ def test_real_window_under_xvfb_shows_aorta_and_stent(tmp_path, xvfb_display):
     assert report["status"]["state"] == "finished"
     steps = report["ticks"]
     assert len(set(steps)) > 2, "the run should advance over several timer ticks"
+    assert steps[:2] == [50, 100]  # one tick = steps_per_tick, recorded by the window's timer
     from PIL import Image
 
     img = np.asarray(Image.open(tmp_path / "screen.png").convert("RGB")).astype(int)

@@ -77,8 +77,21 @@ def window_figsize(
     return w_px / dpi, h_px / dpi
 
 
-def _wrap(line: str, width: int = 110) -> str:
+#: Font size of the status line, pt, and the figure width it may span (left of the buttons).
+_STATUS_PT, _STATUS_SPAN = 9.0, 0.47
+
+
+def _wrap(line: str, width: int) -> str:
     return "\n".join(textwrap.wrap(line, width)) or line
+
+
+def status_width(fig_width_in: float) -> int:
+    """Characters of the monospace status line that fit left of the buttons.
+
+    A monospace glyph is 0.602 em wide (DejaVu Sans Mono); 0.66 em leaves room for the
+    rounding of hinted glyphs at small sizes (Agg draws 9 pt at 100 dpi 8 px wide, not 7.5).
+    """
+    return max(40, int(_STATUS_SPAN * fig_width_in * 72.0 / (0.66 * _STATUS_PT)))
 
 
 class Explorer(ExploreSession):
@@ -180,7 +193,10 @@ class Explorer(ExploreSession):
 
         fig = self.fig
         self.ax = fig.add_axes((0.05, 0.25, 0.44, 0.68))
-        self._status_text = fig.text(0.05, 0.015, "", fontsize=9, family="monospace", va="bottom")
+        self._status_text = fig.text(
+            0.05, 0.015, "", fontsize=_STATUS_PT, family="monospace", va="bottom"
+        )
+        self._status_chars = status_width(float(fig.get_size_inches()[0]))
         self.sliders: dict[str, Slider] = {}
         y = 0.93
         for name, (label, lo, hi, step) in SLIDERS.items():
@@ -395,7 +411,7 @@ class Explorer(ExploreSession):
             lines += [f"flag: {f}" for f in self._model.flags[:2]]
         if self._message:
             lines.append(self._message)
-        self._status_text.set_text("\n".join(_wrap(line) for line in lines))
+        self._status_text.set_text("\n".join(_wrap(line, self._status_chars) for line in lines))
 
     # -- mouse ----------------------------------------------------------------------------
     def _on_click(self, event: MouseEvent) -> None:
