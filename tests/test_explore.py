@@ -459,6 +459,7 @@ def xvfb_display():
         proc.wait(timeout=10)
 
 
+@pytest.mark.slow  # about 3 s where Xvfb and Tk are installed
 def test_real_window_under_xvfb_shows_aorta_and_stent(tmp_path, xvfb_display):
     from stent_pymunk.render import STENT_COLOR, WALL_COLOR
 
