@@ -13,8 +13,8 @@ matplotlib is imported only when a window is built.
 from __future__ import annotations
 
 from .cli import add_explore_arguments, main, run_explore_command
-from .session import MANUAL, SLIDERS, ExploreSession, analyse_run, available_engines
-from .window import DECORATIONS_PX, SCREEN_PX, Explorer, window_figsize
+from .session import MANUAL, ExploreSession, analyse_run, available_engines
+from .window import DECORATIONS_PX, SCREEN_PX, SLIDERS, Explorer, window_figsize
 
 __all__ = [
     "DECORATIONS_PX",

@@ -27,36 +27,13 @@ from ..engines import DEFAULT_ENGINE, ENGINES, get_engine
 from ..engines.base import RawRun, Run
 from ..engines.model import Model, build_model
 from ..errors import InputError, SimulationUnstable
-from ..params import REPORT_RANGES, AortaSpec, ModelParams, Scene, SimSettings, StentSpec
+from ..params import AortaSpec, ModelParams, Scene, SimSettings, StentSpec
 from ..scenario import BUILTIN_SCENES, load_scene, scene_to_toml
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..simulation import SimulationResult
 
-__all__ = ["MANUAL", "SLIDERS", "ExploreSession", "analyse_run", "available_engines"]
-
-#: Sliders of the window: parameter name -> (label, min, max, step or None).
-#: Table 5.1 parameters use the report's ranges; the masses (range 0.1-0.1) are fixed.
-SLIDERS: dict[str, tuple[str, float, float, float | None]] = {
-    **{
-        name: (label, *REPORT_RANGES[name], None)
-        for name, label in (
-            ("k_linear_stent_N_per_m", "k lin stent N/m"),
-            ("b_linear_stent_Ns_per_m", "b lin stent Ns/m"),
-            ("k_angular_stent_mNmm_per_rad", "k ang stent"),
-            ("b_angular_stent_mNmm_s_per_rad", "b ang stent"),
-            ("k_linear_aorta_N_per_m", "k lin aorta N/m"),
-            ("b_linear_aorta_Ns_per_m", "b lin aorta Ns/m"),
-            ("k_angular_aorta_mNmm_per_rad", "k ang aorta"),
-            ("b_angular_aorta_mNmm_s_per_rad", "b ang aorta"),
-            ("restitution", "restitution e"),
-        )
-    },
-    "stent.circumference_mm": ("stent circ. mm", 40.0, 160.0, None),
-    "aorta.circumference_mm": ("aorta circ. mm", 40.0, 160.0, None),
-    "stent.n_nodes": ("stent nodes", 3, 40, 1),
-    "aorta.n_nodes": ("aorta nodes", 8, 120, 1),
-}
+__all__ = ["MANUAL", "ExploreSession", "analyse_run", "available_engines", "resolve_param"]
 
 _SECTIONS: dict[str, type] = {
     "aorta": AortaSpec,
@@ -501,7 +478,7 @@ class ExploreSession:
         return self._result
 
     def status(self) -> dict[str, Any]:
-        """State of the window: run state, time, steps, verdict and sealing numbers.
+        """State of the session: run state, time, steps, verdict and sealing numbers.
 
         Returns
         -------

@@ -30,15 +30,38 @@ import numpy as np
 
 from ..engines import DEFAULT_ENGINE
 from ..errors import InputError, SimulationUnstable
-from ..params import COLLISION_RESPONSES, TISSUE_PRESETS, Scene
-from .session import SLIDERS, ExploreSession, resolve_param
+from ..params import COLLISION_RESPONSES, REPORT_RANGES, TISSUE_PRESETS, Scene
+from .session import ExploreSession, resolve_param
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.backend_bases import Event, MouseEvent
     from matplotlib.figure import Figure
     from matplotlib.widgets import Button, RadioButtons, Slider
 
-__all__ = ["DECORATIONS_PX", "SCREEN_PX", "Explorer", "window_figsize"]
+__all__ = ["DECORATIONS_PX", "SCREEN_PX", "SLIDERS", "Explorer", "window_figsize"]
+
+#: Sliders of the window: parameter name -> (label, min, max, step or None).
+#: Table 5.1 parameters use the report's ranges; the masses (range 0.1-0.1) are fixed.
+SLIDERS: dict[str, tuple[str, float, float, float | None]] = {
+    **{
+        name: (label, *REPORT_RANGES[name], None)
+        for name, label in (
+            ("k_linear_stent_N_per_m", "k lin stent N/m"),
+            ("b_linear_stent_Ns_per_m", "b lin stent Ns/m"),
+            ("k_angular_stent_mNmm_per_rad", "k ang stent"),
+            ("b_angular_stent_mNmm_s_per_rad", "b ang stent"),
+            ("k_linear_aorta_N_per_m", "k lin aorta N/m"),
+            ("b_linear_aorta_Ns_per_m", "b lin aorta Ns/m"),
+            ("k_angular_aorta_mNmm_per_rad", "k ang aorta"),
+            ("b_angular_aorta_mNmm_s_per_rad", "b ang aorta"),
+            ("restitution", "restitution e"),
+        )
+    },
+    "stent.circumference_mm": ("stent circ. mm", 40.0, 160.0, None),
+    "aorta.circumference_mm": ("aorta circ. mm", 40.0, 160.0, None),
+    "stent.n_nodes": ("stent nodes", 3, 40, 1),
+    "aorta.n_nodes": ("aorta nodes", 8, 120, 1),
+}
 
 #: The smallest screen the window is laid out for, px (a common laptop screen).
 SCREEN_PX = (1366, 768)
