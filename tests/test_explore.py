@@ -38,7 +38,9 @@ from stent_pymunk.explore import (
     available_engines,
     main,
     run_explore_command,
+    window_figsize,
 )
+from stent_pymunk.explore.window import DECORATIONS_PX, SCREEN_PX
 from stent_pymunk.params import REPORT_RANGES, SimSettings
 from stent_pymunk.scenario import load_scene, scene_from_dict
 
@@ -312,7 +314,7 @@ def test_every_engine_is_animated_live(engine):
 def test_cli_wiring(monkeypatch, tmp_path, capsys):
     import matplotlib.pyplot as plt
 
-    from stent_pymunk import explore
+    from stent_pymunk.explore import cli as explore  # main looks its backend check up here
 
     parser = argparse.ArgumentParser()
     add_explore_arguments(parser)
@@ -328,6 +330,48 @@ def test_cli_wiring(monkeypatch, tmp_path, capsys):
     plt.close("all")
     assert main("no-such-scene") == 2
     assert main("round", engine="no-such-engine") == 2
+
+
+@pytest.mark.parametrize("dpi", [72.0, 100.0, 96.0, 144.0])
+def test_default_window_fits_a_1366x768_screen(dpi, monkeypatch):
+    # The computed size, not a real screen: inches x dpi within the screen less the room
+    # of the window frame, toolbar and desktop panel, for the figure pyplot builds too.
+    import matplotlib.pyplot as plt
+
+    budget = np.subtract(SCREEN_PX, DECORATIONS_PX)
+    assert tuple(SCREEN_PX) == (1366, 768) and np.all(budget > 0)
+    w, h = window_figsize(dpi)
+    assert w * dpi <= budget[0] + 1e-9 and h * dpi <= budget[1] + 1e-9
+    assert w * dpi > 0.9 * budget[0]  # and it uses the screen, not a corner of it
+    monkeypatch.setitem(plt.rcParams, "figure.dpi", dpi)
+    ex = Explorer(scene_from_dict(SMALL), engine="reference")
+    try:
+        assert ex.fig.dpi == dpi
+        assert np.all(np.asarray(ex.fig.canvas.get_width_height()) <= budget)
+        ex._message = "a long message " * 30  # the status line wraps left of the buttons
+        ex._show_status()
+        renderer = ex.fig.canvas.get_renderer()
+        text = ex._status_text.get_window_extent(renderer)
+        assert text.x1 <= ex.buttons["draw"].ax.get_window_extent(renderer).x0
+    finally:
+        plt.close(ex.fig)
+    with pytest.raises(InputError, match="dpi"):
+        window_figsize(0.0)
+
+
+def test_session_is_headless_and_drives_like_the_window():
+    # The session runs a scene to its verdict with no figure and no matplotlib import.
+    from stent_pymunk.explore import ExploreSession
+
+    session = ExploreSession(scene_from_dict(SMALL), steps_per_tick=1500, engine="reference")
+    assert not hasattr(session, "fig")
+    code = "import sys, stent_pymunk.explore; assert 'matplotlib' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)  # no matplotlib until a window
+    session.start()
+    assert session.advance(1)["steps"] == 1500
+    st = session.run_to_end()
+    assert st["state"] == "finished" and st["verdict"] in ("sealed", "NOT sealed")
+    assert st["steps"] == session.result().raw.steps > 1500
 
 
 def test_window_engine_overrides_scene_engine():
@@ -354,12 +398,13 @@ WINDOW_SCRIPT = textwrap.dedent(
     from stent_pymunk.scenario import scene_from_dict
 
     out = sys.argv[1]
-    ex = Explorer(scene_from_dict(json.loads(sys.argv[2])))
-    ex.start()
+    # A fixed chunk: the run spans a known number of the window's ticks on any machine.
+    ex = Explorer(scene_from_dict(json.loads(sys.argv[2])), steps_per_tick=50)
     ticks = []
+    ex._timer.add_callback(lambda: ticks.append(ex.status()["steps"]))  # after each tick
+    ex.start()
 
     def check():
-        ticks.append(ex.status()["steps"])
         if ex.status()["state"] == "running":
             return
         ex.fig.canvas.draw()
@@ -388,7 +433,7 @@ def xvfb_display():
         pytest.skip("tkinter is not available")
     r, w = os.pipe()
     proc = subprocess.Popen(
-        ["Xvfb", "-displayfd", str(w), "-screen", "0", "1600x1000x24", "-nolisten", "tcp"],
+        ["Xvfb", "-displayfd", str(w), "-screen", "0", "1366x768x24", "-nolisten", "tcp"],
         pass_fds=(w,),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -414,6 +459,7 @@ def xvfb_display():
         proc.wait(timeout=10)
 
 
+@pytest.mark.slow  # about 3 s where Xvfb and Tk are installed
 def test_real_window_under_xvfb_shows_aorta_and_stent(tmp_path, xvfb_display):
     from stent_pymunk.render import STENT_COLOR, WALL_COLOR
 
@@ -432,6 +478,7 @@ def test_real_window_under_xvfb_shows_aorta_and_stent(tmp_path, xvfb_display):
     assert report["status"]["state"] == "finished"
     steps = report["ticks"]
     assert len(set(steps)) > 2, "the run should advance over several timer ticks"
+    assert steps[:2] == [50, 100]  # one tick = steps_per_tick, recorded by the window's timer
     from PIL import Image
 
     img = np.asarray(Image.open(tmp_path / "screen.png").convert("RGB")).astype(int)
