@@ -326,7 +326,15 @@ def write_outputs(
                 )
                 staged.append((out / "final.png", Path(png).read_bytes()))
             if gif and result.raw.frames:
-                g = render.write_animation(Path(tmp) / "expansion.gif", result.raw.frames)
+                # engines record frames as (stent_xy, aorta_xy); the writer takes (wall, stent)
+                frames = [(aorta, stent) for stent, aorta in result.raw.frames]
+                g = render.write_animation(
+                    Path(tmp) / "expansion.gif",
+                    frames,
+                    seal=result.seal,  # the last frame shows the gaps and the verdict
+                    title=f"{result.scene.name}: {result.scene.stent.circumference_mm:g} mm "
+                    f"stent, {result.engine} engine",
+                )
                 staged.append((out / "expansion.gif", Path(g).read_bytes()))
     for path, data in staged:
         _atomic_write(path, data)

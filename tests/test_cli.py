@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from stent_pymunk.cli import main
+from stent_pymunk.render import STENT_COLOR, WALL_COLOR
 
 
 def test_run_writes_result_and_picture(tmp_path, capsys):
@@ -118,6 +119,19 @@ def test_gif_of_the_expansion(tmp_path):
     assert main(["run", "round", "--out", str(out), "--quality", "fast", "--gif"]) == 0
     with Image.open(out / "expansion.gif") as im:
         assert im.n_frames > 10 and im.size == (400, 400)
+        im.seek(0)
+        first = np.asarray(im.convert("RGB"), dtype=float)
+
+    # issue 15: the first frame draws the wall in the wall's colour. The stent starts crimped
+    # (6 mm) at the centre, the round wall is far out: wall-coloured pixels must lie outside
+    # the stent-coloured ones (before the fix the two colours were swapped).
+    def centre_distance(hex_colour):
+        rgb = np.array([int(hex_colour[i : i + 2], 16) for i in (1, 3, 5)], dtype=float)
+        ys, xs = np.nonzero(np.linalg.norm(first - rgb, axis=2) < 40.0)
+        assert len(xs) > 20, hex_colour
+        return float(np.median(np.hypot(xs - first.shape[1] / 2, ys - first.shape[0] / 2)))
+
+    assert centre_distance(WALL_COLOR) > 2.0 * centre_distance(STENT_COLOR)
 
 
 @pytest.mark.parametrize("engine", ["pymunk", pytest.param("reference", marks=pytest.mark.slow)])
