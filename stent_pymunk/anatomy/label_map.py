@@ -1,0 +1,256 @@
+"""Label maps (NIfTI with nibabel; NRRD and Slicer ``.seg.nrrd`` with pynrrd) and their surface.
+
+The chosen label becomes a surface by marching cubes (VTK's flying edges) in the LPS world
+frame, mm; see :mod:`stent_pymunk.anatomy.mesh_io` for the formats and ``docs/input.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from stent_pymunk.anatomy._vtkutil import _check_file, _run_vtk, _suffix, _to_polydata_record, _vtk
+from stent_pymunk.anatomy.mesh import LABEL_SUFFIXES, MAX_VOXELS, LabelMap, SurfaceMesh
+from stent_pymunk.errors import InputError
+
+__all__ = ["LabelMap", "read_label_map", "surface_from_label"]
+
+# --------------------------------------------------------------------------------------------
+# label maps
+# --------------------------------------------------------------------------------------------
+
+#: RAS <-> LPS: flip x and y.
+_RAS_TO_LPS = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def _check_voxels(p: Path, shape) -> None:
+    n = int(np.prod([int(s) for s in shape]))
+    if n > MAX_VOXELS:
+        raise InputError(
+            f"{p}: {n} voxels (shape {tuple(int(s) for s in shape)}): must be at most "
+            f"{MAX_VOXELS} (MAX_VOXELS)"
+        )
+
+
+def _read_nifti(p: Path) -> LabelMap:
+    import nibabel
+
+    try:
+        img = nibabel.load(str(p))
+        if not isinstance(img, nibabel.spatialimages.SpatialImage):
+            raise InputError(f"{p}: nibabel reads a {type(img).__name__}: not a 3D image")
+        _check_voxels(p, img.shape)
+        if len(img.shape) != 3:
+            raise InputError(f"{p}: image shape {img.shape}: a label map must be 3D")
+        data = np.asanyarray(img.dataobj)
+    except InputError:
+        raise
+    except Exception as exc:  # nibabel raises many types for a broken file
+        raise InputError(f"{p}: nibabel cannot read it ({exc})") from None
+    return LabelMap(data, _RAS_TO_LPS @ np.asarray(img.affine, float), str(p))
+
+
+def _read_nrrd(p: Path) -> LabelMap:
+    import nrrd
+
+    try:
+        header = nrrd.read_header(str(p))
+        sizes = [int(s) for s in header.get("sizes", [])]
+        _check_voxels(p, sizes)
+        _check_nrrd_inflation(p, header, int(np.prod(sizes)))
+        data, header = nrrd.read(str(p))
+    except InputError:
+        raise
+    except Exception as exc:  # pynrrd raises many types for a broken file
+        raise InputError(f"{p}: pynrrd cannot read it ({exc})") from None
+    directions = np.asarray(header.get("space directions", np.eye(3)), dtype=object)
+    if data.ndim == 4:  # Slicer segmentation with layers: first axis is the layer
+        layer_rows = [i for i, r in enumerate(directions) if r is None or _is_nan_row(r)]
+        if len(layer_rows) != 1 or layer_rows[0] != 0:
+            raise InputError(f"{p}: a 4D NRRD must have its layer axis first (Slicer .seg.nrrd)")
+        data = _merge_seg_layers(data, header)
+        directions = directions[1:]
+    if data.ndim != 3:
+        raise InputError(f"{p}: image has {data.ndim} dimensions: a label map must be 3D")
+    dirs = np.array([np.asarray(r, float) for r in directions])  # rows: axis i, j, k
+    origin = np.asarray(header.get("space origin", np.zeros(3)), float)
+    affine = np.eye(4)
+    affine[:3, :3] = dirs.T
+    affine[:3, 3] = origin
+    space = str(header.get("space", "left-posterior-superior")).lower()
+    if space in ("right-anterior-superior", "ras"):
+        affine = _RAS_TO_LPS @ affine
+    return LabelMap(np.asarray(data), affine, str(p))
+
+
+def _check_nrrd_inflation(p: Path, header: Mapping, n_values: int) -> None:
+    """A compressed NRRD must not inflate beyond what its header declares.
+
+    pynrrd inflates the whole stream before it compares sizes, so the stream is first
+    inflated here in bounded pieces and counted (``max_length``), and refused past the
+    declared size.
+    """
+    import bz2
+    import zlib
+
+    encoding = str(header.get("encoding", "raw")).lower()
+    if encoding not in ("gzip", "gz", "bzip2", "bz2") or "data file" in header:
+        return
+    raw = p.read_bytes()
+    cut = raw.find(b"\n\n")
+    if cut < 0:
+        return  # pynrrd will report the broken header
+    itemsize = _nrrd_itemsize(str(header.get("type", "uint8")))
+    limit = n_values * itemsize + (1 << 20)
+    dec = zlib.decompressobj(zlib.MAX_WBITS | 16) if encoding in ("gzip", "gz") else None
+    data, total = raw[cut + 2 :], 0
+    try:
+        if dec is not None:
+            chunk = dec.decompress(data, 1 << 24)
+            while chunk:
+                total += len(chunk)
+                if total > limit:
+                    break
+                chunk = dec.decompress(dec.unconsumed_tail, 1 << 24)
+        else:
+            bdec = bz2.BZ2Decompressor()
+            chunk = bdec.decompress(data, 1 << 24)
+            while chunk:
+                total += len(chunk)
+                if total > limit or bdec.eof:
+                    break
+                chunk = bdec.decompress(b"", 1 << 24)
+    except (zlib.error, OSError, EOFError) as exc:
+        raise InputError(f"{p}: compressed data cannot be inflated ({exc})") from None
+    if total > limit:
+        raise InputError(
+            f"{p}: compressed data inflate beyond the {n_values} values the header declares: "
+            "refused before reading"
+        )
+
+
+def _nrrd_itemsize(kind: str) -> int:
+    """Bytes per value of an NRRD ``type`` (8 for unknown kinds, the widest)."""
+    k = kind.lower().replace("unsigned ", "u").replace("signed ", "")
+    for names, size in (
+        (("int8", "uint8", "char", "uchar", "int8_t", "uint8_t"), 1),
+        (("short", "ushort", "int16", "uint16", "short int", "int16_t", "uint16_t"), 2),
+        (("int", "uint", "int32", "uint32", "float", "int32_t", "uint32_t"), 4),
+    ):
+        if k in names:
+            return size
+    return 8
+
+
+def _is_nan_row(r) -> bool:
+    try:
+        return bool(np.all(np.isnan(np.asarray(r, float))))
+    except (TypeError, ValueError):
+        return True
+
+
+def _merge_seg_layers(data: np.ndarray, header: Mapping) -> np.ndarray:
+    """Flatten a layered Slicer segmentation to one 3D label volume (later layers win)."""
+    out = np.zeros(data.shape[1:], dtype=data.dtype)
+    for layer in range(data.shape[0]):
+        sl = data[layer]
+        out[sl != 0] = sl[sl != 0]
+    return out
+
+
+def read_label_map(path: str | Path) -> LabelMap:
+    """Read a label map from NIfTI (nibabel) or NRRD (pynrrd), placed in LPS world mm.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.nii``, ``.nii.gz``, ``.nrrd``, ``.nhdr`` or ``.seg.nrrd``.
+
+    Returns
+    -------
+    LabelMap
+        The voxels and the voxel-index -> LPS world transform.
+    """
+    p = Path(path)
+    _check_file(p)
+    ext = _suffix(p)
+    if ext in (".nii", ".nii.gz"):
+        return _read_nifti(p)
+    if ext in (".nrrd", ".nhdr", ".seg.nrrd"):
+        return _read_nrrd(p)
+    raise InputError(f"path = {str(p)!r}: format {ext!r}: allowed {', '.join(LABEL_SUFFIXES)}")
+
+
+def surface_from_label(
+    labels: LabelMap, *, label: int | None = None, smooth_sigma_vox: float = 1.0
+) -> SurfaceMesh:
+    """The lumen surface of one label: marching cubes (VTK flying edges) in world mm.
+
+    The label's mask is blurred with a Gaussian of ``smooth_sigma_vox`` voxels (removes the
+    voxel staircase; 0 disables it) and contoured at 0.5, half way between inside and outside
+    voxel centres [Lorensen1987]_; vertices are mapped to world mm with the label map's affine.
+
+    Parameters
+    ----------
+    labels : LabelMap
+        The volume.
+    label : int, optional
+        The lumen's label value (default: every nonzero voxel).
+    smooth_sigma_vox : float
+        Gaussian blur of the mask, voxels.
+
+    Returns
+    -------
+    SurfaceMesh
+        A closed triangle surface (open only where the label touches the volume's edge).
+    """
+    if label is None:
+        mask = labels.data != 0
+    else:
+        present = labels.labels
+        if label not in present:
+            raise InputError(
+                f"label = {label}: not in {labels.source or 'the label map'}; labels present: "
+                f"{present or 'none'}"
+            )
+        mask = labels.data == label
+    if not mask.any():
+        raise InputError(f"{labels.source or 'label map'}: has no nonzero voxel: nothing to mesh")
+    if not (np.isfinite(smooth_sigma_vox) and 0.0 <= smooth_sigma_vox <= 5.0):
+        raise InputError(f"smooth_sigma_vox = {smooth_sigma_vox}: must be in [0, 5] voxels")
+    pad = 2 + int(np.ceil(3 * smooth_sigma_vox))
+    lo = []
+    crop = []
+    for ax in range(3):
+        any_ax = np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax)))
+        lo.append(int(any_ax[0]))
+        crop.append(slice(any_ax[0], any_ax[-1] + 1))
+    sub = np.pad(mask[tuple(crop)].astype(np.float32), pad)
+    v = _vtk()
+    img = v.vtkImageData()
+    img.SetDimensions(*sub.shape)
+    scal = v.np.numpy_to_vtk(np.ascontiguousarray(sub.ravel(order="F")), deep=True)
+    img.GetPointData().SetScalars(scal)
+    source = labels.source or "label map"
+    if smooth_sigma_vox > 0:
+        blur = v.vtkImageGaussianSmooth()
+        blur.SetInputData(img)
+        blur.SetStandardDeviations(smooth_sigma_vox, smooth_sigma_vox, smooth_sigma_vox)
+        blur.SetRadiusFactors(3.0, 3.0, 3.0)
+        blur.SetDimensionality(3)
+        _run_vtk(blur, source)
+        img = blur.GetOutput()
+    fe = v.vtkFlyingEdges3D()
+    fe.SetInputData(img)
+    fe.SetValue(0, 0.5)
+    fe.ComputeNormalsOff()
+    fe.ComputeGradientsOff()
+    fe.ComputeScalarsOff()
+    _run_vtk(fe, source)
+    rec = _to_polydata_record(v, fe.GetOutput())
+    ijk = rec.points + (np.array(lo, float) - pad)
+    world = ijk @ labels.affine[:3, :3].T + labels.affine[:3, 3]
+    tris = np.array(rec.polys, np.int64).reshape(-1, 3)
+    return SurfaceMesh(world, tris, source=f"{source} (label {label or 'nonzero'})")
