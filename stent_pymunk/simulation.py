@@ -15,7 +15,7 @@ import platform
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +26,11 @@ from .engines.equilibrium import RESIDUAL_TOL
 from .engines.model import Model, build_model, offset_outward
 from .errors import InputError, SimulationUnstable
 from .params import Scene
+
+if TYPE_CHECKING:  # the records only; the modules are imported where they are used
+    from .risk import RiskScore
+    from .sealing import SealResult
+    from .sizing.verdicts import StaticCriteria
 
 __all__ = [
     "SCHEMA",
@@ -67,9 +72,9 @@ class SimulationResult:
     model: Model
     raw: RawRun
     wall_time_s: float
-    seal: Any = None
-    risk: Any = None
-    static: Any = None
+    seal: SealResult | None = None
+    risk: RiskScore | None = None
+    static: StaticCriteria | None = None
     flags: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
 

@@ -14,9 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import shutil
-import tempfile
 import time
-import weakref
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -160,9 +158,6 @@ class ExploreSession:
         self._message = ""
         self._drawing = False
         self._draft: list[tuple[float, float]] = []
-        self._tmp = Path(tempfile.mkdtemp(prefix="stent-explore-"))  # drawn polygons
-        weakref.finalize(self, shutil.rmtree, self._tmp, ignore_errors=True)
-        self._n_manual = 0
         self._reset_run()
 
     # -- view hooks (a headless session has no view) ----------------------------------------
@@ -323,15 +318,17 @@ class ExploreSession:
         if len(self._draft) < 3:
             raise InputError(f"explore: {len(self._draft)} points drawn; at least 3 are needed")
         xy = geo.validate_polygon(np.array(self._draft, dtype=float), "drawn aorta")
-        self._n_manual += 1
-        path = geo.write_points(self._tmp / f"manual_{self._n_manual}.csv", xy)
-        self._use_points(path, xy)
+        self._use_points(xy)
         return xy
 
-    def _use_points(self, path: Path, xy: np.ndarray) -> None:
+    def _use_points(self, xy: np.ndarray) -> None:
         base = self._scene
-        aorta = dataclasses.replace(
-            base.aorta, shape="points", points_file=str(Path(path).resolve()), resample=True
+        aorta = dataclasses.replace(  # the polygon in memory (AortaSpec.points_mm): no file
+            base.aorta,
+            shape="points",
+            points_file=None,
+            points_mm=tuple((float(x), float(y)) for x, y in xy),
+            resample=True,
         )
         c = geo.centroid(xy)
         stent = dataclasses.replace(base.stent, center_mm=(float(c[0]), float(c[1])))
@@ -357,14 +354,20 @@ class ExploreSession:
         """
         if self._drawing and self._draft:
             self.close_polygon()
+        a = self._scene.aorta
         src = _points_path(self._scene)
-        if src is None:
+        if a.points_mm is not None:
+            xy = np.asarray(a.points_mm, dtype=float)
+        elif src is not None:
+            xy = geo.read_points(src)
+        else:
             raise InputError("explore: no drawn aorta to save (draw points and close first)")
-        xy = geo.read_points(src)
         dst = Path(path) if path is not None else self._default_out() / "manual_aorta.csv"
         dst.parent.mkdir(parents=True, exist_ok=True)
         geo.write_points(dst, xy)
-        aorta = dataclasses.replace(self._scene.aorta, points_file=str(dst.resolve()))
+        aorta = dataclasses.replace(
+            self._scene.aorta, points_file=str(dst.resolve()), points_mm=None
+        )
         self._scene = dataclasses.replace(self._scene, aorta=aorta, base_dir=None)
         self._scenes[self._scene.name] = self._scene
         self._message = f"points saved: {dst}"

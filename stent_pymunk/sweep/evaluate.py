@@ -256,6 +256,8 @@ def evaluate_task(task: dict) -> dict:
     except InputError as exc:
         row.update(status="error", message=str(exc))
     else:
+        if res.seal is None or res.risk is None:  # simulate() always analyses the pose
+            raise RuntimeError(f"task {task['task_id']}: the run has no seal analysis")
         seal = res.seal.to_dict()  # JSON-safe: None instead of NaN/inf
         row.update(
             verdict="sealed" if seal["sealed"] else "not sealed",
