@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
 from pathlib import Path
 
@@ -62,13 +63,23 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--engine", choices=list(ENGINES), help="default: the scene's")
     r.add_argument("--out", help="output folder (default: out/<scene name>)")
     r.add_argument("--dt", type=float, help="time step, s (default: from the stability bound)")
-    r.add_argument("--quality", choices=list(QUALITIES))
+    r.add_argument(
+        "--quality",
+        choices=list(QUALITIES),
+        help="speed-accuracy preset (docs/performance.md); default: the scene's (balanced)",
+    )
     r.add_argument("--response", choices=["simple", "rigid", "nonrigid"], help="collision response")
-    r.add_argument("--stent-circumference", type=float, help="override stent circumference, mm")
+    size = r.add_mutually_exclusive_group()
+    size.add_argument("--stent-circumference", type=float, help="override stent circumference, mm")
+    size.add_argument(
+        "--stent-diameter",
+        type=float,
+        help="override the stent's free (nominal) diameter, mm: circumference = pi x diameter",
+    )
     r.add_argument("--force", action="store_true", help="run even above the stability bound")
     r.add_argument("--gif", action="store_true", help="also write expansion.gif")
     r.add_argument("--no-picture", action="store_true", help="do not write final.png")
-    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--quiet", action="store_true", help="print nothing on success")
 
     sub.add_parser("scenes", help="list the built-in scenes")
 
@@ -121,8 +132,14 @@ def _scene_with_overrides(args):
         changes["stability_check"] = "force"
     if changes:
         scene = dataclasses.replace(scene, simulation=SimSettings(**{**sim.to_dict(), **changes}))
-    if args.stent_circumference is not None:
-        st = dataclasses.replace(scene.stent, circumference_mm=args.stent_circumference)
+    circumference = args.stent_circumference
+    if args.stent_diameter is not None:
+        d = args.stent_diameter
+        if not (math.isfinite(d) and d > 0):
+            raise InputError(f"--stent-diameter {d:g}: must be a finite number > 0 (mm)")
+        circumference = math.pi * d
+    if circumference is not None:
+        st = dataclasses.replace(scene.stent, circumference_mm=circumference)
         scene = dataclasses.replace(scene, stent=st)
     return scene
 
@@ -143,7 +160,8 @@ def _cmd_run(args) -> int:
         sealed = seal.get("sealed")
         verdict = "" if sealed is None else "sealed" if sealed else "NOT sealed"
         print(
-            f"{scene.name}: {result.engine} engine, {result.raw.status} after "
+            f"{scene.name}: {result.engine} engine, {scene.simulation.quality} quality, "
+            f"{result.raw.status} after "
             f"{result.raw.steps} steps ({result.raw.sim_time_s:.2f} s simulated, "
             f"{result.wall_time_s:.2f} s wall); {verdict}"
         )

@@ -25,6 +25,17 @@ def test_run_writes_result_and_picture(tmp_path, capsys):
     assert {"seal", "static", "risk", "scene", "flags", "contact"} <= set(d)
 
 
+def test_stent_diameter_sets_the_circumference(tmp_path, capsys):
+    out = tmp_path / "d"
+    assert main(["run", "round", "--out", str(out), "--stent-diameter", "30", "--no-picture"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "pymunk engine, balanced quality" in first  # the engine and quality that ran
+    d = json.loads((out / "result.json").read_text())
+    assert d["scene"]["stent"]["circumference_mm"] == pytest.approx(30.0 * 3.141592653589793)
+    assert main(["run", "round", "--stent-diameter", "-1", "--out", str(out)]) == 2
+    assert "--stent-diameter -1: must be" in capsys.readouterr().err
+
+
 def test_result_reproduces_itself(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(["run", "round", "--out", str(a), "--quality", "fast", "--no-picture"]) == 0
