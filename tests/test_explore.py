@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import select
 import shutil
@@ -330,6 +331,24 @@ def test_cli_wiring(monkeypatch, tmp_path, capsys):
     plt.close("all")
     assert main("no-such-scene") == 2
     assert main("round", engine="no-such-engine") == 2
+    # --stent-diameter: the window's scene gets circumference pi x D; a bad value is one line
+    from stent_pymunk.explore import window
+
+    made = []
+
+    class Recording(window.Explorer):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            made.append(self)
+
+    monkeypatch.setattr(window, "Explorer", Recording)
+    args = parser.parse_args(["round", "--stent-diameter", "30"])
+    assert run_explore_command(args) == 0
+    assert made[-1]._scene.stent.circumference_mm == pytest.approx(30 * math.pi)
+    plt.close("all")
+    capsys.readouterr()
+    assert main("round", stent_diameter_mm=-1.0) == 2
+    assert "--stent-diameter -1: must be" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("dpi", [72.0, 100.0, 96.0, 144.0])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -27,6 +28,11 @@ def add_explore_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_ENGINE,
         help=f"engine of the window (default {DEFAULT_ENGINE}; 'scene' keeps each scene's own)",
     )
+    parser.add_argument(
+        "--stent-diameter",
+        type=float,
+        help="the stent's free (nominal) diameter, mm (default: the scene's)",
+    )
 
 
 def run_explore_command(args: argparse.Namespace) -> int:
@@ -36,6 +42,7 @@ def run_explore_command(args: argparse.Namespace) -> int:
         out_dir=getattr(args, "out", None),
         steps_per_tick=getattr(args, "steps_per_tick", None),
         engine=getattr(args, "engine", DEFAULT_ENGINE),
+        stent_diameter_mm=getattr(args, "stent_diameter", None),
     )
 
 
@@ -62,6 +69,7 @@ def main(
     out_dir: str | Path | None = None,
     steps_per_tick: int | None = None,
     engine: str | None = DEFAULT_ENGINE,
+    stent_diameter_mm: float | None = None,
 ) -> int:
     """Open the explore window on a scene and block in ``plt.show()``; 0, or 2 on bad input.
 
@@ -83,6 +91,11 @@ def main(
         return 2
     try:
         scene = load_scene(scene_name_or_path or "round")
+        if stent_diameter_mm is not None:
+            d = stent_diameter_mm
+            if not (math.isfinite(d) and d > 0):
+                raise InputError(f"--stent-diameter {d:g}: must be a finite number > 0 (mm)")
+            scene = scene.replace(stent={"circumference_mm": math.pi * d})
         explorer = Explorer(
             scene,
             out_dir=out_dir,
