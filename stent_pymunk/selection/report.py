@@ -242,8 +242,9 @@ def write_candidates_png(result: SelectionResult, out_dir: str | Path) -> Path |
     n_lines = max(len(u) for u in per_run)
     fig, _ = render._render_side_by_side(
         cases,
-        title=f"candidates ({result.engine} engine, {result.quality}): lights per device "
-        "(green / amber / red; grey = not assessed; not for clinical use)",
+        # two lines: one line overflowed the figure with two panels (issue 15)
+        title=f"candidates ({result.engine} engine, {result.quality}): lights per device\n"
+        "green / amber / red; grey = not assessed. Not for clinical use.",
         ncols=min(len(cases), 3),
         panel_size=(4.6, 5.0 + 0.32 * n_lines),
         dpi=100,
