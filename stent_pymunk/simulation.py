@@ -293,6 +293,22 @@ def _atomic_write(path: Path, data: bytes) -> None:
     write_bytes(path, data)
 
 
+def _final_title(result: SimulationResult) -> str:
+    """Heading of ``final.png``: the stent size a surgeon reads, the oversize, how the run ended.
+
+    The stent's free diameter is ``C / pi`` (report section 3.2, circumference criterion); the
+    oversize is against the initial wall's perimeter-equivalent diameter ``P / pi``.
+    """
+    c = result.scene.stent.circumference_mm
+    d_stent = c / math.pi
+    d_wall = geo.perimeter(result.model.aorta.init_xy) / math.pi
+    return (
+        f"{result.scene.name}: stent {d_stent:.1f} mm (C {c:g} mm), "
+        f"{100.0 * (d_stent / d_wall - 1.0):+.0f} % on the wall's D_perim {d_wall:.1f} mm\n"
+        f"{result.engine} engine, {result.scene.simulation.quality} quality, {result.raw.status}"
+    )
+
+
 def write_outputs(
     result: SimulationResult, out_dir: str | Path, *, picture: bool = True, gif: bool = False
 ) -> dict[str, Path]:
@@ -326,8 +342,7 @@ def write_outputs(
                     seal=result.seal,
                     wall_initial_xy=result.model.aorta.init_xy,
                     stent_initial_xy=result.model.stent.init_xy,
-                    title=f"{result.scene.name}: {result.scene.stent.circumference_mm:g} mm "
-                    f"stent, {result.engine} engine, {result.raw.status}",
+                    title=_final_title(result),
                 )
                 staged.append((out / "final.png", Path(png).read_bytes()))
             if gif and result.raw.frames:
