@@ -23,14 +23,15 @@ def _rgb(hex_colour: str) -> np.ndarray:
 @pytest.mark.slow
 def test_sizes_command_writes_the_chart(tmp_path, capsys):
     out = tmp_path / "sizes"
-    rc = main(["sizes", "--section", str(ROUND22), "--oversize=-5,20", "--out", str(out)])
+    rc = main(["sizes", "--section", str(ROUND22), "--oversize=-15,20", "--out", str(out)])
     assert rc == 0
     rows = list(csv.DictReader((out / "sizes.csv").open()))
     assert tuple(rows[0]) == CSV_COLUMNS
-    assert [float(r["oversize_pct"]) for r in rows] == [-5.0, 20.0]
+    assert [float(r["oversize_pct"]) for r in rows] == [-15.0, 20.0]
     d = [float(r["stent_diameter_mm"]) for r in rows]
-    assert d[1] / d[0] == pytest.approx(1.20 / 0.95, rel=1e-6)
-    # an undersized stent leaves more gap than a 20 % oversized one
+    assert d[1] / d[0] == pytest.approx(1.20 / 0.85, rel=1e-6)
+    # an undersized stent leaves more gap than a 20 % oversized one (at -5 % the radial gap,
+    # about 0.4 mm, lies inside the seal analysis' 0.5 mm fabric tolerance: docs/sealing.md)
     assert float(rows[0]["gap_area_mm2"]) > float(rows[1]["gap_area_mm2"])
     assert float(rows[0]["apposition"]) < float(rows[1]["apposition"])
     assert capsys.readouterr().out.startswith(",".join(CSV_COLUMNS))
