@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -31,11 +32,22 @@ __all__ = ["ENGINES", "QUALITIES", "select_devices", "simulate_diameters"]
 
 ProgressFn = Callable[[int, int, SimRun], None]
 
-#: Worker start method: "fork" where the platform has it (a forked worker inherits the
-#: imported modules, so it starts in milliseconds; spawn re-imports numpy, shapely and pymunk
-#: in each worker, ~1 s on a loaded 2-core machine, more than a pymunk sizing run), else
-#: "spawn". The workers run pure functions of plain data, so both give the same numbers.
-_START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+
+def _start_method() -> str:
+    """Worker start method: "fork" when it is safe, else "forkserver" (or "spawn").
+
+    A forked worker inherits the imported modules, so it starts in milliseconds; spawn
+    re-imports numpy, shapely and pymunk in each worker, ~1 s on a loaded 2-core machine, more
+    than a pymunk sizing run. Forking is safe only while no other Python thread runs (one that
+    holds a lock at the fork would leave it held in the child: a hang), so a process that has
+    started threads (a Dask client, a GUI, a test runner's helpers) gets "forkserver", which
+    forks from a clean server process. The workers run pure functions of plain data, so every
+    method gives the same numbers.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return "fork"
+    return "forkserver" if "forkserver" in methods else "spawn"
 
 
 class _SectionFill(TypedDict, total=False):
@@ -113,7 +125,7 @@ def _run_all(tasks: list[dict], jobs: int, progress: ProgressFn | None) -> tuple
             if progress is not None:
                 progress(i + 1, len(tasks), _sim_run(results[-1]))
         return results, 1
-    ctx = multiprocessing.get_context(_START_METHOD)
+    ctx = multiprocessing.get_context(_start_method())
     with ProcessPoolExecutor(max_workers=used, mp_context=ctx) as pool:
         for i, r in enumerate(pool.map(_simulate_task, tasks)):
             results.append(r)
