@@ -328,7 +328,7 @@ def add_centerline_arguments(parser) -> None:
         "--label", type=int, help="label value of the lumen in a label map (default: nonzero)"
     )
     parser.add_argument(
-        "--step", type=float, default=RESAMPLING_STEP_MM, help="resampling step, mm (default 0.5)"
+        "--step", type=float, default=RESAMPLING_STEP_MM, help="resampling step, mm"
     )
 
 

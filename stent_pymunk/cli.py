@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import math
 import sys
 from pathlib import Path
@@ -25,6 +26,20 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit 2, no usage dump
         self.exit(EXIT_INPUT, f"stent-pymunk: error: {message}\n")
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows each option's default, unless its help already says it or it is a flag."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if (
+            "default" in text
+            or action.nargs == 0  # store_true and friends: the default is "off"
+            or action.default in (None, argparse.SUPPRESS)
+        ):
+            return text
+        return super()._get_help_string(action)
 
 
 def _version_line() -> str:
@@ -57,10 +72,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="stent-pymunk", description=__doc__.splitlines()[0])
     p.add_argument("--version", action=_VersionAction, help="print the version and exit")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    add = functools.partial(sub.add_parser, formatter_class=_HelpFormatter)
 
-    r = sub.add_parser("run", help="simulate a scene; write result.json and final.png")
+    r = add("run", help="simulate a scene; write result.json and final.png")
     r.add_argument("scene", help="built-in scene name, a scene .toml, or a result.json")
-    r.add_argument("--engine", choices=list(ENGINES), help="default: the scene's")
+    r.add_argument(
+        "--engine", choices=list(ENGINES), help="simulation engine (default: the scene's)"
+    )
     r.add_argument("--out", help="output folder (default: out/<scene name>)")
     r.add_argument("--dt", type=float, help="time step, s (default: from the stability bound)")
     r.add_argument(
@@ -68,48 +86,59 @@ def build_parser() -> argparse.ArgumentParser:
         choices=list(QUALITIES),
         help="speed-accuracy preset (docs/performance.md); default: the scene's (balanced)",
     )
-    r.add_argument("--response", choices=["simple", "rigid", "nonrigid"], help="collision response")
+    r.add_argument(
+        "--response",
+        choices=["simple", "rigid", "nonrigid"],
+        help="collision response (default: the scene's)",
+    )
     size = r.add_mutually_exclusive_group()
-    size.add_argument("--stent-circumference", type=float, help="override stent circumference, mm")
+    size.add_argument(
+        "--stent-circumference",
+        type=float,
+        help="override stent circumference, mm (default: the scene's)",
+    )
     size.add_argument(
         "--stent-diameter",
         type=float,
-        help="override the stent's free (nominal) diameter, mm: circumference = pi x diameter",
+        help="override the stent's free (nominal) diameter, mm: circumference = pi x diameter "
+        "(default: the scene's)",
     )
     r.add_argument("--force", action="store_true", help="run even above the stability bound")
     r.add_argument("--gif", action="store_true", help="also write expansion.gif")
     r.add_argument("--no-picture", action="store_true", help="do not write final.png")
-    r.add_argument("--quiet", action="store_true", help="print nothing on success")
+    r.add_argument(
+        "--quiet", action="store_true", help="print nothing on success, and no progress bar"
+    )
 
-    sub.add_parser("scenes", help="list the built-in scenes")
+    add("scenes", help="list the built-in scenes")
 
     from .selection import cli as selection_cli
 
-    sel = sub.add_parser("select", help="IFU-first device sizing on a patient's landing zone")
+    sel = add("select", help="IFU-first device sizing on a patient's landing zone")
     selection_cli.add_select_arguments(sel)
-    dev = sub.add_parser("devices", help="list the catalog's device families, bands and sources")
+    dev = add("devices", help="list the catalog's device families, bands and sources")
     selection_cli.add_devices_arguments(dev)
-    siz = sub.add_parser("sizes", help="sizing chart: one section simulated at a range of sizes")
+    siz = add("sizes", help="sizing chart: one section simulated at a range of sizes")
     selection_cli.add_sizes_arguments(siz)
 
     from . import centerline
 
-    cl = sub.add_parser("centerline", help="compute a centerline from a surface with VMTK")
+    cl = add("centerline", help="compute a centerline from a surface with VMTK")
     centerline.add_centerline_arguments(cl)
 
     from . import explore
 
-    e = sub.add_parser("explore", help="interactive 2D test environment (report 5.1)")
+    e = add("explore", help="interactive 2D test environment (report 5.1)")
     explore.add_explore_arguments(e)
 
     from .sweep.cli import add_sweep_arguments
 
-    sw = sub.add_parser("sweep", help="cohort study on Dask: patients x devices x uncertainty")
+    sw = add("sweep", help="cohort study on Dask: patients x devices x uncertainty")
     add_sweep_arguments(sw)
 
     from .sizing.cli import add_criteria_arguments
 
-    add_criteria_arguments(sub.add_parser("criteria", help="static sizing criteria (report ch. 3)"))
+    add_criteria_arguments(add("criteria", help="static sizing criteria (report ch. 3)"))
     return p
 
 

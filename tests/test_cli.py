@@ -151,3 +151,33 @@ def test_blob_runs_with_either_engine(engine, tmp_path):
     assert main(["run", "blob", "--engine", engine, "--out", str(out), "--no-picture"]) == 0
     d = json.loads((out / "result.json").read_text())
     assert d["engine"] == engine and d["seal"]["sealed"] is False
+
+
+def _subparsers():
+    import argparse
+
+    from stent_pymunk.cli import build_parser
+
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return sub.choices
+
+
+def test_every_option_of_every_command_has_help():
+    commands = _subparsers()
+    assert {"run", "select", "sizes", "sweep", "centerline", "explore", "criteria"} <= set(commands)
+    for name, sp in commands.items():
+        for action in sp._actions:
+            if "-h" in action.option_strings or action.help == "==SUPPRESS==":
+                continue
+            assert action.help and action.help.strip(), f"{name} {action.dest}: no help"
+
+
+def test_help_shows_the_defaults(capsys):
+    commands = _subparsers()
+    text = commands["sizes"].format_help()
+    assert "(default: -5:40:5)" in text and "(default: pymunk)" in text
+    assert "(default: 1)" in text  # --jobs, shown by the formatter
+    assert "--quiet" in text and "(default: False)" not in text  # flags show no default
+    assert "(default: parquet)" in commands["sweep"].format_help()
+    assert "(default: 0.5)" in commands["centerline"].format_help()

@@ -82,7 +82,11 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     a = parser.add_argument_group(
         "patient inputs (each optional: a missing one is 'not assessed', never a pass)"
     )
-    a.add_argument("--neck-length", type=float, help="neck length, mm (lowest renal to sac)")
+    a.add_argument(
+        "--neck-length",
+        type=float,
+        help="neck length, mm (lowest renal to sac; default: from the mesh, else not assessed)",
+    )
     a.add_argument("--landing-length", type=float, dest="neck_length", help=argparse.SUPPRESS)
     a.add_argument("--infrarenal-angle", type=float, help="neck-to-sac angle, degrees")
     a.add_argument("--suprarenal-angle", type=float, help="suprarenal-to-neck angle, degrees")
@@ -136,7 +140,10 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         help="parallel simulations (0 = all cores; default: %(default)s)",
     )
     parser.add_argument(
-        "--quality", choices=list(QUALITIES), default="fast", help="default: %(default)s"
+        "--quality",
+        choices=list(QUALITIES),
+        default="fast",
+        help="speed-accuracy preset of the simulations (docs/performance.md; default: %(default)s)",
     )
     parser.add_argument(
         "--format", choices=FORMATS, default="table", help="stdout format (default: %(default)s)"
@@ -151,7 +158,7 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         help="also write report.html (self-contained planning page) with the sizing chart "
         "(sizes.csv, sizes.png; one more simulation per oversize step)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or lines")
     return parser
 
 
@@ -500,16 +507,20 @@ def add_sizes_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
         help="simulation engine (default: %(default)s)",
     )
     parser.add_argument(
-        "--quality", choices=list(QUALITIES), default="fast", help="default: %(default)s"
+        "--quality",
+        choices=list(QUALITIES),
+        default="fast",
+        help="speed-accuracy preset of the simulations (docs/performance.md; default: %(default)s)",
     )
+    parser.add_argument("--jobs", type=int, default=1, help="parallel simulations (0 = all cores)")
     parser.add_argument(
-        "--jobs", type=int, default=1, help="parallel simulations (0 = all cores; default 1)"
+        "--catalog", help="device catalog TOML whose IFU sizes are marked (default: none marked)"
     )
-    parser.add_argument("--catalog", help="device catalog TOML whose IFU sizes are marked")
     parser.add_argument(
         "--out", default=str(Path("out") / "sizes"), help="output folder (default: %(default)s)"
     )
     parser.add_argument("--no-picture", action="store_true", help="do not write sizes.png")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
 

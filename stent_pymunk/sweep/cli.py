@@ -21,8 +21,10 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument(
         "--workers", type=int, help="local cluster worker processes (default: all cores)"
     )
-    parser.add_argument("--format", choices=["parquet", "csv"], default="parquet")
-    parser.add_argument("--shard-rows", type=int, default=32, help="rows per shard (default 32)")
+    parser.add_argument(
+        "--format", choices=["parquet", "csv"], default="parquet", help="format of the row shards"
+    )
+    parser.add_argument("--shard-rows", type=int, default=32, help="rows per shard")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
