@@ -210,12 +210,19 @@ def test_cli_section_file_input_and_formats(tmp_path, capsys):
     assert selection.run_select_command(_parser().parse_args(argv)) == 0
     cap = capsys.readouterr()
     assert cap.err == "" and "Excluder" in cap.out
+    # the engine and quality that ran, first, before the table
+    first = cap.out.splitlines()[0]
+    assert first == "select: pymunk engine, fast quality (one simulation per distinct size); " + (
+        "not for clinical use"
+    )
     d = json.loads((out / "selection.json").read_text())
     assert d["candidates"][0]["device"]["proximal_diameter_mm"] == 28.5
     assert not (out / "anatomy.png").exists()
     argv += ["--format", "json", "--engine", "none", "--no-picture"]
     assert selection.run_select_command(_parser().parse_args(argv)) == 0
-    rows = json.loads(capsys.readouterr().out)
+    cap = capsys.readouterr()
+    rows = json.loads(cap.out)  # stdout stays machine-readable: the first line goes to stderr
+    assert cap.err.splitlines()[0] == "select: no simulation (--engine none); not for clinical use"
     assert (
         rows[0]["device"].startswith("Gore Excluder") and rows[0]["simulation"] if False else True
     )
@@ -269,7 +276,9 @@ def test_devices_and_criteria_commands_formats(capsys):
     out = capsys.readouterr().out
     assert "endurant-ii" in out and "<= 75 deg" in out and "limbs" in out
     assert main(["devices", "--format", "json"]) == 0
-    rows = json.loads(capsys.readouterr().out)
+    cap = capsys.readouterr()
+    rows = json.loads(cap.out)  # stdout stays machine-readable: the first line goes to stderr
+    assert cap.err.splitlines()[0] == "select: no simulation (--engine none); not for clinical use"
     assert {r["family"] for r in rows} == set(load_catalog().families)
     assert all(r["convention"] in ("inner", "outer", "unknown") for r in rows)
     assert main(["devices", "--format", "csv"]) == 0

@@ -25,6 +25,8 @@ def test_sizes_command_writes_the_chart(tmp_path, capsys):
     out = tmp_path / "sizes"
     rc = main(["sizes", "--section", str(ROUND22), "--oversize=-15,20", "--out", str(out)])
     assert rc == 0
+    cap = capsys.readouterr()
+    assert cap.err.splitlines()[0].startswith("sizes: pymunk engine, fast quality (2 simulations)")
     rows = list(csv.DictReader((out / "sizes.csv").open()))
     assert tuple(rows[0]) == CSV_COLUMNS
     assert [float(r["oversize_pct"]) for r in rows] == [-15.0, 20.0]
@@ -34,7 +36,7 @@ def test_sizes_command_writes_the_chart(tmp_path, capsys):
     # about 0.4 mm, lies inside the seal analysis' 0.5 mm fabric tolerance: docs/sealing.md)
     assert float(rows[0]["gap_area_mm2"]) > float(rows[1]["gap_area_mm2"])
     assert float(rows[0]["apposition"]) < float(rows[1]["apposition"])
-    assert capsys.readouterr().out.startswith(",".join(CSV_COLUMNS))
+    assert cap.out.startswith(",".join(CSV_COLUMNS))  # stdout is the CSV
     img = np.asarray(Image.open(out / "sizes.png").convert("RGB"), dtype=float)
     # the green band (alpha 0.22 over white) is drawn
     band = 255.0 + 0.22 * (_rgb(BAND_COLOUR) - 255.0)

@@ -320,6 +320,16 @@ def run_select_command(args: argparse.Namespace) -> int:
         if args.distal_section is not None:
             dist_poly = section_from_points(_require_file("--distal-section", args.distal_section))
         extra["input"] = {"section": str(args.section), "distal_section": args.distal_section}
+    head = (
+        "no simulation (--engine none)"
+        if args.engine == "none"
+        else f"{args.engine} engine, {args.quality} quality (one simulation per distinct size)"
+    )
+    print(
+        f"select: {head}; not for clinical use",
+        file=sys.stdout if args.format == "table" else sys.stderr,
+        flush=True,
+    )
     confidence = ("V", "V-peer", "D") + (("R",) if args.include_unverified else ())
     out = Path(args.out)
     _io.prepare_output_dir(out)  # before the runs: an unusable --out fails now, not after
@@ -568,10 +578,11 @@ def run_sizes_command(args: argparse.Namespace) -> int:
     jobs = jobs or (os.cpu_count() or 1)
     poly = _require_file("--section", args.section)
     out = _io.prepare_output_dir(args.out)
-    print(
-        f"sizes: {len(ovs)} simulation(s), {args.engine} engine, {args.quality} quality; "
+    print(  # on stderr: stdout is the CSV
+        f"sizes: {args.engine} engine, {args.quality} quality ({len(ovs)} simulations); "
         "not for clinical use",
         file=sys.stderr,
+        flush=True,
     )
     sweep = size_sweep(
         poly,

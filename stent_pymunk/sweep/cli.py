@@ -61,6 +61,9 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
     from .run import run_sweep
 
+    print(f"sweep {plan.name}: {plan.engine} engine, {plan.quality} quality; not for clinical use")
+    sys.stdout.flush()
+
     out = Path(args.out) if args.out else Path("out") / f"sweep-{plan.name}"
     rep = run_sweep(
         plan,
