@@ -174,6 +174,7 @@ def _scene_with_overrides(args):
 
 
 def _cmd_run(args) -> int:
+    from ._progress import SimulationBar, bar_wanted
     from .simulation import simulate, write_outputs
 
     scene = _scene_with_overrides(args)
@@ -181,7 +182,8 @@ def _cmd_run(args) -> int:
         out = _io.prepare_output_dir(args.out)
     else:  # out/<sanitised scene name>, and it must stay inside out/ (no symlink out of it)
         out = _io.prepare_output_dir(_io.default_out_dir(scene.name), root="out")
-    result = simulate(scene, record=args.gif)
+    with SimulationBar(scene.name, 1, enabled=bar_wanted(args.quiet)) as bar:
+        result = simulate(scene, record=args.gif, progress=bar.run_step if bar.enabled else None)
     result.extra["provenance"] = _io.provenance(_run_inputs(args.scene, scene))
     paths = write_outputs(result, out, picture=not args.no_picture, gif=args.gif)
     if not args.quiet:

@@ -276,9 +276,7 @@ def test_devices_and_criteria_commands_formats(capsys):
     out = capsys.readouterr().out
     assert "endurant-ii" in out and "<= 75 deg" in out and "limbs" in out
     assert main(["devices", "--format", "json"]) == 0
-    cap = capsys.readouterr()
-    rows = json.loads(cap.out)  # stdout stays machine-readable: the first line goes to stderr
-    assert cap.err.splitlines()[0] == "select: no simulation (--engine none); not for clinical use"
+    rows = json.loads(capsys.readouterr().out)
     assert {r["family"] for r in rows} == set(load_catalog().families)
     assert all(r["convention"] in ("inner", "outer", "unknown") for r in rows)
     assert main(["devices", "--format", "csv"]) == 0

@@ -53,8 +53,16 @@ def test_sweep_refuses_bad_inputs():
         size_sweep(str(ROUND22), engine="none")
 
 
-def test_sweep_marks_each_family_ifu_size_at_its_oversize():
-    sw = size_sweep(str(ROUND22), oversizes=(0.1,))
+def test_sweep_marks_each_family_ifu_size_at_its_oversize(monkeypatch):
+    from stent_pymunk.engines import _run
+
+    monkeypatch.setattr(_run, "CHUNK", 100)  # step batches small enough to see in a fast run
+    steps = []
+    sw = size_sweep(str(ROUND22), oversizes=(0.1,), step_progress=lambda *a: steps.append(a))
+    # the step batches of the one run, in simulated time (the progress bar's feed)
+    assert len(steps) > 1 and {(i, n) for i, n, _, _ in steps} == {(0, 1)}
+    t = [t_s for _, _, t_s, _ in steps]
+    assert t == sorted(t) and 0.0 <= t[0] and t[-1] <= steps[-1][3]
     d_area = sw.metrics.diameter_area_eq_mm
     assert len(sw.runs) == 1
     assert sw.runs[0].stent_diameter_mm == pytest.approx(1.1 * d_area)

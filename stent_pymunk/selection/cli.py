@@ -212,16 +212,24 @@ def _with_morphology(anatomy: PatientAnatomy, morphology) -> PatientAnatomy:
     return dataclasses.replace(anatomy, **fill)
 
 
-def _progress_printer(stream):
+def _progress_printer(bar):
+    """``progress(done, total, run)``: a line per finished run, printed through ``bar``."""
+
     def show(done: int, total: int, run) -> None:
-        print(
+        bar.finished(done, total)
+        bar.write(
             f"[{done}/{total}] stent {run.stent_diameter_mm:g} mm: {run.status} "
-            f"({run.wall_time_s:.1f} s)",
-            file=stream,
+            f"({run.wall_time_s:.1f} s)"
         )
-        stream.flush()
 
     return show
+
+
+def _bar(args: argparse.Namespace, desc: str, n_runs: int = 1):
+    """The progress bar of a command (drawn only on a terminal and without ``--quiet``)."""
+    from .._progress import SimulationBar, bar_wanted
+
+    return SimulationBar(desc, n_runs, enabled=bar_wanted(args.quiet))
 
 
 def run_select_command(args: argparse.Namespace) -> int:
@@ -339,20 +347,22 @@ def run_select_command(args: argparse.Namespace) -> int:
             for k in ("mesh", "centerline", "section", "distal_section", "catalog")
         }
     )
-    result = select_devices(
-        prox_poly,
-        distal_polygon_mm=dist_poly,
-        anatomy=anatomy,
-        catalog=args.catalog,
-        engine=args.engine,
-        jobs=jobs,
-        progress=None if args.quiet else _progress_printer(sys.stderr),
-        quality=args.quality,
-        families=args.family,
-        confidence=confidence,
-        neck_measure=args.neck_measure,
-        extra=extra,
-    )
+    with _bar(args, "select") as bar:
+        result = select_devices(
+            prox_poly,
+            distal_polygon_mm=dist_poly,
+            anatomy=anatomy,
+            catalog=args.catalog,
+            engine=args.engine,
+            jobs=jobs,
+            progress=None if args.quiet else _progress_printer(bar),
+            step_progress=bar.step if bar.enabled else None,
+            quality=args.quality,
+            families=args.family,
+            confidence=confidence,
+            neck_measure=args.neck_measure,
+            extra=extra,
+        )
     # the answer first, the files after
     if args.format == "json":
         print(json.dumps(selection_rows(result), indent=1, allow_nan=False))
@@ -389,7 +399,7 @@ def _write_report(args, result, prox_poly, jobs: int, out: Path, pictures: dict)
     paths: dict = {}
     sweep = None
     if args.engine != "none":
-        from .sweep import size_sweep, write_sweep_outputs
+        from .sweep import write_sweep_outputs
 
         if not args.quiet:
             print(
@@ -397,13 +407,30 @@ def _write_report(args, result, prox_poly, jobs: int, out: Path, pictures: dict)
                 f"({args.engine}, {args.quality})",
                 file=sys.stderr,
             )
-        sweep = size_sweep(
-            prox_poly, engine=args.engine, quality=args.quality, jobs=jobs, catalog=args.catalog
-        )
+        sweep = _size_sweep(args, "sizing chart", prox_poly, jobs)
         paths.update(write_sweep_outputs(sweep, out, picture=not args.no_picture))
     pics = {**pictures, **paths}
     paths["report"] = write_report_html(result, out, pictures=pics, sweep=sweep)
     return paths
+
+
+def _size_sweep(args: argparse.Namespace, desc: str, poly, jobs: int, **kw):
+    """:func:`size_sweep` of the command's engine, quality and catalog, with a progress bar."""
+    from .sweep import DEFAULT_OVERSIZES, size_sweep
+
+    oversizes = kw.pop("oversizes", DEFAULT_OVERSIZES)
+    with _bar(args, desc, len(oversizes)) as bar:
+        return size_sweep(
+            poly,
+            oversizes=oversizes,
+            engine=args.engine,
+            quality=args.quality,
+            jobs=jobs,
+            catalog=args.catalog,
+            progress=_progress_printer(bar) if bar.enabled else None,
+            step_progress=bar.step if bar.enabled else None,
+            **kw,
+        )
 
 
 def add_devices_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -569,7 +596,7 @@ def run_sizes_command(args: argparse.Namespace) -> int:
     InputError
         Missing section file, bad oversize list or job count.
     """
-    from .sweep import size_sweep, sweep_csv, write_sweep_outputs
+    from .sweep import sweep_csv, write_sweep_outputs
 
     ovs = _oversizes(args.oversize)
     jobs = args.jobs
@@ -584,14 +611,7 @@ def run_sizes_command(args: argparse.Namespace) -> int:
         file=sys.stderr,
         flush=True,
     )
-    sweep = size_sweep(
-        poly,
-        oversizes=ovs,
-        engine=args.engine,
-        quality=args.quality,
-        jobs=jobs,
-        catalog=args.catalog,
-    )
+    sweep = _size_sweep(args, "sizes", poly, jobs, oversizes=ovs)
     print(sweep_csv(sweep), end="")
     for key, path in write_sweep_outputs(sweep, out, picture=not args.no_picture).items():
         print(f"{key}: {path}", file=sys.stderr)

@@ -9,6 +9,7 @@ bit-identical runs. The simulation is an advisory light and never ranks.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import multiprocessing
 import threading
 import time
@@ -31,6 +32,8 @@ __all__ = ["ENGINES", "QUALITIES", "select_devices", "simulate_diameters"]
 
 
 ProgressFn = Callable[[int, int, SimRun], None]
+#: ``step_progress(index, total, t_s, t_max_s)``: run ``index`` of ``total`` is at ``t_s``.
+StepProgressFn = Callable[[int, int, float, float], None]
 
 
 def _start_method() -> str:
@@ -59,8 +62,11 @@ class _SectionFill(TypedDict, total=False):
     iliac_diameter_mm: float
 
 
-def _simulate_task(task: dict) -> dict:
-    """Simulate one stent diameter in one section; plain data in, picklable dict out."""
+def _simulate_task(task: dict, step=None) -> dict:
+    """Simulate one stent diameter in one section; plain data in, picklable dict out.
+
+    ``step(t_s, t_max_s)``, if given, is the engine's progress callback (per step batch).
+    """
     from ..params import Scene
     from ..simulation import simulate
 
@@ -75,7 +81,7 @@ def _simulate_task(task: dict) -> dict:
             name=f"select-{task['section']}-{task['diameter']:g}mm",
             simulation={"engine": task["engine"], "quality": task["quality"]},
         )
-        res = simulate(scene)
+        res = simulate(scene, progress=step)
     except SimulationUnstable as exc:
         out.update(status="unstable", message=str(exc))
     except InputError as exc:
@@ -115,13 +121,24 @@ def _polygon(poly, name: str) -> np.ndarray:
     return np.asarray(p, dtype=float)
 
 
-def _run_all(tasks: list[dict], jobs: int, progress: ProgressFn | None) -> tuple[list[dict], int]:
-    """Run the tasks (in order of the list in the output); returns (results, jobs used)."""
+def _run_all(
+    tasks: list[dict],
+    jobs: int,
+    progress: ProgressFn | None,
+    step_progress: StepProgressFn | None = None,
+) -> tuple[list[dict], int]:
+    """Run the tasks (in order of the list in the output); returns (results, jobs used).
+
+    ``step_progress`` is called only when the runs are in this process (one job).
+    """
     used = min(jobs, len(tasks))
     results: list[dict] = []
     if used <= 1:
         for i, t in enumerate(tasks):
-            results.append(_simulate_task(t))
+            step = None
+            if step_progress is not None:
+                step = functools.partial(step_progress, i, len(tasks))
+            results.append(_simulate_task(t, step))
             if progress is not None:
                 progress(i + 1, len(tasks), _sim_run(results[-1]))
         return results, 1
@@ -144,6 +161,7 @@ def simulate_diameters(
     n_stent_nodes: int,
     n_wall_nodes: int,
     progress: ProgressFn | None = None,
+    step_progress: StepProgressFn | None = None,
 ) -> tuple[tuple[SimRun, ...], int]:
     """Simulate each stent diameter once in one section (in memory, ``Scene.from_section``).
 
@@ -161,6 +179,9 @@ def simulate_diameters(
         Ring discretisation.
     progress : callable, optional
         ``progress(done, total, sim_run)``.
+    step_progress : callable, optional
+        ``step_progress(index, total, t_s, t_max_s)`` per step batch of run ``index``; called
+        only with one job (worker processes report per finished run, through ``progress``).
 
     Returns
     -------
@@ -181,7 +202,7 @@ def simulate_diameters(
     ]
     if not tasks:
         return (), 1
-    results, used = _run_all(tasks, jobs, progress)
+    results, used = _run_all(tasks, jobs, progress, step_progress)
     return tuple(_sim_run(r) for r in results), used
 
 
@@ -199,6 +220,7 @@ def select_devices(
     engine: str = "pymunk",
     jobs: int = 1,
     progress: ProgressFn | None = None,
+    step_progress: StepProgressFn | None = None,
     quality: str = "fast",
     n_stent_nodes: int = 10,
     n_wall_nodes: int = 40,
@@ -228,6 +250,8 @@ def select_devices(
         on it.
     progress : callable, optional
         ``progress(done, total, sim_run)`` after each simulation, in this process.
+    step_progress : callable, optional
+        ``step_progress(index, total, t_s, t_max_s)`` per step batch (one job only).
     quality : str
         ``"fast"``, ``"balanced"`` or ``"accurate"``.
     n_stent_nodes, n_wall_nodes : int
@@ -294,6 +318,7 @@ def select_devices(
         n_stent_nodes=n_stent_nodes,
         n_wall_nodes=n_wall_nodes,
         progress=progress,
+        step_progress=step_progress,
     )
     by_d = {r.stent_diameter_mm: r for r in runs}
     cands = tuple(

@@ -24,7 +24,7 @@ from ..anatomy.sections import SectionMetrics, section_from_points, section_metr
 from ..errors import InputError
 from ..sizing.verdicts import OVERSIZE_GREEN
 from .options import ENGINES, QUALITIES
-from .pipeline import ProgressFn, simulate_diameters
+from .pipeline import ProgressFn, StepProgressFn, simulate_diameters
 from .records import SimRun
 
 __all__ = [
@@ -127,6 +127,7 @@ def size_sweep(
     n_stent_nodes: int = 10,
     n_wall_nodes: int = 40,
     progress: ProgressFn | None = None,
+    step_progress: StepProgressFn | None = None,
 ) -> SizeSweep:
     """Simulate one section at ``D_area * (1 + o)`` for every oversize ``o``.
 
@@ -150,6 +151,8 @@ def size_sweep(
         Ring discretisation (as ``select``).
     progress : callable, optional
         ``progress(done, total, sim_run)``.
+    step_progress : callable, optional
+        ``step_progress(index, total, t_s, t_max_s)`` per step batch (one job only).
 
     Returns
     -------
@@ -187,6 +190,7 @@ def size_sweep(
         n_stent_nodes=n_stent_nodes,
         n_wall_nodes=n_wall_nodes,
         progress=progress,
+        step_progress=step_progress,
     )
     ifu = _ifu_sizes(poly, d, catalog) if mark_ifu else ()
     return SizeSweep(m, ovs, runs, ifu, engine, quality, used)
