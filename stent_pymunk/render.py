@@ -7,7 +7,8 @@ backend chosen by the user is left alone, and file output is always rendered by 
 
 Conventions (``docs/sealing.md``, "Pictures"): millimetre axes with equal aspect; aorta wall in
 dark red, stent ring in blue with its nodes marked, initial poses dashed and light, leaks shaded
-red with the widest point marked; the verdict and the key numbers in the title.
+red with the widest point marked, the graft fabric the seal analysis allows for (arcs over the
+stent's chords) shaded light blue; the verdict and the key numbers in the title.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ __all__ = ["plot_final", "plot_poses_side_by_side", "write_animation", "seal_sum
 WALL_COLOR = "#8b1a1a"
 STENT_COLOR = "#1f5fbf"
 GAP_COLOR = "#e8423f"
+FABRIC_COLOR = "#9cc3ee"  # light blue: the graft fabric the seal analysis allows for
 INITIAL_ALPHA = 0.45
 
 
@@ -101,6 +103,17 @@ def seal_summary(seal: SealResult | None, *, short: bool = False) -> str:
     return f"{verdict}: {gaps} | {appo}"
 
 
+def _signed_area(r: np.ndarray) -> float:
+    x, y = r[:, 0], r[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def _opposite(ring: np.ndarray, to: np.ndarray) -> np.ndarray:
+    """``ring`` oriented against ``to`` (so that it is a hole of ``to`` when filled)."""
+    same = (_signed_area(ring) >= 0) == (_signed_area(to) >= 0)
+    return ring[::-1] if same else ring
+
+
 def _gap_path(rings: Sequence[np.ndarray]):
     """A matplotlib Path of one polygon with holes (holes drawn with even-odd filling)."""
     from matplotlib.path import Path as MplPath
@@ -133,13 +146,16 @@ def _draw_final(
         ``wall``, ``stent`` (closed Line2D: first point repeated at the end), ``stent_nodes``
         (Line2D of the nodes, not closed), ``wall_initial``, ``stent_initial`` (Line2D or None),
         ``gaps`` (list of PathPatch, one per gap polygon part), ``widest`` (list of Line2D
-        markers at each gap's widest wall point).
+        markers at each gap's widest wall point), ``fabric`` (closed Line2D of the graft
+        fabric outline the seal analysis allows for, or None without ``seal``), ``fabric_band``
+        (PathPatch shading the fabric between the stent's chords and that outline).
     """
     from matplotlib.patches import PathPatch
 
     wall = _ring(wall_xy, "wall_xy")
     stent = _ring(stent_xy, "stent_xy")
     out: dict[str, Any] = {"wall_initial": None, "stent_initial": None, "gaps": [], "widest": []}
+    out["fabric"] = out["fabric_band"] = None
     if wall_initial_xy is not None:
         w0 = _closed(_ring(wall_initial_xy, "wall_initial_xy"))
         (out["wall_initial"],) = ax.plot(
@@ -186,6 +202,22 @@ def _draw_final(
                 label="widest gap" if i == 0 else None,
             )
             out["widest"].append(mark)
+    if seal is not None:  # the fabric allowance that explains chord slivers (docs/sealing.md)
+        from stent_pymunk.sealing import fabric_outline_mm
+
+        fabric = fabric_outline_mm(wall, stent)
+        band = PathPatch(  # the fabric between the stent's chords and its arcs, shaded
+            _gap_path([fabric, _opposite(stent, fabric)]),  # nonzero fill: a hole
+            facecolor=FABRIC_COLOR,
+            edgecolor="none",
+            alpha=0.6,
+            label="graft fabric (allowance)",
+            zorder=0.9,
+        )
+        ax.add_patch(band)
+        out["fabric_band"] = band
+        f = _closed(fabric)
+        (out["fabric"],) = ax.plot(f[:, 0], f[:, 1], "-", color=FABRIC_COLOR, lw=0.8, zorder=2.5)
     w = _closed(wall)
     s = _closed(stent)
     (out["wall"],) = ax.plot(w[:, 0], w[:, 1], "-", color=WALL_COLOR, lw=2.0, label="aorta wall")

@@ -36,6 +36,7 @@ __all__ = [
     "Gap",
     "SealResult",
     "analyse_seal",
+    "fabric_outline_mm",
     "seal_tolerance_mm",
     "chord_sagitta_mm",
 ]
@@ -614,3 +615,53 @@ def analyse_seal(
         n_wall_nodes=len(wall),
         lumen_centroid_mm=(float(centre[0]), float(centre[1])),
     )
+
+
+def fabric_outline_mm(
+    wall_xy: np.ndarray, stent_xy: np.ndarray, *, per_edge: int = 16
+) -> np.ndarray:
+    """The graft fabric outline that :func:`analyse_seal` allows for, mm.
+
+    Over each stent edge, the circular arc of the analysis (same radius rule, same bulge
+    :func:`_fabric_allowance`), bulging away from the ring: a wall point within the contact
+    tolerance of this outline is apposed, one beyond it is a leak (``docs/sealing.md``). For
+    pictures: it shows why a chord sliver between two nodes is not a gap.
+
+    Parameters
+    ----------
+    wall_xy : (n_wall, 2) array, mm
+        Final aorta wall (its equivalent radius bounds the arc radius).
+    stent_xy : (n_stent, 2) array, mm
+        Final stent ring.
+    per_edge : int
+        Points per edge (the next node starts the next edge).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_stent * per_edge, 2) closed polygon without a repeated last point; its first point
+        of each edge is the node.
+
+    Raises
+    ------
+    InputError
+        Bad shapes, as :func:`analyse_seal`.
+    """
+    wall = _as_ring(wall_xy, "wall_xy")
+    stent = _as_ring(stent_xy, "stent_xy")
+    if isinstance(per_edge, bool) or not isinstance(per_edge, int) or per_edge < 1:
+        raise InputError(f"per_edge = {per_edge!r}: must be an integer >= 1")
+    lumen, _ = _valid_polygon(wall)
+    radius = _edge_arc_radius(stent, _equivalent_radius_mm(lumen))
+    d = np.roll(stent, -1, axis=0) - stent
+    chord = np.linalg.norm(d, axis=1)
+    x, y = stent[:, 0], stent[:, 1]
+    ccw = float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) >= 0.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normal = np.where(chord[:, None] > 0, np.c_[d[:, 1], -d[:, 0]] / chord[:, None], 0.0)
+    if not ccw:
+        normal = -normal
+    t = np.arange(per_edge) / per_edge
+    bulge = _fabric_allowance(t[None, :], chord[:, None], radius[:, None])
+    pts = stent[:, None, :] + t[None, :, None] * d[:, None, :] + bulge[..., None] * normal[:, None]
+    return pts.reshape(-1, 2)

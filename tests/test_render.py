@@ -197,3 +197,46 @@ def test_render_does_not_import_pymunk_and_sealing_not_matplotlib():
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == ""
+
+
+def test_final_draws_the_graft_fabric_the_seal_analysis_allows_for():
+    import shapely
+
+    # a sealed pose with visible chord slivers: 10 nodes on a round wall
+    wall, stent = circle(R, 120), circle(R, 10, 0.2)
+    seal = analyse_seal(wall, stent)
+    assert seal.sealed and seal.uncovered_area_mm2 > 10.0  # slivers the picture must explain
+    fig, art = _render_final(wall, stent, seal=seal)
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "graft fabric (allowance)" in legend
+    fab = art["fabric"].get_xydata()[:-1]
+    # the fabric lies between the stent and the wall: outside the stent polygon (or on it)
+    # and within the contact tolerance of the wall
+    stent_poly, wall_poly = shapely.Polygon(stent), shapely.Polygon(wall)
+    d_stent = shapely.distance(stent_poly.exterior, shapely.points(fab))
+    inside_stent = shapely.contains_xy(stent_poly.buffer(-1e-9), fab[:, 0], fab[:, 1])
+    assert not inside_stent.any()
+    assert shapely.contains_xy(wall_poly.buffer(seal.contact_tol_mm), fab[:, 0], fab[:, 1]).all()
+    # at mid-edge it bulges by the chord sagitta of the analysis (docs/sealing.md; the arc's
+    # radius is the lumen's equivalent radius, a hair under R for a 120-gon), up to the wall
+    mid = fab[8::16]
+    assert d_stent[8::16] == pytest.approx(np.full(10, seal.chord_sagitta_mm), abs=1e-3)
+    assert np.linalg.norm(mid, axis=1) == pytest.approx(np.full(10, R), abs=1e-3)
+    # the band shades the slivers (between a chord and its arc), not the stent's inside
+    fig.canvas.draw()
+    rgba = np.asarray(fig.canvas.buffer_rgba())
+    ax = fig.axes[0]
+
+    def colour_at(xy):
+        px, py = ax.transData.transform(xy)
+        return rgba[int(round(rgba.shape[0] - py)), int(round(px)), :3].astype(int)
+
+    sliver = 0.5 * (stent[0] + stent[1]) * (1.0 + 0.5 * seal.chord_sagitta_mm / R)
+    blue = colour_at(sliver)
+    assert blue[2] > blue[0] + 40 and blue.min() > 120  # light blue (FABRIC_COLOR over white)
+    assert colour_at((3.0, -4.0)).min() > 240  # the stent's inside stays white
+    fig.clear()
+    # without a seal analysis there is no fabric to draw
+    fig, art = _render_final(wall, stent)
+    assert art["fabric"] is None and art["fabric_band"] is None
+    fig.clear()
