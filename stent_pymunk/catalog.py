@@ -13,12 +13,12 @@ a device size is indicated when the measured neck diameter falls in its treated 
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from stent_pymunk._input import parse_toml, read_text
 from stent_pymunk.errors import InputError
 from stent_pymunk.sizing.verdicts import OVERSIZE_GREEN
 
@@ -356,14 +356,7 @@ def load_catalog(path: str | Path | None = None) -> Catalog:
         path = DEFAULT_CATALOG_PATH
     p = Path(path)
     where = str(p)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"catalog path = {where!r}: cannot be read ({exc.strerror})") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"catalog {where}: not valid TOML ({exc})") from None
+    doc = parse_toml(read_text(p, "catalog", encoding="utf-8-sig"), f"catalog {where}")
     errors: list[str] = []
     for k in doc:
         if k not in ("schema_version", "family"):

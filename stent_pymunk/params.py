@@ -17,6 +17,19 @@ from dataclasses import asdict, dataclass, field, fields
 
 from .engines.names import DEFAULT_ENGINE, DEFAULT_QUALITY, ENGINES, QUALITIES, SOLVERS
 from .errors import InputError
+from .limits import (
+    MASS_RANGE_KG,
+    MAX_CIRCUMFERENCE_MM,
+    MAX_CONSTANT,
+    MAX_COORD_MM,
+    MAX_DT_S,
+    MAX_ITERATIONS,
+    MAX_POLYGON_NODES,
+    MAX_RING_NODES,
+    MAX_TIME_S,
+    MIN_DT_S,
+    MIN_EXTENT_MM,
+)
 
 __all__ = [
     "TISSUE_PRESETS",
@@ -55,7 +68,17 @@ REPORT_RANGES: dict[str, tuple[float, float]] = {
 COLLISION_RESPONSES = ("simple", "rigid", "nonrigid")
 
 
-def _check_number(errors: list[str], name: str, value, *, positive=False, allow_zero=True):
+def _check_number(
+    errors: list[str],
+    name: str,
+    value,
+    *,
+    positive=False,
+    allow_zero=True,
+    maximum: float = MAX_CONSTANT,
+    minimum: float | None = None,
+):
+    """Append a message unless ``value`` is a finite number in range (``docs/limits.md``)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         errors.append(f"{name} = {value!r}: must be a number")
         return
@@ -67,6 +90,16 @@ def _check_number(errors: list[str], name: str, value, *, positive=False, allow_
         errors.append(f"{name} = {value!r}: must not be 0")
     elif value < 0:
         errors.append(f"{name} = {value!r}: must be >= 0")
+    elif value > maximum:
+        errors.append(f"{name} = {value!r}: must be <= {maximum:g} (docs/limits.md)")
+    elif minimum is not None and value < minimum:
+        errors.append(f"{name} = {value!r}: must be >= {minimum:g} (docs/limits.md)")
+
+
+def _check_bool(errors: list[str], name: str, value) -> None:
+    """Append a message unless ``value`` is a real boolean (``"false"`` is not)."""
+    if not isinstance(value, bool):
+        errors.append(f"{name} = {value!r}: must be true or false (a boolean, not a string)")
 
 
 def _raise(errors: list[str], where: str) -> None:
@@ -120,8 +153,8 @@ class ModelParams:
                 if v not in (*TISSUE_PRESETS, "custom"):
                     errors.append(f"tissue = {v!r}: must be one of {[*TISSUE_PRESETS, 'custom']}")
             elif f.name in ("n_ref_stent", "n_ref_aorta"):
-                if isinstance(v, bool) or not isinstance(v, int) or v < 3:
-                    errors.append(f"{f.name} = {v!r}: must be an integer >= 3")
+                if isinstance(v, bool) or not isinstance(v, int) or not 3 <= v <= MAX_RING_NODES:
+                    errors.append(f"{f.name} = {v!r}: must be an integer in [3, {MAX_RING_NODES}]")
             elif f.name in ("k_tissue_N_per_m", "b_tissue_Ns_per_m"):
                 if v is not None:
                     _check_number(errors, f.name, v)
@@ -139,7 +172,8 @@ class ModelParams:
             elif f.name == "slice_height_mm":
                 _check_number(errors, f.name, v, positive=True)
             elif f.name.startswith("m_"):
-                _check_number(errors, f.name, v, positive=True)
+                lo, hi = MASS_RANGE_KG
+                _check_number(errors, f.name, v, positive=True, minimum=lo, maximum=hi)
             else:
                 _check_number(errors, f.name, v)
         if isinstance(self.restitution, (int, float)) and self.restitution > 1:
@@ -208,16 +242,26 @@ class AortaSpec:
                 errors.append("give points_file or points_mm, not both")
         if self.shape == "points" and not self.points_file and self.points_mm is None:
             errors.append("shape = 'points' needs points_file (CSV x_mm,y_mm or JSON) or points_mm")
-        _check_number(errors, "circumference_mm", self.circumference_mm, positive=True)
+        _check_number(
+            errors,
+            "circumference_mm",
+            self.circumference_mm,
+            positive=True,
+            minimum=MIN_EXTENT_MM,
+            maximum=MAX_CIRCUMFERENCE_MM,
+        )
         _check_int(errors, "n_nodes", self.n_nodes)
         for name in ("axis_ratio", "aspect", "blob_width_mm"):
-            _check_number(errors, name, getattr(self, name), positive=True)
-        _check_number(errors, "asymmetry", self.asymmetry)
-        _check_number(errors, "blob_height_mm", self.blob_height_mm)
+            _check_number(errors, name, getattr(self, name), positive=True, maximum=MAX_COORD_MM)
+        _check_number(errors, "asymmetry", self.asymmetry, maximum=MAX_COORD_MM)
+        _check_number(errors, "blob_height_mm", self.blob_height_mm, maximum=MAX_COORD_MM)
+        _check_bool(errors, "resample", self.resample)
+        _check_bool(errors, "rigid", self.rigid)
         if (
             isinstance(self.blob_angle_deg, bool)
             or not isinstance(self.blob_angle_deg, (int, float))
             or not math.isfinite(self.blob_angle_deg)
+            or abs(self.blob_angle_deg) > MAX_CONSTANT
         ):
             errors.append(f"blob_angle_deg = {self.blob_angle_deg!r}: must be a finite number")
         _raise(errors, "aorta")
@@ -240,14 +284,24 @@ def _points_tuple(points, errors: list[str]) -> tuple[tuple[float, float], ...] 
     if len(pts) < 3 or not all(math.isfinite(v) for p in pts for v in p):
         errors.append(f"points_mm: {len(pts)} points; must be >= 3 finite [x, y] pairs")
         return None
+    if len(pts) > MAX_POLYGON_NODES:
+        errors.append(f"points_mm: {len(pts)} points; at most {MAX_POLYGON_NODES} are allowed")
+        return None
+    if max(abs(v) for p in pts for v in p) > MAX_COORD_MM:
+        errors.append(f"points_mm: a coordinate beyond +-{MAX_COORD_MM:g} mm; not allowed")
+        return None
     return pts
 
 
-def _check_int(errors: list[str], name: str, v, minimum: int = 3) -> None:
+def _check_int(
+    errors: list[str], name: str, v, minimum: int = 3, maximum: int = MAX_RING_NODES
+) -> None:
     if isinstance(v, bool) or not isinstance(v, int):
         errors.append(f"{name} = {v!r}: must be an integer")
     elif v < minimum:
         errors.append(f"{name} = {v}: at least {minimum} nodes are needed")
+    elif v > maximum:
+        errors.append(f"{name} = {v}: at most {maximum} are allowed (docs/limits.md)")
 
 
 @dataclass(frozen=True)
@@ -267,20 +321,40 @@ class StentSpec:
             errors.append(
                 f"shape = {self.shape!r}: must be one of ['round', 'triangle', 'rectangle']"
             )
-        _check_number(errors, "circumference_mm", self.circumference_mm, positive=True)
+        _check_number(
+            errors,
+            "circumference_mm",
+            self.circumference_mm,
+            positive=True,
+            minimum=MIN_EXTENT_MM,
+            maximum=MAX_CIRCUMFERENCE_MM,
+        )
         _check_int(errors, "n_nodes", self.n_nodes)
-        _check_number(errors, "crimped_diameter_mm", self.crimped_diameter_mm, positive=True)
+        _check_number(
+            errors,
+            "crimped_diameter_mm",
+            self.crimped_diameter_mm,
+            positive=True,
+            maximum=MAX_COORD_MM,
+        )
         c = self.center_mm
         if not (isinstance(c, (list, tuple)) and len(c) == 2) or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in c
+            isinstance(x, (int, float))
+            and not isinstance(x, bool)
+            and math.isfinite(x)
+            and abs(x) <= MAX_COORD_MM
+            for x in c
         ):
-            errors.append(f"center_mm = {c!r}: must be two finite numbers [x, y]")
+            errors.append(
+                f"center_mm = {c!r}: must be two finite numbers [x, y], |x| <= {MAX_COORD_MM:g} mm"
+            )
         else:
             object.__setattr__(self, "center_mm", (float(c[0]), float(c[1])))
         if (
             isinstance(self.angle_deg, bool)
             or not isinstance(self.angle_deg, (int, float))
             or not math.isfinite(self.angle_deg)
+            or abs(self.angle_deg) > MAX_CONSTANT
         ):
             errors.append(f"angle_deg = {self.angle_deg!r}: must be a finite number")
         if not errors and self.crimped_diameter_mm * math.pi >= self.circumference_mm:
@@ -331,19 +405,23 @@ class SimSettings:
                 f"{list(COLLISION_RESPONSES)}"
             )
         if self.dt_s is not None:
-            _check_number(errors, "dt_s", self.dt_s, positive=True)
-        _check_number(errors, "t_max_s", self.t_max_s, positive=True)
+            _check_number(
+                errors, "dt_s", self.dt_s, positive=True, minimum=MIN_DT_S, maximum=MAX_DT_S
+            )
+        _check_number(errors, "t_max_s", self.t_max_s, positive=True, maximum=MAX_TIME_S)
         _check_number(errors, "settle_speed_mm_per_s", self.settle_speed_mm_per_s, positive=True)
-        _check_number(errors, "settle_hold_s", self.settle_hold_s)
+        _check_number(errors, "settle_hold_s", self.settle_hold_s, maximum=MAX_TIME_S)
         if self.record_every_s is not None:
-            _check_number(errors, "record_every_s", self.record_every_s, positive=True)
+            _check_number(
+                errors, "record_every_s", self.record_every_s, positive=True, maximum=MAX_TIME_S
+            )
         if self.stability_check not in ("refuse", "force"):
             errors.append(
                 f"stability_check = {self.stability_check!r}: must be 'refuse' or 'force'"
             )
         if self.quality not in QUALITIES:
             errors.append(f"quality = {self.quality!r}: must be {_one_of(QUALITIES)}")
-        _check_int(errors, "iterations", self.iterations, minimum=1)
+        _check_int(errors, "iterations", self.iterations, minimum=1, maximum=MAX_ITERATIONS)
         if self.solver not in SOLVERS:
             errors.append(f"solver = {self.solver!r}: must be {_one_of(SOLVERS)}")
         _raise(errors, "simulation")

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import tomllib
 from pathlib import Path
 from typing import Any
 
+from ._input import parse_json, parse_toml, read_text
 from .errors import InputError
 from .params import AortaSpec, ModelParams, Scene, SimSettings, StentSpec
 
@@ -142,15 +142,13 @@ def load_scene(source: str | Path) -> Scene:
             f"scene {s!r}: not a file and not a built-in scene "
             f"(built-in: {', '.join(BUILTIN_SCENES)})"
         )
-    try:
-        if p.suffix.lower() == ".json":
-            data = json.loads(p.read_text(encoding="utf-8"))
-            if isinstance(data, dict) and "scene" in data and "engine" in data:
-                data = data["scene"]
-        else:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"scene {p.name}: cannot parse ({exc})") from None
+    text = read_text(p, "scene", encoding="utf-8-sig")
+    if p.suffix.lower() == ".json":
+        data = parse_json(text, f"scene {p.name}")
+        if isinstance(data, dict) and "scene" in data and "engine" in data:
+            data = data["scene"]
+    else:
+        data = parse_toml(text, f"scene {p.name}")
     return scene_from_dict(data, base_dir=p.parent)
 
 

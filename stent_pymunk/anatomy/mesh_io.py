@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stent_pymunk._input import check_columns, read_text
 from stent_pymunk.anatomy._vtkutil import (
     _check_file,
     _run_vtk,
@@ -71,6 +72,7 @@ from stent_pymunk.anatomy.mesh import (
     SurfaceMesh,
 )
 from stent_pymunk.errors import InputError
+from stent_pymunk.limits import MAX_COORD_MM
 
 __all__ = [
     "SurfaceMesh",
@@ -576,11 +578,10 @@ def write_centerline(path: str | Path, centerline: Centerline) -> Path:
     return write_vtp(path, centerline.points, lines=[np.arange(n)], point_data=data)
 
 
-def _read_csv_columns(path: Path, required: tuple[str, ...], optional: tuple[str, ...]):
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"path = {str(path)!r}: cannot be read ({exc.strerror})") from None
+def _read_csv_columns(
+    path: Path, required: tuple[str, ...], optional: tuple[str, ...], what: str = "centerline"
+):
+    text = read_text(path, what, encoding="utf-8-sig")
     rows = [
         r
         for r in csv.reader(
@@ -596,6 +597,7 @@ def _read_csv_columns(path: Path, required: tuple[str, ...], optional: tuple[str
             f"{path}: header = {','.join(header)!r}: missing column(s) {', '.join(missing)}; "
             f"required {','.join(required)}, optional {','.join(optional) or 'none'}"
         )
+    check_columns(header, required + optional, str(path))
     cols = {}
     for name in required + optional:
         if name not in header:
@@ -613,6 +615,11 @@ def _read_csv_columns(path: Path, required: tuple[str, ...], optional: tuple[str
         a = np.array(vals, dtype=float)
         if not np.all(np.isfinite(a)):
             raise InputError(f"{path}: column {name} contains NaN or inf: must be finite")
+        if a.size and float(np.max(np.abs(a))) > MAX_COORD_MM:
+            raise InputError(
+                f"{path}: column {name} holds {float(np.max(np.abs(a))):.6g}: "
+                f"|value| <= {MAX_COORD_MM:g} mm is allowed (docs/limits.md)"
+            )
         cols[name] = a
     return cols
 
@@ -645,14 +652,9 @@ def read_section_points(path: str | Path) -> np.ndarray:
         closing vertex, counter-clockwise.
     """
     p = Path(path)
-    cols = _read_csv_columns(p, ("x_mm", "y_mm"), ())
+    cols = _read_csv_columns(p, ("x_mm", "y_mm"), (), "section")
     poly = np.column_stack([cols["x_mm"], cols["y_mm"]])
-    if len(poly) > 1 and np.array_equal(poly[0], poly[-1]):
-        poly = poly[:-1]
-    if len(poly) < 3:
-        raise InputError(f"{p}: has {len(poly)} vertices: a section needs at least 3")
-    x, y = poly[:, 0], poly[:, 1]
-    area2 = np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)
-    if area2 == 0:
-        raise InputError(f"{p}: the polygon has zero area: vertices must not be collinear")
-    return poly if area2 > 0 else poly[::-1].copy()
+    # The one polygon check of every path (finite, bounded, simple), as in ``run``.
+    from stent_pymunk.geometry.polygon import orient_ccw, validate_polygon
+
+    return orient_ccw(validate_polygon(poly, f"section {p.name}", orient=False), keep_first=False)

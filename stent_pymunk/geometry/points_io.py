@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._input import check_columns, parse_json, read_text
 from ..errors import InputError
 from .polygon import FloatArray, validate_polygon
 
@@ -24,13 +25,10 @@ def read_points(path: str | Path) -> FloatArray:
     p = Path(path)
     if not p.is_file():
         raise InputError(f"points_file = {str(path)!r}: no such file")
-    text = p.read_text(encoding="utf-8")
+    text = read_text(p, "points_file", encoding="utf-8-sig")
     xy: ArrayLike
     if p.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InputError(f"points_file {p.name}: not valid JSON ({exc})") from None
+        data = parse_json(text, f"points_file {p.name}")
         if isinstance(data, dict) and "x_mm" in data and "y_mm" in data:
             xy = np.column_stack([data["x_mm"], data["y_mm"]])
         elif isinstance(data, dict) and "points_mm" in data:
@@ -46,9 +44,12 @@ def read_points(path: str | Path) -> FloatArray:
         rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
         if not rows or [c.strip() for c in rows[0][:2]] != ["x_mm", "y_mm"]:
             raise InputError(f"points_file {p.name}: the first line must be the header x_mm,y_mm")
+        check_columns([c.strip() for c in rows[0]], ("x_mm", "y_mm"), f"points_file {p.name}")
         pairs: list[list[float]] = []
         for lineno, r in enumerate(rows[1:], start=2):
             try:
+                if len(r) != 2:
+                    raise ValueError
                 pairs.append([float(r[0]), float(r[1])])
             except (ValueError, IndexError):
                 raise InputError(

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..limits import MAX_COORD_MM, MAX_POLYGON_NODES, MIN_EXTENT_MM
 
 __all__ = [
     "as_ring",
@@ -184,6 +185,25 @@ def _is_simple(p: FloatArray) -> bool:
     return bool(shapely.is_simple(shapely.linearrings(np.vstack([p, p[:1]]))))
 
 
+def _check_bounds(p: FloatArray, name: str) -> None:
+    """Node count, coordinate magnitude and extent against ``docs/limits.md``."""
+    if len(p) > MAX_POLYGON_NODES:
+        raise InputError(
+            f"{name} has {len(p)} nodes: at most {MAX_POLYGON_NODES} are allowed "
+            "(resample the outline; docs/limits.md)"
+        )
+    big = float(np.max(np.abs(p)))
+    if big > MAX_COORD_MM:
+        raise InputError(
+            f"{name}: a coordinate of {big:.6g} mm; |x|, |y| <= {MAX_COORD_MM:g} mm are allowed"
+        )
+    extent = float(np.ptp(p, axis=0).max())
+    if extent < MIN_EXTENT_MM:
+        raise InputError(
+            f"{name}: extent {extent:.3g} mm; a section must span at least {MIN_EXTENT_MM:g} mm"
+        )
+
+
 def validate_polygon(
     xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3, orient: bool = True
 ) -> FloatArray:
@@ -217,6 +237,7 @@ def validate_polygon(
     if len(p) >= 2 and np.allclose(p[0], p[-1]):
         p = p[:-1]
     p = as_ring(p, name, min_nodes=min_nodes)
+    _check_bounds(p, name)
     lengths = edge_lengths(p)
     scale = max(float(np.ptp(p, axis=0).max()), 1e-300)
     if np.any(lengths <= 1e-9 * scale):

@@ -22,13 +22,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeGuard
 
 import numpy as np
 
+from .._input import parse_toml, read_text
 from ..errors import InputError
 from ..params import REPORT_RANGES, TISSUE_PRESETS
 
@@ -417,10 +417,7 @@ def load_plan(path: str | Path) -> Plan:
     p = Path(path)
     if not p.is_file():
         raise InputError(f"plan {str(path)!r}: no such file")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"plan {p.name}: not valid TOML ({exc})") from None
+    data = parse_toml(read_text(p, "plan", encoding="utf-8-sig"), f"plan {p.name}")
     try:
         return plan_from_dict(data, base_dir=p.parent)
     except InputError as exc:

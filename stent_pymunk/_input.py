@@ -1,0 +1,136 @@
+"""The one input boundary of the text readers (points, scenes, catalog, centerline CSV, plans).
+
+Every reader decodes its file through :func:`read_text` and parses TOML/JSON through
+:func:`parse_toml` / :func:`parse_json`, so that a non-UTF-8 byte, a deeply nested document or
+an unknown CSV column gives the same one-line :class:`~stent_pymunk.errors.InputError`. The
+limits are listed in ``docs/limits.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+
+__all__ = [
+    "MAX_TEXT_BYTES",
+    "MAX_NESTING",
+    "read_text",
+    "parse_toml",
+    "parse_json",
+    "check_columns",
+]
+
+#: Largest text input read, bytes (a points file of 1e5 nodes is ~4 MB).
+MAX_TEXT_BYTES = 64 * 1024 * 1024
+#: Deepest nesting of tables/arrays accepted in a TOML or JSON input.
+MAX_NESTING = 32
+
+
+def read_text(path: str | Path, what: str, *, encoding: str = "utf-8") -> str:
+    """The text of a file, decoded, or an InputError naming the file and the bad byte.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+    what : str
+        Name of the input, for messages (``'points_file'``, ``'scene'`` ...).
+    encoding : str
+        ``'utf-8'`` or ``'utf-8-sig'`` (a leading byte-order mark dropped).
+
+    Raises
+    ------
+    InputError
+        The file is missing or unreadable, larger than :data:`MAX_TEXT_BYTES`, or not UTF-8.
+    """
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_TEXT_BYTES:
+            raise InputError(
+                f"{what} {p.name}: {size} bytes; at most {MAX_TEXT_BYTES} are read (docs/limits.md)"
+            )
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{what} {str(path)!r}: cannot be read ({exc.strerror})") from None
+    try:
+        return raw.decode(encoding)
+    except UnicodeDecodeError as exc:
+        bad = raw[exc.start : exc.start + 1].hex()
+        raise InputError(
+            f"{what} {p.name}: not UTF-8 text: byte 0x{bad} at offset {exc.start}; "
+            "save the file as UTF-8"
+        ) from None
+
+
+def _depth(obj: Any, limit: int) -> int:
+    """Nesting depth of lists/dicts, stopping (iteratively) once it passes ``limit``."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(obj, 0)]
+    while stack:
+        o, d = stack.pop()
+        if isinstance(o, dict):
+            children: Any = o.values()
+        elif isinstance(o, list):
+            children = o
+        else:
+            continue
+        deepest = max(deepest, d + 1)
+        if deepest > limit:
+            return deepest
+        stack.extend((c, d + 1) for c in children)
+    return deepest
+
+
+def _check_depth(obj: Any, what: str) -> Any:
+    if _depth(obj, MAX_NESTING) > MAX_NESTING:
+        raise InputError(
+            f"{what}: nested deeper than {MAX_NESTING} levels of tables/arrays; "
+            "at most that is allowed (docs/limits.md)"
+        )
+    return obj
+
+
+def parse_toml(text: str, what: str) -> dict[str, Any]:
+    """Parse TOML text; a syntax error or too deep a nesting is an InputError."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{what}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise InputError(
+            f"{what}: nested deeper than {MAX_NESTING} levels; at most that is allowed"
+        ) from None
+    return _check_depth(doc, what)
+
+
+def parse_json(text: str, what: str) -> Any:
+    """Parse JSON text; a syntax error, a non-finite literal or deep nesting is an InputError."""
+
+    def _no_constant(name: str) -> float:
+        raise InputError(f"{what}: {name} is not a number JSON allows; give a finite number")
+
+    try:
+        doc = json.loads(text, parse_constant=_no_constant)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{what}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise InputError(
+            f"{what}: nested deeper than {MAX_NESTING} levels; at most that is allowed"
+        ) from None
+    return _check_depth(doc, what)
+
+
+def check_columns(header: Sequence[str], allowed: Sequence[str], what: str) -> None:
+    """Refuse a CSV header with columns the reader does not know (never drop them silently)."""
+    extra = [h for h in header if h not in allowed]
+    if extra:
+        raise InputError(
+            f"{what}: unknown column(s) {', '.join(repr(h) for h in extra)}; "
+            f"allowed: {', '.join(allowed)}"
+        )
