@@ -15,6 +15,7 @@ from pathlib import Path
 from . import _io
 from .engines import ENGINES, QUALITIES
 from .errors import InputError, SimulationUnstable
+from .limits import MAX_STEPS
 
 __all__ = ["main", "build_parser"]
 
@@ -77,6 +78,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="override the stent's free (nominal) diameter, mm: circumference = pi x diameter",
     )
     r.add_argument("--force", action="store_true", help="run even above the stability bound")
+    r.add_argument(
+        "--max-steps",
+        type=float,
+        default=MAX_STEPS,
+        help="refuse a run estimated above this many steps of a 50-node scene "
+        "(default %(default).0f; docs/limits.md)",
+    )
     r.add_argument("--gif", action="store_true", help="also write expansion.gif")
     r.add_argument("--no-picture", action="store_true", help="do not write final.png")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
@@ -145,14 +153,17 @@ def _scene_with_overrides(args):
 
 
 def _cmd_run(args) -> int:
-    from .simulation import simulate, write_outputs
+    from .simulation import check_run, simulate, write_outputs
 
     scene = _scene_with_overrides(args)
+    if not (math.isfinite(args.max_steps) and args.max_steps >= 1):
+        raise InputError(f"--max-steps {args.max_steps:g}: must be a finite number >= 1")
+    check_run(scene, max_steps=args.max_steps)  # bounded work, before any folder is made
     if args.out:
         out = _io.prepare_output_dir(args.out)
     else:  # out/<sanitised scene name>, and it must stay inside out/ (no symlink out of it)
         out = _io.prepare_output_dir(_io.default_out_dir(scene.name), root="out")
-    result = simulate(scene, record=args.gif)
+    result = simulate(scene, record=args.gif, max_steps=args.max_steps)
     result.extra["provenance"] = _io.provenance(_run_inputs(args.scene, scene))
     paths = write_outputs(result, out, picture=not args.no_picture, gif=args.gif)
     if not args.quiet:

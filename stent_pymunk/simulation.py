@@ -25,6 +25,7 @@ from .engines.base import RawRun
 from .engines.equilibrium import RESIDUAL_TOL
 from .engines.model import Model, build_model, offset_outward
 from .errors import InputError, SimulationUnstable
+from .limits import MAX_STEPS
 from .params import Scene
 
 if TYPE_CHECKING:  # the records only; the modules are imported where they are used
@@ -191,8 +192,72 @@ def _static_section(scene: Scene, model: Model):
     )
 
 
+#: Nodes of the built-in scenes (40 wall + 10 stent): the node count ``--max-steps`` is quoted at.
+REFERENCE_NODES = 50
+
+
+def check_work(model: Model, dt: float, max_steps: float, engine: str) -> int:
+    """Refuse a run whose estimated work is above ``max_steps`` steps of a 50-node scene.
+
+    The estimate is the step count of a run that never settles, ``ceil(t_max / dt)``, times
+    the node count over :data:`REFERENCE_NODES` (the cost of a step grows with the nodes).
+
+    Returns
+    -------
+    int
+        The estimated steps.
+
+    Raises
+    ------
+    InputError
+        Above the limit: the message gives the estimate and ``--max-steps``.
+    """
+    from .engines._run import n_steps_max
+
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"dt_s = {dt!r}: the {engine} engine chose no usable time step")
+    with np.errstate(over="ignore"):
+        ratio = model.t_max / dt
+    if not math.isfinite(ratio) or ratio > 1e15:
+        raise InputError(f"t_max_s / dt_s = {ratio:.3g} steps: not a bounded run")
+    steps = n_steps_max(model.t_max, dt)
+    nodes = int(model.stent.n + model.aorta.n)
+    work = steps * max(1.0, nodes / REFERENCE_NODES)
+    if work > max_steps:
+        raise InputError(
+            f"run: estimated {steps:.3g} steps (t_max_s {model.t_max:g} / dt_s {dt:.3g}) "
+            f"x {nodes} nodes = {work:.3g} steps of a {REFERENCE_NODES}-node scene; above the "
+            f"limit {max_steps:.3g}: raise it with --max-steps, or lower t_max_s or n_nodes"
+        )
+    return steps
+
+
+def check_run(scene: Scene, *, max_steps: float | None = None) -> int:
+    """Build the scene's model and apply :func:`check_work`, before anything is written.
+
+    Returns
+    -------
+    int
+        The estimated steps of the run.
+
+    Raises
+    ------
+    InputError
+        A bad scene or too much estimated work.
+    """
+    eng = get_engine(scene.simulation.engine)
+    model = build_model(scene)
+    limit = MAX_STEPS if max_steps is None else max_steps
+    return check_work(model, eng.choose_dt(model).dt, limit, scene.simulation.engine)
+
+
 def simulate(
-    scene: Scene, *, engine: str | None = None, record: bool = False, progress=None
+    scene: Scene,
+    *,
+    engine: str | None = None,
+    record: bool = False,
+    progress=None,
+    max_steps: float | None = None,
 ) -> SimulationResult:
     """Build the scene's model, run it, and analyse the final pose.
 
@@ -206,17 +271,27 @@ def simulate(
         Keep frames of the expansion (for an animation); costs memory, not physics.
     progress : callable, optional
         Called as ``progress(t_s, t_max_s)`` now and then.
+    max_steps : int, optional
+        Refuse the run (before it starts) when its estimated work is above this many steps
+        of a 50-node scene (:func:`check_work`); default
+        :data:`~stent_pymunk.limits.MAX_STEPS`.
 
     Raises
     ------
     InputError
-        Bad scene (before anything runs).
+        Bad scene or too much estimated work (before anything runs).
     SimulationUnstable
         The run blew up; nothing is returned.
     """
     name = engine or scene.simulation.engine
     eng = get_engine(name)
     model = build_model(scene)
+    check_work(
+        model,
+        eng.choose_dt(model).dt,
+        MAX_STEPS if max_steps is None else max_steps,
+        name,
+    )
     if record and not model.record_every:
         model = dataclasses.replace(model, record_every=min(model.t_max, 120.0) / 300.0)
     t0 = time.perf_counter()

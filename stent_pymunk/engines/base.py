@@ -159,10 +159,23 @@ class Run(Protocol):
         ...
 
 
+class StepChoice(Protocol):
+    """The time step an engine chose for a model (``.dt``, s)."""
+
+    @property
+    def dt(self) -> float:
+        """The time step, s."""
+        ...
+
+
 class Engine(Protocol):
     """A simulation engine: starts runs of a :class:`~stent_pymunk.engines.model.Model`."""
 
     name: str
+
+    def choose_dt(self, model: Model) -> StepChoice:
+        """The time step the engine will use for ``model`` (InputError if refused)."""
+        ...
 
     def start(self, model: Model) -> Run:
         """Check the model against the engine's bounds, choose its step, build the run.
