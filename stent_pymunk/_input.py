@@ -23,6 +23,9 @@ __all__ = [
     "parse_toml",
     "parse_json",
     "check_columns",
+    "unit_hint",
+    "warn_units",
+    "warn_diameter",
 ]
 
 #: Largest text input read, bytes (a points file of 1e5 nodes is ~4 MB).
@@ -134,3 +137,62 @@ def check_columns(header: Sequence[str], allowed: Sequence[str], what: str) -> N
             f"{what}: unknown column(s) {', '.join(repr(h) for h in extra)}; "
             f"allowed: {', '.join(allowed)}"
         )
+
+
+def unit_hint(diameter_mm: float, what: str) -> str | None:
+    """A warning when a diameter is implausible for an aorta in millimetres, else None.
+
+    The plausible range is :data:`~stent_pymunk.limits.PLAUSIBLE_NECK_MM` (5-80 mm); outside
+    it, the message names the likely unit mistake (metres, centimetres, micrometres).
+    """
+    import math
+
+    from .limits import PLAUSIBLE_NECK_MM
+
+    lo, hi = PLAUSIBLE_NECK_MM
+    d = float(diameter_mm)
+    if not math.isfinite(d) or lo <= d <= hi:
+        return None
+    if d < lo:
+        if lo <= d * 1000 <= hi:
+            guess = "looks like metres: coordinates x1000?"
+        elif lo <= d * 10 <= hi:
+            guess = "looks like centimetres: coordinates x10?"
+        else:
+            guess = "too small for an aorta in millimetres"
+    elif lo <= d / 1000 <= hi:
+        guess = "looks like micrometres: coordinates /1000?"
+    else:
+        guess = "too large for an aorta in millimetres"
+    return (
+        f"{what} {d:.4g} mm is outside the plausible {lo:g}-{hi:g} mm of an aorta: "
+        f"{guess} (inputs are read in mm)"
+    )
+
+
+def warn_units(xy, what: str = "neck diameter") -> str | None:
+    """Print :func:`unit_hint` of a section's area-equivalent diameter to stderr, once.
+
+    Returns
+    -------
+    str or None
+        The warning printed, if any.
+    """
+    import math
+
+    import numpy as np
+
+    p = np.asarray(xy, dtype=float)
+    x, y = p[:, 0], p[:, 1]
+    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)))
+    return warn_diameter(2.0 * math.sqrt(area / math.pi), what)
+
+
+def warn_diameter(diameter_mm: float, what: str) -> str | None:
+    """Print :func:`unit_hint` of a diameter (or width) to stderr; return it, or None."""
+    import sys
+
+    msg = unit_hint(diameter_mm, what)
+    if msg is not None:
+        print(f"stent-pymunk: warning: {msg}", file=sys.stderr)
+    return msg

@@ -158,6 +158,11 @@ def _cmd_run(args) -> int:
     scene = _scene_with_overrides(args)
     if not (math.isfinite(args.max_steps) and args.max_steps >= 1):
         raise InputError(f"--max-steps {args.max_steps:g}: must be a finite number >= 1")
+    if scene.aorta.shape == "points":  # one line when implausible in mm (docs/limits.md)
+        from ._input import warn_units
+        from .engines.model import aorta_shape
+
+        warn_units(aorta_shape(scene))
     check_run(scene, max_steps=args.max_steps)  # bounded work, before any folder is made
     if args.out:
         out = _io.prepare_output_dir(args.out)

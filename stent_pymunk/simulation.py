@@ -217,18 +217,16 @@ def check_work(model: Model, dt: float, max_steps: float, engine: str) -> int:
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"dt_s = {dt!r}: the {engine} engine chose no usable time step")
     with np.errstate(over="ignore"):
-        ratio = model.t_max / dt
-    if not math.isfinite(ratio) or ratio > 1e15:
-        raise InputError(f"t_max_s / dt_s = {ratio:.3g} steps: not a bounded run")
-    steps = n_steps_max(model.t_max, dt)
+        steps_f = math.ceil(model.t_max / dt) if math.isfinite(model.t_max / dt) else math.inf
     nodes = int(model.stent.n + model.aorta.n)
-    work = steps * max(1.0, nodes / REFERENCE_NODES)
+    work = steps_f * max(1.0, nodes / REFERENCE_NODES)
     if work > max_steps:
         raise InputError(
-            f"run: estimated {steps:.3g} steps (t_max_s {model.t_max:g} / dt_s {dt:.3g}) "
+            f"run: estimated {steps_f:.3g} steps (t_max_s {model.t_max:g} / dt_s {dt:.3g}) "
             f"x {nodes} nodes = {work:.3g} steps of a {REFERENCE_NODES}-node scene; above the "
             f"limit {max_steps:.3g}: raise it with --max-steps, or lower t_max_s or n_nodes"
         )
+    steps = n_steps_max(model.t_max, dt)
     return steps
 
 

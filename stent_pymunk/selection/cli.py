@@ -12,7 +12,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import _io
+from .._input import warn_diameter, warn_units
 from ..errors import InputError
+from ..limits import PLAUSIBLE_NECK_MM
 from ..sizing.inputs import CALCIFICATION_GRADES, REGIONS, PatientAnatomy
 from .options import ENGINES, NECK_MEASURES, QUALITIES
 
@@ -261,6 +263,7 @@ def run_select_command(args: argparse.Namespace) -> int:
     extra: dict[str, Any] = {}
     sections = {}
     mesh = cl = morphology = None
+    warned: str | None = None
     if mesh_mode:
         missing = [k for k in ("mesh", "proximal") if getattr(args, k) is None]
         if missing:
@@ -271,6 +274,9 @@ def run_select_command(args: argparse.Namespace) -> int:
         from ..centerline import resolve_centerline
 
         mesh = read_surface(_require_file("--mesh", args.mesh))
+        narrow = float(min(mesh.points.max(axis=0) - mesh.points.min(axis=0)))
+        if narrow < PLAUSIBLE_NECK_MM[0]:  # a mesh in metres: warn now, sections may fail
+            warned = warn_diameter(narrow, "mesh width")
         cl = resolve_centerline(  # computed with VMTK when --centerline is not given
             mesh,
             args.centerline and _require_file("--centerline", args.centerline),
@@ -313,6 +319,8 @@ def run_select_command(args: argparse.Namespace) -> int:
         if args.distal_section is not None:
             dist_poly = section_from_points(_require_file("--distal-section", args.distal_section))
         extra["input"] = {"section": str(args.section), "distal_section": args.distal_section}
+    if not warned:
+        warn_units(prox_poly)  # one line when the neck is implausible in mm (docs/limits.md)
     confidence = ("V", "V-peer", "D") + (("R",) if args.include_unverified else ())
     out = Path(args.out)
     _io.prepare_output_dir(out)  # before the runs: an unusable --out fails now, not after

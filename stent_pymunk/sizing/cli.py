@@ -52,10 +52,12 @@ def run_criteria_command(args: argparse.Namespace) -> int:
         No stent size, or a bad section.
     """
     from .. import geometry as geo
+    from .._input import warn_units
     from ..selection.report import rows_as_csv
     from .criteria import criteria_rows, format_criteria_table, static_criteria
 
     wall, stent_c = _section_and_stent(args.section)
+    warn_units(wall)  # one line when the section is implausible in mm (docs/limits.md)
     if args.stent_diameter is not None:
         stent_c = args.stent_diameter * math.pi
     if args.stent_circumference is not None:
