@@ -6,6 +6,20 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+#: Hypothesis profiles. ``fast`` (the default, the fast tier): a fixed seed (derandomised) and
+#: few examples. ``long`` (``pytest --hypothesis-profile=long tests/test_properties.py``, for
+#: occasional use, a few minutes): many random examples; a failure prints its reproducer.
+settings.register_profile(
+    "fast",
+    max_examples=25,
+    derandomize=True,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile("long", max_examples=3000, deadline=None)
+settings.load_profile("fast")
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 

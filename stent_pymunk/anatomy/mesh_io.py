@@ -597,7 +597,7 @@ def _read_csv_columns(
             f"{path}: header = {','.join(header)!r}: missing column(s) {', '.join(missing)}; "
             f"required {','.join(required)}, optional {','.join(optional) or 'none'}"
         )
-    check_columns(header, required + optional, str(path))
+    check_columns(header, required + optional, f"{what} {path.name}")
     cols = {}
     for name in required + optional:
         if name not in header:
@@ -617,7 +617,7 @@ def _read_csv_columns(
             raise InputError(f"{path}: column {name} contains NaN or inf: must be finite")
         if a.size and float(np.max(np.abs(a))) > MAX_COORD_MM:
             raise InputError(
-                f"{path}: column {name} holds {float(np.max(np.abs(a))):.6g}: "
+                f"{what} {path.name}: column {name} holds {float(np.max(np.abs(a))):.6g}: "
                 f"|value| <= {MAX_COORD_MM:g} mm is allowed (docs/limits.md)"
             )
         cols[name] = a

@@ -124,7 +124,7 @@ def _first_self_intersection(p: FloatArray) -> tuple[int, int] | None:
         s = d[j]
         qp = a[j] - a[i]
         denom = r[0] * s[:, 1] - r[1] * s[:, 0]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # denom ~ 0: masked
             t = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
             u = (qp[:, 0] * r[1] - qp[:, 1] * r[0]) / denom
         hit = (np.abs(denom) > 1e-15) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)

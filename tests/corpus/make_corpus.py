@@ -1,0 +1,69 @@
+"""Write the generated entries of the bad-input corpus (``tests/corpus/README.md``).
+
+The text entries are tracked files beside this script; the entries that are binary (a
+non-UTF-8 byte) or large (a 1e5-point circle, a 5,000-level nested TOML, a mesh in metres)
+are written by :func:`make` into a folder, by ``tests/test_corpus.py`` into its temporary
+folder, or by hand::
+
+    python tests/corpus/make_corpus.py OUT_FOLDER
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+EXAMPLES = HERE.parent.parent / "examples"
+
+
+def _circle(n: int, r: float) -> str:
+    rows = ["x_mm,y_mm"]
+    for i in range(n):
+        t = 2 * math.pi * i / n
+        rows.append(f"{r * math.cos(t)!r},{r * math.sin(t)!r}")
+    return "\n".join(rows) + "\n"
+
+
+def make(out: str | Path) -> dict[str, Path]:
+    """Write the generated entries into ``out``; return them by name."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {}
+
+    def put(name: str, data: bytes) -> None:
+        (out / name).write_bytes(data)
+        files[name] = out / name
+
+    # Encoding: one Latin-1 byte (0xb5, the micro sign) in otherwise valid files.
+    put("nonutf8_points.csv", b"x_mm,y_mm\n0,0\n10,0\n10,10\n0,10 # \xb5m\n")
+    put("nonutf8_scene.toml", b'name = "caf\xe9"\n[aorta]\nshape = "round"\n')
+    put("nonutf8_catalog.toml", b'schema_version = 1\n# \xff\n[[family]]\nkey = "x"\n')
+    put("nonutf8_plan.toml", b'name = "p\xe9"\n')
+    # Unbounded work: a 1e5-point circle (issue 17: criteria never returned).
+    put("huge_points.csv", _circle(100_000, 12.0).encode())
+    # Parsers: 5,000 levels of nested arrays (issue 17: RecursionError, 3,000 lines).
+    nested = ("a = " + "[" * 5000 + "]" * 5000 + "\n").encode()
+    put("nested_scene.toml", nested)
+    put("nested_plan.toml", nested)
+    put("nested_catalog.toml", nested)
+    put("nested_points.json", ("[" * 5000 + "]" * 5000).encode())
+    # Units: the example mesh and centerline in metres.
+    from stent_pymunk.anatomy import read_centerline, read_surface
+    from stent_pymunk.anatomy.mesh import SurfaceMesh
+    from stent_pymunk.anatomy.mesh_io import write_surface
+
+    mesh = read_surface(EXAMPLES / "aaa_neck45.vtp")
+    metres = SurfaceMesh(mesh.points * 1e-3, mesh.triangles, {}, source="metres")
+    write_surface(out / "metres_mesh.vtp", metres)
+    files["metres_mesh.vtp"] = out / "metres_mesh.vtp"
+    cl = read_centerline(EXAMPLES / "aaa_neck45_cl.vtp")
+    rows = ["x_mm,y_mm,z_mm"] + [f"{x * 1e-3!r},{y * 1e-3!r},{z * 1e-3!r}" for x, y, z in cl.points]
+    put("metres_centerline.csv", ("\n".join(rows) + "\n").encode())
+    return files
+
+
+if __name__ == "__main__":  # pragma: no cover
+    for p in make(sys.argv[1] if len(sys.argv) > 1 else HERE / "generated").values():
+        print(p)
