@@ -20,6 +20,7 @@ from typing import Any
 
 from stent_pymunk._input import parse_toml, read_text
 from stent_pymunk.errors import InputError
+from stent_pymunk.limits import MAX_COORD_MM
 from stent_pymunk.sizing.verdicts import OVERSIZE_GREEN
 
 __all__ = [
@@ -225,7 +226,13 @@ class Catalog:
 
 
 def _is_num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    """A finite number within the catalog bound ``MAX_COORD_MM`` (``docs/limits.md``)."""
+    return (
+        isinstance(v, (int, float))
+        and not isinstance(v, bool)
+        and math.isfinite(v)
+        and abs(v) <= MAX_COORD_MM
+    )
 
 
 def _validate_family(i: int, fam: object, errors: list[str]) -> list[dict[str, Any]]:
@@ -260,7 +267,7 @@ def _validate_family(i: int, fam: object, errors: list[str]) -> list[dict[str, A
         )
     for k in _FAMILY_NUMBERS:
         if k in fam and not (_is_num(fam[k]) and fam[k] > 0):
-            errors.append(f"{where}.{k} = {fam[k]!r}: must be a number > 0")
+            errors.append(f"{where}.{k} = {fam[k]!r}: must be a number > 0 and <= {MAX_COORD_MM:g}")
     if "region" in fam and fam["region"] not in REGIONS:
         errors.append(f"{where}.region = {fam['region']!r}: must be one of {', '.join(REGIONS)}")
     for k in ("limits_source", "iliac_source"):
@@ -307,7 +314,9 @@ def _validate_family(i: int, fam: object, errors: list[str]) -> list[dict[str, A
                 )
         for k in _SIZE_REQUIRED + ("sheath_fr", "min_neck_length_mm"):
             if k in size and not (_is_num(size[k]) and size[k] > 0):
-                errors.append(f"{sw}.{k} = {size[k]!r}: must be a number > 0")
+                errors.append(
+                    f"{sw}.{k} = {size[k]!r}: must be a number > 0 and <= {MAX_COORD_MM:g}"
+                )
         if (
             _is_num(size.get("neck_min_mm"))
             and _is_num(size.get("neck_max_mm"))

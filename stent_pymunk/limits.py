@@ -20,6 +20,7 @@ __all__ = [
     "MASS_RANGE_KG",
     "MAX_STEPS",
     "PLAUSIBLE_NECK_MM",
+    "MAX_SWEEP_SAMPLES",
 ]
 
 #: Largest absolute coordinate of any point (polygon, centre, centerline), mm (10 m).
@@ -47,3 +48,5 @@ MASS_RANGE_KG = (1e-6, 1e3)
 MAX_STEPS = 5_000_000
 #: Neck diameters outside this range (mm) get a unit-mistake warning.
 PLAUSIBLE_NECK_MM = (5.0, 80.0)
+#: Most samples per patient of a sweep plan (``samples``).
+MAX_SWEEP_SAMPLES = 100_000

@@ -30,6 +30,7 @@ import numpy as np
 
 from .._input import parse_toml, read_text
 from ..errors import InputError
+from ..limits import MAX_RING_NODES, MAX_SWEEP_SAMPLES, MAX_TIME_S
 from ..params import REPORT_RANGES, TISSUE_PRESETS
 
 __all__ = ["Plan", "load_plan", "plan_from_dict", "expand", "task_id", "sample_draws"]
@@ -367,8 +368,8 @@ def plan_from_dict(data: dict[str, Any], *, base_dir: str | Path = ".") -> Plan:
     if not (_int(seed) and seed >= 0):
         errors.append(f"seed = {seed!r}: must be an integer >= 0")
     samples = data.get("samples")
-    if not (_int(samples) and samples >= 1):
-        errors.append(f"samples = {samples!r}: must be an integer >= 1")
+    if not (_int(samples) and 1 <= samples <= MAX_SWEEP_SAMPLES):
+        errors.append(f"samples = {samples!r}: must be an integer in [1, {MAX_SWEEP_SAMPLES}]")
     engine = data.get("engine", "pymunk")
     if engine not in ENGINES:
         errors.append(f"engine = {engine!r}: must be one of {list(ENGINES)}")
@@ -378,12 +379,12 @@ def plan_from_dict(data: dict[str, Any], *, base_dir: str | Path = ".") -> Plan:
     n_stent = data.get("n_stent_nodes", 10)
     n_wall = data.get("n_wall_nodes", 40)
     for k, v in (("n_stent_nodes", n_stent), ("n_wall_nodes", n_wall)):
-        if not (_int(v) and v >= 3):
-            errors.append(f"{k} = {v!r}: must be an integer >= 3")
+        if not (_int(v) and 3 <= v <= MAX_RING_NODES):
+            errors.append(f"{k} = {v!r}: must be an integer in [3, {MAX_RING_NODES}]")
     n_wall = n_wall if _int(n_wall) else 40
     t_max = data.get("t_max_s")
-    if t_max is not None and not (_num(t_max) and t_max > 0):
-        errors.append(f"t_max_s = {t_max!r}: must be a number > 0, s")
+    if t_max is not None and not (_num(t_max) and 0 < t_max <= MAX_TIME_S):
+        errors.append(f"t_max_s = {t_max!r}: must be a number in (0, {MAX_TIME_S:g}] s")
     patients = _patients(data.get("patient"), base, n_wall, errors)
     devices = _devices(data.get("devices"), base, errors)
     unc = _uncertainty(data.get("uncertainty"), errors)
