@@ -48,6 +48,11 @@ def _points(f):
     ]
 
 
+def _centerline(f):
+    mesh = str(REPO / "examples" / "aaa_neck45.vtp")
+    return [["select", "--mesh", mesh, "--centerline", f, "--proximal", "5", "--out", "{out}"]]
+
+
 #: entry -> (where: 'corpus' tracked or 'gen' generated, command lines with {out} for --out)
 ENTRIES: dict[str, tuple[str, list[list[str]]]] = {
     "nonutf8_points.csv": ("gen", _points("{f}")),
@@ -57,6 +62,8 @@ ENTRIES: dict[str, tuple[str, list[list[str]]]] = {
         [["select", "--section", str(GOOD_SECTION), "--catalog", "{f}", "--out", "{out}"]],
     ),
     "nonutf8_plan.toml": ("gen", [["sweep", "{f}", "--out", "{out}"]]),
+    "nonutf8_centerline.csv": ("gen", _centerline("{f}")),
+    "extra_columns_centerline.csv": ("corpus", _centerline("{f}")),
     "overflow_scene.toml": ("corpus", _scene("{f}")),
     "overflow_constant.toml": ("corpus", [["run", "{f}", "--out", "{out}"]]),
     "overflow_tmax.toml": ("corpus", [["run", "{f}", "--out", "{out}"]]),
@@ -115,6 +122,16 @@ def test_corpus_entry_in_process(name, i, generated, tmp_path, capsys, monkeypat
     assert lines[0].startswith("stent-pymunk: error: ")
     assert "Traceback" not in err
     assert _files(tmp_path) == []
+
+
+def test_select_refuses_a_self_intersecting_section_as_run_does(generated, tmp_path, capsys):
+    """One validator: ``select --section`` and ``run`` give the same reason for the same file."""
+    reasons = []
+    for name, i in (("self_intersecting.csv", 1), ("self_intersecting_scene.toml", 0)):
+        assert main(_argv(name, i, generated, tmp_path / "o")) == 2
+        reasons.append(capsys.readouterr().err.split(": ", 3)[-1])
+    assert reasons[0] == reasons[1]
+    assert reasons[0].startswith("self-intersecting; edge 0-1 crosses edge 2-3")
 
 
 def _subprocess(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:

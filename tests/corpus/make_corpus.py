@@ -41,6 +41,7 @@ def make(out: str | Path) -> dict[str, Path]:
     put("nonutf8_scene.toml", b'name = "caf\xe9"\n[aorta]\nshape = "round"\n')
     put("nonutf8_catalog.toml", b'schema_version = 1\n# \xff\n[[family]]\nkey = "x"\n')
     put("nonutf8_plan.toml", b'name = "p\xe9"\n')
+    put("nonutf8_centerline.csv", b"x_mm,y_mm,z_mm\n0,0,0\n0,0,10 \xb5\n")
     # Unbounded work: a 1e5-point circle (issue 17: criteria never returned).
     put("huge_points.csv", _circle(100_000, 12.0).encode())
     # Parsers: 5,000 levels of nested arrays (issue 17: RecursionError, 3,000 lines).
