@@ -62,6 +62,28 @@ def test_polygon_is_valid_or_input_error(pts):
         assert signed_area(p) > 0  # counter-clockwise
 
 
+@given(polygons(), st.sampled_from([1e-3, 20.0, 32.0, 1e4]))
+def test_criteria_of_a_valid_polygon_are_finite_or_input_error(pts, stent_d):
+    """What ``criteria`` and ``select`` compute from an accepted section: no warning, no crash."""
+    from stent_pymunk.anatomy.sections import section_metrics
+    from stent_pymunk.geometry import perimeter
+    from stent_pymunk.sizing.criteria import static_criteria
+
+    p = _only_input_error(validate_polygon, pts, "section")
+    if p is None:
+        return
+    m = _only_input_error(section_metrics, p)
+    if m is not None:
+        assert np.isfinite(m.diameter_area_eq_mm)
+    _only_input_error(
+        lambda: static_criteria(
+            aorta_circumference_mm=perimeter(p),
+            aorta_area_mm2=abs(signed_area(p)),
+            stent_circumference_mm=np.pi * stent_d,
+        )
+    )
+
+
 ODD_VALUES = st.one_of(
     st.booleans(),
     st.sampled_from(["false", "true", "round", "", "Dynamic", "pymunk", "reference"]),

@@ -12,6 +12,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 from ..errors import InputError
+from ..limits import MAX_CONSTANT, MAX_COORD_MM
 
 __all__ = ["CALCIFICATION_GRADES", "REGIONS", "PatientAnatomy"]
 
@@ -117,6 +118,9 @@ class PatientAnatomy:
                 errors.append(f"{f.name} = {v!r}: must be > 0")
             elif f.name in nonneg and v < 0:
                 errors.append(f"{f.name} = {v!r}: must be >= 0")
+            elif abs(v) > MAX_CONSTANT or (f.name.endswith("_mm") and abs(v) > MAX_COORD_MM):
+                bound = MAX_COORD_MM if f.name.endswith("_mm") else MAX_CONSTANT
+                errors.append(f"{f.name} = {v!r}: must be <= {bound:g} (docs/limits.md)")
             elif f.name in ("infrarenal_angle_deg", "suprarenal_angle_deg") and not 0 <= v <= 180:
                 errors.append(f"{f.name} = {v!r}: must be in [0, 180] degrees")
             elif f.name == "thrombus_pct" and not 0 <= v <= 100:
