@@ -20,6 +20,7 @@ from stent_pymunk.cli import main
 CORPUS = Path(__file__).resolve().parent / "corpus"
 REPO = CORPUS.parent.parent
 GOOD_SECTION = REPO / "examples" / "neck_round22.csv"
+GOOD_CENTERLINE = REPO / "examples" / "aaa_neck45_cl.vtp"
 
 
 def _load_maker():
@@ -77,6 +78,23 @@ ENTRIES: dict[str, tuple[str, list[list[str]]]] = {
     "tiny_polygon.csv": ("corpus", _points("{f}")),
     "rigid_string.toml": ("corpus", _scene("{f}")),
     "enum_case.toml": ("corpus", [["run", "{f}", "--out", "{out}"]]),
+    "garbage_attributes.vtp": (
+        "gen",
+        [
+            [
+                "select",
+                "--mesh",
+                "{f}",
+                "--centerline",
+                str(GOOD_CENTERLINE),
+                "--proximal",
+                "5",
+                "--out",
+                "{out}",
+            ]
+        ],
+    ),  # fmt: skip
+    "bad_connectivity_centerline.vtp": ("gen", _centerline("{f}")),
     "nested_scene.toml": ("gen", _scene("{f}")),
     "nested_points.json": ("gen", [["criteria", "{f}", "--stent-diameter", "30"]]),
     "nested_plan.toml": ("gen", [["sweep", "{f}", "--out", "{out}"]]),

@@ -50,6 +50,28 @@ def make(out: str | Path) -> dict[str, Path]:
     put("nested_plan.toml", nested)
     put("nested_catalog.toml", nested)
     put("nested_points.json", ("[" * 5000 + "]" * 5000).encode())
+    # Parsers: garbage XML attributes in a .vtp surface (issue 17: ValueError traceback) and
+    # a centerline whose connectivity points past its points (issue 17: IndexError traceback).
+    tri = (
+        '<?xml version="1.0"?>\n<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">'
+        '<PolyData><Piece NumberOfPoints="three" NumberOfPolys="1"><Points>'
+        '<DataArray type="Float32" NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0 1 0'
+        "</DataArray></Points><Polys>"
+        '<DataArray type="Int32" Name="connectivity" format="ascii">0 1 2</DataArray>'
+        '<DataArray type="Int32" Name="offsets" format="ascii">3</DataArray>'
+        "</Polys></Piece></PolyData></VTKFile>\n"
+    )
+    put("garbage_attributes.vtp", tri.encode())
+    line = (
+        '<?xml version="1.0"?>\n<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">'
+        '<PolyData><Piece NumberOfPoints="3" NumberOfLines="1"><Points>'
+        '<DataArray type="Float32" NumberOfComponents="3" format="ascii">0 0 0 0 0 10 0 0 20'
+        "</DataArray></Points><Lines>"
+        '<DataArray type="Int32" Name="connectivity" format="ascii">0 1 7</DataArray>'
+        '<DataArray type="Int32" Name="offsets" format="ascii">3</DataArray>'
+        "</Lines></Piece></PolyData></VTKFile>\n"
+    )
+    put("bad_connectivity_centerline.vtp", line.encode())
     # Units: the example mesh and centerline in metres.
     from stent_pymunk.anatomy import read_centerline, read_surface
     from stent_pymunk.anatomy.mesh import SurfaceMesh
