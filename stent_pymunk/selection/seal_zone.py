@@ -1,0 +1,371 @@
+"""The seal zone along the neck: one device simulated in every slice, and the seal length.
+
+Slices are cut every ``step_mm`` from the proximal plane (:func:`stent_pymunk.anatomy.seal_zone`)
+and each is simulated with the same free stent diameter (``Scene.from_section``, in memory, the
+same task as ``select``'s shared runs). Per slice the record keeps the seal verdict, the
+apposition, the gap area, the widest gap and the state of the wall in ``n_bins`` angular bins
+(contact / gap / fold). The **seal length** is the longest contiguous run of sealed slices: a
+run of ``k`` sealed slices counts ``k * step_mm`` (each slice stands for one slice spacing of the
+neck, the last one included even when it is closer), the quantity that predicts type Ia
+endoleak ([Zenith-AU], [PMID19939708] in
+``docs/references.md``). A slice whose run fails (unstable or invalid) is "not sealed" for the
+seal length and is reported as such: a hole in the seal zone is never a seal.
+
+Not for clinical use.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import shapely
+
+from ..anatomy.landing import seal_zone
+from ..anatomy.mesh_io import Centerline, SurfaceMesh
+from ..errors import InputError
+from ..sealing import INFOLD_DEPTH_FRACTION
+from .options import ENGINES, QUALITIES
+from .pipeline import _check_choice, _check_int, _run_all
+
+__all__ = [
+    "ANGLE_CONTACT",
+    "ANGLE_FOLD",
+    "ANGLE_GAP",
+    "ANGLE_NOT_ASSESSED",
+    "SealSlice",
+    "SealZoneRun",
+    "longest_run",
+    "seal_zone_run",
+]
+
+#: Angular-bin states (``SealSlice.angle_state``).
+ANGLE_NOT_ASSESSED = -1
+ANGLE_CONTACT = 0
+ANGLE_GAP = 1
+ANGLE_FOLD = 2
+_STATE_NAMES = {
+    ANGLE_NOT_ASSESSED: "not assessed",
+    ANGLE_CONTACT: "contact",
+    ANGLE_GAP: "gap",
+    ANGLE_FOLD: "fold",
+}
+# Wall sampling step for the angular map, mm (fine enough for 72 bins of a 20 mm neck: 0.87 mm
+# of wall per 5 degree bin).
+_MAP_STEP_MM = 0.2
+
+
+@dataclass(frozen=True)
+class SealSlice:
+    """One slice of the seal zone simulated with the device.
+
+    Attributes
+    ----------
+    s_mm : float
+        Arc length of the slice along the centerline, mm.
+    status : str
+        ``"sealed"``, ``"not sealed"``, ``"unstable"`` or ``"error"``.
+    sealed : bool
+        The run finished and sealed (False for a failed run).
+    apposition, gap_area_mm2, max_gap_mm : float or None
+        From the slice's :class:`~stent_pymunk.sealing.SealResult`; None for a failed run.
+    infolded : bool
+        The stent ring infolded in this slice.
+    angle_state : tuple of int
+        ``n_bins`` states around the wall, bin ``i`` covering ``[i, i + 1) * 360 / n_bins``
+        degrees counter-clockwise from the plane's ``e1`` axis, seen from the lumen centroid:
+        :data:`ANGLE_CONTACT`, :data:`ANGLE_GAP`, :data:`ANGLE_FOLD` or
+        :data:`ANGLE_NOT_ASSESSED`.
+    message : str
+        Why the run failed, if it did.
+    """
+
+    s_mm: float
+    status: str
+    sealed: bool
+    apposition: float | None
+    gap_area_mm2: float | None
+    max_gap_mm: float | None
+    infolded: bool
+    angle_state: tuple[int, ...]
+    message: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (``angle_state`` as names)."""
+        return {
+            "s_mm": self.s_mm,
+            "status": self.status,
+            "sealed": self.sealed,
+            "apposition": self.apposition,
+            "gap_area_mm2": self.gap_area_mm2,
+            "max_gap_mm": self.max_gap_mm,
+            "infolded": self.infolded,
+            "angle_state": [_STATE_NAMES[v] for v in self.angle_state],
+            "message": self.message,
+        }
+
+
+@dataclass(frozen=True)
+class SealZoneRun:
+    """One device diameter simulated along the seal zone.
+
+    Attributes
+    ----------
+    stent_diameter_mm : float
+        Free stent diameter of every slice, mm.
+    proximal_s_mm, step_mm : float
+        First slice and slice spacing, mm.
+    engine, quality : str
+        What ran.
+    n_bins : int
+        Angular bins of ``SealSlice.angle_state``.
+    slices : tuple of SealSlice
+        Proximal first.
+    seal_length_mm : float
+        Longest contiguous run of sealed slices anywhere, ``k * step_mm``.
+    seal_start_s_mm, seal_end_s_mm : float or None
+        Arc lengths of the first and last slice of that run (None without a sealed slice).
+    proximal_seal_length_mm : float
+        Run of sealed slices starting at the first (proximal) slice, ``k * step_mm``.
+    """
+
+    stent_diameter_mm: float
+    proximal_s_mm: float
+    step_mm: float
+    engine: str
+    quality: str
+    n_bins: int
+    slices: tuple[SealSlice, ...]
+    seal_length_mm: float
+    seal_start_s_mm: float | None
+    seal_end_s_mm: float | None
+    proximal_seal_length_mm: float
+
+    @property
+    def s_mm(self) -> np.ndarray:
+        """Slice arc lengths, ``(n,)``, mm."""
+        return np.array([s.s_mm for s in self.slices], dtype=float)
+
+    @property
+    def angle_map(self) -> np.ndarray:
+        """``(n_slices, n_bins)`` int array of the angular states."""
+        return np.array([s.angle_state for s in self.slices], dtype=int)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {
+            "stent_diameter_mm": self.stent_diameter_mm,
+            "proximal_s_mm": self.proximal_s_mm,
+            "step_mm": self.step_mm,
+            "engine": self.engine,
+            "quality": self.quality,
+            "n_bins": self.n_bins,
+            "seal_length_mm": self.seal_length_mm,
+            "seal_start_s_mm": self.seal_start_s_mm,
+            "seal_end_s_mm": self.seal_end_s_mm,
+            "proximal_seal_length_mm": self.proximal_seal_length_mm,
+            "seal_length_convention": "k sealed contiguous slices = k * step_mm",
+            "slices": [s.to_dict() for s in self.slices],
+        }
+
+
+def longest_run(flags) -> tuple[int, int]:
+    """Longest run of True values: ``(start index, length)``; ``(0, 0)`` when none.
+
+    Parameters
+    ----------
+    flags : sequence of bool
+        Per-slice verdicts.
+
+    Returns
+    -------
+    tuple of int
+        Index of the first element of the first longest run, and its length.
+
+    Examples
+    --------
+    >>> longest_run([True, False, True, True, False])
+    (2, 2)
+    """
+    best_start, best_len, start = 0, 0, None
+    for i, f in enumerate(list(flags) + [False]):
+        if f and start is None:
+            start = i
+        elif not f and start is not None:
+            if i - start > best_len:
+                best_start, best_len = start, i - start
+            start = None
+    return best_start, best_len
+
+
+def _resample_ring(ring: np.ndarray, step: float) -> np.ndarray:
+    closed = np.vstack([ring, ring[:1]])
+    seg = np.hypot(*np.diff(closed, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(int(math.ceil(cum[-1] / step)), 3 * len(ring))
+    t = np.linspace(0.0, cum[-1], n, endpoint=False)
+    return np.column_stack([np.interp(t, cum, closed[:, 0]), np.interp(t, cum, closed[:, 1])])
+
+
+def _angle_bins(points: np.ndarray, centre: np.ndarray, n_bins: int) -> np.ndarray:
+    ang = np.degrees(np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0])) % 360.0
+    return np.minimum((ang * n_bins / 360.0).astype(int), n_bins - 1)
+
+
+def _angle_state(run: dict, n_bins: int) -> tuple[int, ...]:
+    """Contact / gap / fold per angular bin from the final pose of one run.
+
+    The wall is resampled every 0.2 mm; a wall point inside (within 1e-6 mm of) a gap region of
+    the seal analysis is "gap", else "contact". A stent point deeper inside the stent ring's
+    convex hull than ``INFOLD_DEPTH_FRACTION`` of its equivalent radius (the infolding rule of
+    ``docs/sealing.md``) marks its bin "fold". A bin takes its worst state (fold > gap >
+    contact); a bin without a wall point takes its nearest neighbour's state.
+    """
+    seal = run["seal_result"]
+    centre = np.asarray(seal.lumen_centroid_mm, dtype=float)
+    wall = _resample_ring(np.asarray(run["aorta_xy"], dtype=float), _MAP_STEP_MM)
+    state = np.full(n_bins, ANGLE_NOT_ASSESSED, dtype=int)
+    bins = _angle_bins(wall, centre, n_bins)
+    is_gap = np.zeros(len(wall), dtype=bool)
+    parts = [shapely.Polygon(p[0], p[1:]) for g in seal.gaps for p in g.polygons]
+    if parts:
+        region = shapely.union_all(parts)
+        is_gap = np.asarray(shapely.distance(region, shapely.points(wall)) <= 1e-6)
+    for b, g in zip(bins, is_gap, strict=True):
+        state[b] = max(state[b], ANGLE_GAP if g else ANGLE_CONTACT)
+    stent = _resample_ring(np.asarray(run["stent_xy"], dtype=float), _MAP_STEP_MM)
+    hull = shapely.boundary(shapely.convex_hull(shapely.MultiPoint(stent)))
+    r_eq = shapely.LinearRing(stent).length / (2 * math.pi)
+    deep = shapely.distance(hull, shapely.points(stent)) > INFOLD_DEPTH_FRACTION * r_eq
+    if deep.any():
+        state[np.unique(_angle_bins(stent[deep], centre, n_bins))] = ANGLE_FOLD
+    empty = np.flatnonzero(state == ANGLE_NOT_ASSESSED)
+    full = np.flatnonzero(state != ANGLE_NOT_ASSESSED)
+    if len(full) and len(empty):
+        d = np.abs(empty[:, None] - full[None, :])
+        d = np.minimum(d, n_bins - d)
+        state[empty] = state[full[np.argmin(d, axis=1)]]
+    return tuple(int(v) for v in state)
+
+
+def _slice(s_mm: float, run: dict, n_bins: int) -> SealSlice:
+    seal = run.get("seal_result")
+    if seal is None:
+        return SealSlice(
+            s_mm=s_mm,
+            status=run["status"],
+            sealed=False,
+            apposition=None,
+            gap_area_mm2=None,
+            max_gap_mm=None,
+            infolded=False,
+            angle_state=(ANGLE_NOT_ASSESSED,) * n_bins,
+            message=run.get("message", ""),
+        )
+    return SealSlice(
+        s_mm=s_mm,
+        status=run["status"],
+        sealed=bool(seal.sealed),
+        apposition=float(seal.apposition),
+        gap_area_mm2=float(seal.gap_area_mm2),
+        max_gap_mm=float(seal.max_gap_mm),
+        infolded=bool(seal.infolded),
+        angle_state=_angle_state(run, n_bins),
+    )
+
+
+def seal_zone_run(
+    mesh: SurfaceMesh,
+    centerline: Centerline,
+    proximal_s_mm: float,
+    stent_diameter_mm: float,
+    *,
+    length_mm: float = 20.0,
+    step_mm: float = 2.0,
+    engine: str = "pymunk",
+    quality: str = "fast",
+    jobs: int = 1,
+    n_stent_nodes: int = 10,
+    n_wall_nodes: int = 40,
+    n_bins: int = 72,
+) -> SealZoneRun:
+    """Simulate one stent diameter in every slice of the seal zone; the seal length.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+        Lumen surface, mm.
+    centerline : Centerline
+        Its centerline (distal = increasing arc length).
+    proximal_s_mm : float
+        Arc length of the proximal plane (first slice), mm.
+    stent_diameter_mm : float
+        Free stent diameter, mm (> 0); the same in every slice.
+    length_mm : float
+        Length of the seal zone below the proximal plane, mm (> 0); the distal plane
+        ``proximal_s_mm + length_mm`` must lie on the centerline.
+    step_mm : float
+        Slice spacing, mm (> 0).
+    engine, quality : str
+        Engine (``"pymunk"`` or ``"reference"``) and quality of every run.
+    jobs : int
+        Worker processes (>= 1); the numbers do not depend on it.
+    n_stent_nodes, n_wall_nodes : int
+        Ring discretisation (as ``select``).
+    n_bins : int
+        Angular bins of the apposition map (>= 4).
+
+    Returns
+    -------
+    SealZoneRun
+
+    Raises
+    ------
+    InputError
+        On a bad argument, a plane off the centerline or a slice that cannot be cut.
+    """
+    _check_choice("engine", engine, tuple(e for e in ENGINES if e != "none"))
+    _check_choice("quality", quality, QUALITIES)
+    _check_int("jobs", jobs, 1)
+    _check_int("n_bins", n_bins, 4)
+    d = float(stent_diameter_mm)
+    if not (math.isfinite(d) and d > 0):
+        raise InputError(f"stent_diameter_mm = {stent_diameter_mm!r}: must be finite and > 0")
+    length = float(length_mm)
+    if not (math.isfinite(length) and length > 0):
+        raise InputError(f"length_mm = {length_mm!r}: must be finite and > 0")
+    zone = seal_zone(
+        mesh, centerline, proximal_s_mm, float(proximal_s_mm) + length, step_mm=step_mm
+    )
+    tasks = [
+        {
+            "section": f"slice {k}",
+            "polygon": np.asarray(poly, dtype=float).tolist(),
+            "diameter": d,
+            "n_stent_nodes": n_stent_nodes,
+            "n_wall_nodes": n_wall_nodes,
+            "engine": engine,
+            "quality": quality,
+        }
+        for k, poly in enumerate(zone.polygons_mm)
+    ]
+    results, _ = _run_all(tasks, jobs, None)
+    slices = tuple(_slice(float(s), r, n_bins) for s, r in zip(zone.s_mm, results, strict=True))
+    flags = [s.sealed for s in slices]
+    start, k = longest_run(flags)
+    k0 = next((i for i, f in enumerate(flags) if not f), len(flags))
+    return SealZoneRun(
+        stent_diameter_mm=d,
+        proximal_s_mm=zone.proximal_s_mm,
+        step_mm=zone.step_mm,
+        engine=engine,
+        quality=quality,
+        n_bins=n_bins,
+        slices=slices,
+        seal_length_mm=k * zone.step_mm,
+        seal_start_s_mm=slices[start].s_mm if k else None,
+        seal_end_s_mm=slices[start + k - 1].s_mm if k else None,
+        proximal_seal_length_mm=k0 * zone.step_mm,
+    )

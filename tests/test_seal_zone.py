@@ -1,0 +1,98 @@
+"""Seal zone along the neck: seal length on generated necks, the apposition map."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stent_pymunk.anatomy.synthetic import aaa_neck, straight_centerline, straight_tube
+from stent_pymunk.errors import InputError
+from stent_pymunk.sealing import DEFAULT_CONTACT_TOL_MM
+from stent_pymunk.selection.seal_zone import (
+    ANGLE_CONTACT,
+    ANGLE_GAP,
+    longest_run,
+    seal_zone_run,
+)
+
+STEP = 2.0
+
+
+def _sealing_radius(stent_diameter_mm: float) -> float:
+    """Largest lumen radius a round stent still seals: its radius plus the contact tolerance.
+
+    The seal rule of docs/sealing.md allows ``c`` beyond the stent's fabric arc.
+    """
+    return stent_diameter_mm / 2 + DEFAULT_CONTACT_TOL_MM
+
+
+def test_longest_run():
+    assert longest_run([]) == (0, 0)
+    assert longest_run([False, True, True, False, True, True, True]) == (4, 3)
+
+
+def test_straight_tube_small_fast():
+    mesh = straight_tube(11.0, 20.0, n_along=10)
+    cl = straight_centerline(20.0, 21)
+    r = seal_zone_run(mesh, cl, 4.0, 24.0, length_mm=6.0, step_mm=STEP)
+    assert len(r.slices) == 4
+    assert all(s.sealed for s in r.slices)
+    # usable length 6 mm; 4 sealed slices count 4 x 2 mm
+    assert abs(r.seal_length_mm - 6.0) <= STEP
+    assert r.seal_length_mm == r.proximal_seal_length_mm == 8.0
+    assert (r.angle_map == ANGLE_CONTACT).all()
+    d = r.to_dict()
+    assert d["slices"][0]["angle_state"][0] == "contact"
+    with pytest.raises(InputError, match="stent_diameter_mm"):
+        seal_zone_run(mesh, cl, 4.0, -1.0)
+    with pytest.raises(InputError, match="distal_s_mm"):
+        seal_zone_run(mesh, cl, 4.0, 24.0, length_mm=30.0)
+
+
+@pytest.mark.slow
+def test_straight_tube_seal_length_jobs():
+    mesh = straight_tube(11.0, 40.0, n_along=20)
+    cl = straight_centerline(40.0, 41)
+    r1 = seal_zone_run(mesh, cl, 5.0, 24.0, length_mm=20.0)
+    assert abs(r1.seal_length_mm - 20.0) <= STEP
+    assert r1.proximal_seal_length_mm == r1.seal_length_mm
+    r2 = seal_zone_run(mesh, cl, 5.0, 24.0, length_mm=20.0, jobs=2)
+    assert r1.to_dict() == r2.to_dict()
+
+
+@pytest.mark.slow
+def test_cone_seal_ends_where_radius_exceeds_sealing_radius():
+    # r(s) = 11 + 0.1 (s - s0) over the 40 mm neck; stent 24 mm seals up to 12.5 mm
+    neck = aaa_neck(11.0, 40.0, taper_mm=8.0)
+    stent = 24.0
+    s_end = (_sealing_radius(stent) - 11.0) / 0.1
+    r = seal_zone_run(neck.mesh, neck.centerline, neck.proximal_s_mm, stent, length_mm=30.0)
+    assert r.seal_start_s_mm == pytest.approx(neck.proximal_s_mm)
+    assert r.seal_end_s_mm is not None
+    assert abs((r.seal_end_s_mm - neck.proximal_s_mm) - s_end) <= STEP
+    assert abs(r.proximal_seal_length_mm - s_end) <= 2 * STEP  # k slices count k x step
+    assert r.seal_length_mm == r.proximal_seal_length_mm
+    assert not r.slices[-1].sealed
+    assert (r.angle_map[-1] == ANGLE_GAP).any()
+
+
+@pytest.mark.slow
+def test_focal_bulge_breaks_the_seal():
+    # bulge of 6 mm in diameter at 14 mm below the top, Gaussian width 3 mm
+    at, w, bulge, stent = 14.0, 3.0, 6.0, 24.0
+    neck = aaa_neck(11.0, 30.0, bulge_mm=bulge, bulge_at_mm=at, bulge_width_mm=w)
+    r = seal_zone_run(neck.mesh, neck.centerline, neck.proximal_s_mm, stent, length_mm=28.0)
+    # analytic: unsealed where 11 + 3 exp(-((s - at) / w)^2) > 12.5
+    half = w * np.sqrt(np.log((bulge / 2) / (_sealing_radius(stent) - 11.0)))
+    above, below = at - half, 28.0 - (at + half)
+    flags = [s.sealed for s in r.slices]
+    assert not all(flags)
+    first_gap = flags.index(False)
+    last_gap = len(flags) - 1 - flags[::-1].index(False)
+    assert all(not f for f in flags[first_gap : last_gap + 1])
+    assert abs(r.proximal_seal_length_mm - above) <= STEP
+    assert abs((len(flags) - 1 - last_gap) * STEP - below) <= STEP
+    assert r.seal_length_mm == max(r.proximal_seal_length_mm, (len(flags) - 1 - last_gap) * STEP)
+    gap_rows = r.angle_map[first_gap : last_gap + 1]
+    assert (gap_rows == ANGLE_GAP).any()
+    assert (r.angle_map[0] == ANGLE_CONTACT).all()
