@@ -8,9 +8,12 @@ import pytest
 from stent_pymunk.anatomy.synthetic import aaa_neck, straight_centerline, straight_tube
 from stent_pymunk.errors import InputError
 from stent_pymunk.sealing import DEFAULT_CONTACT_TOL_MM
+from stent_pymunk.selection.seal_map import MAP_AXES_RECT, MAP_COLOURS, save_seal_map_png
 from stent_pymunk.selection.seal_zone import (
     ANGLE_CONTACT,
     ANGLE_GAP,
+    SealSlice,
+    SealZoneRun,
     longest_run,
     seal_zone_run,
 )
@@ -96,3 +99,92 @@ def test_focal_bulge_breaks_the_seal():
     gap_rows = r.angle_map[first_gap : last_gap + 1]
     assert (gap_rows == ANGLE_GAP).any()
     assert (r.angle_map[0] == ANGLE_CONTACT).all()
+
+
+def _png(path):
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB")).astype(int)
+
+
+def _has(img, state, n=20):
+    """At least ``n`` pixels of the state's colour inside the map axes (not the legend)."""
+    h, w = img.shape[:2]
+    left, bottom, width, height = MAP_AXES_RECT
+    img = img[
+        int((1 - bottom - height) * h) : int((1 - bottom) * h),
+        int(left * w) : int((left + width) * w),
+    ]
+    return int((np.abs(img - np.array(MAP_COLOURS[state])).sum(axis=2) < 30).sum()) >= n
+
+
+def test_seal_map_colours_at_known_cells(tmp_path):
+    bins = 72
+    rows = []
+    for k in range(5):
+        st = [ANGLE_CONTACT] * bins
+        if k == 2:
+            st[10:21] = [ANGLE_GAP] * 11  # 50-105 deg
+        rows.append(
+            SealSlice(
+                2.0 * k,
+                "sealed" if k != 2 else "not sealed",
+                k != 2,
+                1.0,
+                0.0,
+                0.0,
+                False,
+                tuple(st),
+            )
+        )
+    run = SealZoneRun(24.0, 0.0, 2.0, "pymunk", "fast", bins, tuple(rows), 4.0, 6.0, 8.0, 4.0)
+    out = save_seal_map_png(tmp_path / "m.png", run)
+    img = _png(out)
+    h, w = img.shape[:2]
+    left, bottom, width, height = MAP_AXES_RECT
+
+    def px(angle, dist):
+        x = int(round((left + width * angle / 360.0) * w))
+        y = int(round((1 - bottom - height) * h + height * h * dist / 10.0))
+        return img[y, x]
+
+    assert tuple(px(77.5, 5.0)) == MAP_COLOURS[ANGLE_GAP]
+    assert tuple(px(200.0, 5.0)) == MAP_COLOURS[ANGLE_CONTACT]
+    assert tuple(px(77.5, 1.0)) == MAP_COLOURS[ANGLE_CONTACT]
+    assert tuple(px(300.0, 9.0)) == MAP_COLOURS[ANGLE_CONTACT]
+
+
+@pytest.mark.slow
+def test_seal_map_of_the_bulge_shows_gaps(tmp_path):
+    neck = aaa_neck(11.0, 30.0, bulge_mm=6.0, bulge_at_mm=14.0, bulge_width_mm=3.0)
+    r = seal_zone_run(neck.mesh, neck.centerline, neck.proximal_s_mm, 24.0, length_mm=28.0)
+    img = _png(save_seal_map_png(tmp_path / "bulge.png", r))
+    assert _has(img, ANGLE_GAP, 500) and _has(img, ANGLE_CONTACT, 500)
+    tube = seal_zone_run(
+        straight_tube(11.0, 20.0, n_along=10),
+        straight_centerline(20.0, 21),
+        4.0,
+        24.0,
+        length_mm=6.0,
+    )
+    img = _png(save_seal_map_png(tmp_path / "tube.png", tube))
+    assert _has(img, ANGLE_CONTACT, 500) and not _has(img, ANGLE_GAP)
+
+
+@pytest.mark.slow
+def test_thoracic_seal_zone_runs_and_draws(tmp_path):
+    from conftest import SAITTA_DIR
+
+    if not (SAITTA_DIR / "aorta.vtp").is_file():
+        pytest.skip("shared thoracic aorta absent")
+    from stent_pymunk.anatomy import read_centerline, read_surface, section_at
+
+    mesh = read_surface(SAITTA_DIR / "aorta.vtp")
+    cl = read_centerline(SAITTA_DIR / "parentCenterline.vtp")
+    d = 1.1 * section_at(mesh, cl, 200.0).metrics.diameter_area_eq_mm  # 10 % oversize
+    r = seal_zone_run(mesh, cl, 200.0, d, length_mm=20.0, jobs=2)
+    assert len(r.slices) == 11
+    assert all(s.status in ("sealed", "not sealed") for s in r.slices)
+    out = save_seal_map_png(tmp_path / "thoracic.png", r)
+    img = _png(out)
+    assert _has(img, ANGLE_CONTACT) or _has(img, ANGLE_GAP)
