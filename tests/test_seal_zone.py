@@ -188,3 +188,71 @@ def test_thoracic_seal_zone_runs_and_draws(tmp_path):
     out = save_seal_map_png(tmp_path / "thoracic.png", r)
     img = _png(out)
     assert _has(img, ANGLE_CONTACT) or _has(img, ANGLE_GAP)
+
+
+@pytest.fixture(scope="module")
+def tube_stl(tmp_path_factory):
+    from stent_pymunk.anatomy import write_stl
+
+    d = tmp_path_factory.mktemp("sz_tube")
+    write_stl(d / "tube.stl", straight_tube(12.0, 60.0, n_along=30))
+    (d / "cl.csv").write_text(
+        "x_mm,y_mm,z_mm\n" + "\n".join(f"0.0,0.0,{z:.1f}" for z in range(61)) + "\n"
+    )
+    return d
+
+
+def _select(argv):
+    import argparse
+
+    from stent_pymunk import selection
+
+    p = argparse.ArgumentParser()
+    selection.add_select_arguments(p)
+    return selection.run_select_command(p.parse_args(argv))
+
+
+@pytest.mark.slow
+def test_cli_seal_zone_light_json_and_map(tube_stl, tmp_path, capsys):
+    import json
+
+    out = tmp_path / "sel"
+    argv = ["--mesh", str(tube_stl / "tube.stl"), "--centerline", str(tube_stl / "cl.csv")]
+    argv += ["--proximal", "20", "--family", "endurant-ii", "--out", str(out), "--quiet"]
+    assert _select(argv + ["--seal-zone", "6"]) == 0
+    d = json.loads((out / "selection.json").read_text())
+    (cand,) = d["candidates"]
+    sl = [x for x in cand["lights"] if x["criterion"] == "seal_length"]
+    # 4 sealed slices x 2 mm = 8 mm < 10 mm: red, advisory
+    assert sl[0]["colour"] == "red" and sl[0]["advisory"] and "8 mm" in sl[0]["reason"]
+    (run,) = d["seal_zone"]["runs"]
+    assert run["stent_diameter_mm"] == 28.0 and run["seal_length_mm"] == 8.0
+    assert json.loads((out / "seal_zone.json").read_text()) == d["seal_zone"]
+    assert (out / "seal_map_28.png").stat().st_size > 1000
+    assert "SL*" in capsys.readouterr().out
+    # no ranking weight: the rank is the one without the seal zone
+    assert _select([*argv, "--no-picture"]) == 0
+    d0 = json.loads((out / "selection.json").read_text())
+    assert d0["candidates"][0]["rank"] == cand["rank"] and "seal_zone" not in d0
+    assert "SL*" not in capsys.readouterr().out
+
+
+def test_cli_seal_zone_needs_mesh_input(tmp_path, capsys):
+    from stent_pymunk.cli import main
+
+    t = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    f = tmp_path / "neck.csv"
+    f.write_text("x_mm,y_mm\n" + "\n".join(f"{12 * np.cos(a)!r},{12 * np.sin(a)!r}" for a in t))
+    assert main(["select", "--section", str(f), "--seal-zone"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--seal-zone" in err[0]
+
+
+@pytest.mark.slow
+def test_cli_seal_zone_report_embeds_the_map(tube_stl, tmp_path):
+    out = tmp_path / "rep"
+    argv = ["--mesh", str(tube_stl / "tube.stl"), "--centerline", str(tube_stl / "cl.csv")]
+    argv += ["--proximal", "20", "--family", "endurant-ii", "--out", str(out), "--quiet"]
+    assert _select(argv + ["--seal-zone", "16", "--report"]) == 0
+    page = (out / "report.html").read_text()
+    assert "Seal zone along the neck" in page and 'alt="seal_map_28"' in page

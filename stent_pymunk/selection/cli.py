@@ -151,6 +151,15 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         help="also write report.html (self-contained planning page) with the sizing chart "
         "(sizes.csv, sizes.png; one more simulation per oversize step)",
     )
+    parser.add_argument(
+        "--seal-zone",
+        nargs="?",
+        type=float,
+        const=20.0,
+        metavar="LENGTH_MM",
+        help="mesh input: simulate each device size in slices every 2 mm over LENGTH_MM "
+        "(default 20) below --proximal; seal-length light, seal_zone.json, seal_map_*.png",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 
@@ -252,6 +261,8 @@ def run_select_command(args: argparse.Namespace) -> int:
             "select: give --mesh M --centerline C --proximal S_MM [--distal S_MM], "
             "or --section FILE [--distal-section FILE]"
         )
+    if getattr(args, "seal_zone", None) is not None and (not mesh_mode or args.engine == "none"):
+        raise InputError("--seal-zone: needs mesh input (--mesh, --proximal) and an engine")
     jobs = args.jobs
     if jobs is None or jobs < 0:
         raise InputError(f"--jobs {jobs}: must be >= 0 (0 = all cores)")
@@ -336,6 +347,13 @@ def run_select_command(args: argparse.Namespace) -> int:
         neck_measure=args.neck_measure,
         extra=extra,
     )
+    seal_runs: tuple = ()
+    if getattr(args, "seal_zone", None) is not None and mesh is not None and cl is not None:
+        from .seal_select import attach_seal_zone
+
+        result, seal_runs = attach_seal_zone(
+            result, mesh, cl, args.proximal, args.seal_zone, jobs=jobs
+        )
     # the answer first, the files after
     if args.format == "json":
         print(json.dumps(selection_rows(result), indent=1, allow_nan=False))
@@ -357,6 +375,12 @@ def run_select_command(args: argparse.Namespace) -> int:
             )
             for name, sec in sections.items():
                 paths[f"section_{name}"] = plots.save_section_png(out / f"section_{name}.png", sec)
+    if seal_runs:
+        from .seal_select import write_seal_zone_outputs
+
+        paths.update(
+            write_seal_zone_outputs(seal_runs, args.seal_zone, out, picture=not args.no_picture)
+        )
     if args.report:
         paths.update(_write_report(args, result, prox_poly, jobs, out, paths))
     stream = sys.stdout if args.format == "table" else sys.stderr

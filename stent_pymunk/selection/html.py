@@ -25,7 +25,7 @@ import numpy as np
 from .. import _io
 from ..geometry.calipers import convex_hull
 from .records import SelectionResult
-from .report import COLUMNS
+from .report import COLUMNS, light_columns
 
 __all__ = [
     "LIGHT_CSS",
@@ -182,7 +182,7 @@ def _light_cell(x) -> str:
 
 
 def _device_table(result: SelectionResult, cited: dict[str, None]) -> str:
-    crit = list(COLUMNS)
+    crit = light_columns(result)
     head = "".join(f"<th>{_e(COLUMNS[k])}</th>" for k in crit)
     out = [
         '<table class="devices"><tr><th>rank</th><th>device</th><th>oversize (D_area)</th>'
@@ -355,6 +355,16 @@ def render_report_html(
             + _img(read("anatomy"), "anatomy", 1000)
             + _morphology(result)
         )
+    seal_maps = "".join(
+        _img(read(k), k, 700) for k in sorted(pictures) if k.startswith("seal_map_")
+    )
+    if seal_maps:
+        seal_maps = (
+            "<h2>Seal zone along the neck (2D simulation, advisory)</h2>"
+            '<p class="note">Each IFU size simulated in slices along the neck; green contact, red '
+            "gap, purple fold; the bracket is the longest sealed run (the SL* light). Data: "
+            "seal_zone.json.</p>" + seal_maps
+        )
     warn = "NOT FOR CLINICAL USE"
     body = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
@@ -378,6 +388,7 @@ amber device lights.</p>
 <h2>Candidate poses (2D simulation, advisory)</h2>
 {_img(read("candidates"), "candidate poses", 1100)}
 {anatomy}
+{seal_maps}
 <h2>Sizing chart</h2>
 {chart}
 <h2>References cited on this page</h2>

@@ -127,10 +127,13 @@ class Candidate:
         IFU status, lights, rank.
     sim : SimRun or None
         The simulation of its diameter in the proximal section (None: not simulated).
+    seal_zone : SealZoneRun or None
+        Its diameter simulated along the seal zone (``select --seal-zone``), else None.
     """
 
     assessment: DeviceAssessment
     sim: SimRun | None = None
+    seal_zone: Any = None
 
     @property
     def label(self) -> str:
@@ -146,6 +149,8 @@ class Candidate:
     def lights(self) -> tuple[Light, ...]:
         """The assessment's lights and the simulation advisory."""
         extra = () if self.sim is None else (self.sim.light(),)
+        if self.seal_zone is not None:
+            extra = (*extra, self.seal_zone.light())
         return (*self.assessment.lights, *extra)
 
     def to_dict(self) -> dict:

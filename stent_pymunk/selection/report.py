@@ -14,6 +14,7 @@ from .records import Candidate, SelectionResult
 
 __all__ = [
     "COLUMNS",
+    "light_columns",
     "format_selection_table",
     "selection_rows",
     "rows_as_csv",
@@ -40,10 +41,17 @@ COLUMNS: dict[str, str] = {
     "contact_margin": "CM*",
     "acute_dilation": "DIL*",
     "simulation": "SIM*",
+    "seal_length": "SL*",
 }
 _ANSI = {"green": "\033[42;30m", "amber": "\033[43;30m", "red": "\033[41;97m"}
 _RESET = "\033[0m"
 _MPL = {"green": "#3a9d23", "amber": "#f0a202", "red": "#d62828", "grey": "#b0b0b0"}
+
+
+def light_columns(result: SelectionResult) -> list[str]:
+    """The light columns to show: the seal-length column only when a seal zone ran."""
+    has_sl = any(c.seal_zone is not None for c in result.candidates)
+    return [k for k in COLUMNS if k != "seal_length" or has_sl]
 
 
 def _cell(light: Light | None, colour: bool, width: int) -> str:
@@ -107,7 +115,7 @@ def format_selection_table(result: SelectionResult, *, colour: bool = False) -> 
     for x in result.sizing.hostile:
         if x.colour in ("red", "amber"):
             lines.append(f"  {x.colour.upper()} {x.criterion}: {x.reason}")
-    crit = list(COLUMNS)
+    crit = light_columns(result)
     head = ["rank", "device", "oversize", *(COLUMNS[k] for k in crit)]
     rows = []
     for c in result.candidates:
@@ -249,7 +257,7 @@ def write_candidates_png(result: SelectionResult, out_dir: str | Path) -> Path |
         panel_size=(4.6, 5.0 + 0.32 * n_lines),
         dpi=100,
     )
-    crit = [k for k in COLUMNS if k not in ("acute_dilation",)]
+    crit = [k for k in light_columns(result) if k not in ("acute_dilation",)]
     x0, dx = 0.03, 0.066
     for ax, users in zip(fig.axes, per_run, strict=False):
         for j, k in enumerate(crit):  # column heads

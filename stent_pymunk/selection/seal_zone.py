@@ -27,6 +27,7 @@ from ..anatomy.landing import seal_zone
 from ..anatomy.mesh_io import Centerline, SurfaceMesh
 from ..errors import InputError
 from ..sealing import INFOLD_DEPTH_FRACTION
+from ..sizing.verdicts import Light
 from .options import ENGINES, QUALITIES
 from .pipeline import _check_choice, _check_int, _run_all
 
@@ -35,6 +36,9 @@ __all__ = [
     "ANGLE_FOLD",
     "ANGLE_GAP",
     "ANGLE_NOT_ASSESSED",
+    "SEAL_LENGTH_AMBER_MM",
+    "SEAL_LENGTH_GREEN_MM",
+    "SEAL_LENGTH_SOURCE",
     "SealSlice",
     "SealZoneRun",
     "longest_run",
@@ -52,6 +56,12 @@ _STATE_NAMES = {
     ANGLE_GAP: "gap",
     ANGLE_FOLD: "fold",
 }
+#: Seal-length light: green at >= 15 mm, amber at 10-15 mm, red below 10 mm of simulated seal,
+#: the thresholds of the neck-length light (type Ia endoleak in necks <= 10 mm, bench pull-out
+#: force falling 40-49 % from a 15 to a 10 mm seal).
+SEAL_LENGTH_GREEN_MM = 15.0
+SEAL_LENGTH_AMBER_MM = 10.0
+SEAL_LENGTH_SOURCE = "[Zenith-AU], [PMID19939708]"
 # Wall sampling step for the angular map, mm (fine enough for 72 bins of a 20 mm neck: 0.87 mm
 # of wall per 5 degree bin).
 _MAP_STEP_MM = 0.2
@@ -153,9 +163,42 @@ class SealZoneRun:
         """``(n_slices, n_bins)`` int array of the angular states."""
         return np.array([s.angle_state for s in self.slices], dtype=int)
 
+    def light(self) -> Light:
+        """The advisory "seal length" light (never ranks; grey when no slice ran).
+
+        Green at ``seal_length_mm >= 15``, amber at 10-15 mm, red below 10 mm.
+        """
+        ran = sum(s.apposition is not None for s in self.slices)
+        zone = len(self.slices) * self.step_mm
+        if ran == 0:
+            return Light(
+                "seal_length",
+                "grey",
+                "seal zone not assessed: no slice simulation finished",
+                SEAL_LENGTH_SOURCE,
+                advisory=True,
+            )
+        length = self.seal_length_mm
+        if length >= SEAL_LENGTH_GREEN_MM:
+            colour = "green"
+        elif length >= SEAL_LENGTH_AMBER_MM:
+            colour = "amber"
+        else:
+            colour = "red"
+        failed = len(self.slices) - ran
+        reason = (
+            f"simulated seal {length:g} mm (longest run of sealed slices every {self.step_mm:g} "
+            f"mm over {zone:g} mm; {self.proximal_seal_length_mm:g} mm from the proximal plane)"
+            f"{f', {failed} slice(s) failed to run' if failed else ''}; 2D advisory, no "
+            f"ranking weight (green >= {SEAL_LENGTH_GREEN_MM:g} mm, red < "
+            f"{SEAL_LENGTH_AMBER_MM:g} mm)"
+        )
+        return Light("seal_length", colour, reason, SEAL_LENGTH_SOURCE, advisory=True)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
         return {
+            "light": self.light().to_dict(),
             "stent_diameter_mm": self.stent_diameter_mm,
             "proximal_s_mm": self.proximal_s_mm,
             "step_mm": self.step_mm,

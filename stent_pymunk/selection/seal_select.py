@@ -1,0 +1,111 @@
+"""``select --seal-zone``: every distinct IFU size of the ranked devices along the seal zone.
+
+Each distinct proximal diameter of the assessed devices is simulated once in every slice of
+the seal zone (:func:`~stent_pymunk.selection.seal_zone.seal_zone_run`); the devices of that
+diameter share the run and gain the advisory "seal length" light, which never ranks. Not for
+clinical use.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from .. import _io
+from ..anatomy.mesh_io import Centerline, SurfaceMesh
+from .records import SelectionResult
+from .seal_zone import SealZoneRun, seal_zone_run
+
+__all__ = ["attach_seal_zone", "seal_zone_block", "write_seal_zone_outputs"]
+
+
+def attach_seal_zone(
+    result: SelectionResult,
+    mesh: SurfaceMesh,
+    centerline: Centerline,
+    proximal_s_mm: float,
+    length_mm: float,
+    *,
+    step_mm: float = 2.0,
+    jobs: int = 1,
+) -> tuple[SelectionResult, tuple[SealZoneRun, ...]]:
+    """Run the seal zone for each distinct device diameter and attach it to the candidates.
+
+    Parameters
+    ----------
+    result : SelectionResult
+        The selection (its engine and quality are used; engine ``"none"`` runs nothing).
+    mesh, centerline : SurfaceMesh, Centerline
+        The lumen surface and its centerline.
+    proximal_s_mm, length_mm, step_mm : float
+        First slice, seal-zone length and slice spacing, mm.
+    jobs : int
+        Worker processes.
+
+    Returns
+    -------
+    tuple
+        (the selection with ``Candidate.seal_zone`` set and a ``seal_zone`` block in
+        ``extra``, the runs by increasing diameter).
+    """
+    if result.engine == "none":
+        return result, ()
+    diameters = sorted(
+        {c.assessment.device.proximal_diameter_mm for c in result.candidates if c.assessment.device}
+    )
+    runs = tuple(
+        seal_zone_run(
+            mesh,
+            centerline,
+            proximal_s_mm,
+            d,
+            length_mm=length_mm,
+            step_mm=step_mm,
+            engine=result.engine,
+            quality=result.quality,
+            jobs=jobs,
+            n_stent_nodes=result.n_stent_nodes,
+            n_wall_nodes=result.n_wall_nodes,
+        )
+        for d in diameters
+    )
+    by_d = {r.stent_diameter_mm: r for r in runs}
+    cands = tuple(
+        c
+        if c.assessment.device is None
+        else dataclasses.replace(c, seal_zone=by_d[c.assessment.device.proximal_diameter_mm])
+        for c in result.candidates
+    )
+    extra = {**result.extra, "seal_zone": seal_zone_block(runs, length_mm)}
+    return dataclasses.replace(result, candidates=cands, extra=extra), runs
+
+
+def seal_zone_block(runs: tuple[SealZoneRun, ...], length_mm: float) -> dict:
+    """The ``seal_zone`` block of ``selection.json`` and ``seal_zone.json``."""
+    return {
+        "length_mm": length_mm,
+        "note": "2D advisory along the neck, no ranking weight; not for clinical use "
+        "(docs/selection.md, 'Seal zone along the neck')",
+        "runs": [r.to_dict() for r in runs],
+    }
+
+
+def write_seal_zone_outputs(
+    runs: tuple[SealZoneRun, ...], length_mm: float, out_dir: str | Path, *, picture: bool = True
+) -> dict[str, Path]:
+    """Write ``seal_zone.json`` and one ``seal_map_<diameter>.png`` per run.
+
+    Returns
+    -------
+    dict[str, Path]
+        ``"seal_zone"`` and ``"seal_map_<diameter>"`` keys.
+    """
+    from .seal_map import save_seal_map_png
+
+    out = Path(out_dir)
+    paths = {"seal_zone": _io.write_json(out / "seal_zone.json", seal_zone_block(runs, length_mm))}
+    if picture:
+        for r in runs:
+            key = f"seal_map_{r.stent_diameter_mm:g}"
+            paths[key] = save_seal_map_png(out / f"{key}.png", r)
+    return paths
