@@ -23,7 +23,7 @@ MAP_COLOURS: dict[int, tuple[int, int, int]] = {
 }
 #: Position of the map axes in figure fractions ``(left, bottom, width, height)``; fixed so a
 #: pixel of the PNG maps to an (angle, distance) pair.
-MAP_AXES_RECT: tuple[float, float, float, float] = (0.11, 0.12, 0.62, 0.74)
+MAP_AXES_RECT: tuple[float, float, float, float] = (0.11, 0.12, 0.57, 0.74)
 
 
 def _rgb(state: int) -> tuple[float, float, float]:
@@ -119,7 +119,7 @@ def save_seal_map_png(
     fig.legend(
         handles=handles,
         loc="upper left",
-        bbox_to_anchor=(0.80, 0.86),
+        bbox_to_anchor=(0.77, 0.86),
         fontsize=8,
         title=f"longest seal {run.seal_length_mm:g} mm\nfrom proximal "
         f"{run.proximal_seal_length_mm:g} mm",
