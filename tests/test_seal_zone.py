@@ -256,3 +256,20 @@ def test_cli_seal_zone_report_embeds_the_map(tube_stl, tmp_path):
     assert _select(argv + ["--seal-zone", "16", "--report"]) == 0
     page = (out / "report.html").read_text()
     assert "Seal zone along the neck" in page and 'alt="seal_map_28"' in page
+
+
+def test_cli_seal_zone_small_fast(tube_stl, tmp_path, capsys):
+    # the fast tier's pass through `select --seal-zone` (selection/seal_select.py): 2 slices
+    import json
+
+    out = tmp_path / "sel"
+    argv = ["--mesh", str(tube_stl / "tube.stl"), "--centerline", str(tube_stl / "cl.csv")]
+    argv += ["--proximal", "20", "--family", "endurant-ii", "--out", str(out), "--quiet"]
+    assert _select([*argv, "--no-picture", "--seal-zone", "2"]) == 0
+    d = json.loads((out / "selection.json").read_text())
+    (run,) = d["seal_zone"]["runs"]
+    assert run["stent_diameter_mm"] == 28.0 and len(run["slices"]) == 2
+    assert run["seal_length_mm"] == 4.0  # 2 sealed slices x 2 mm
+    (cand,) = d["candidates"]
+    (sl,) = [x for x in cand["lights"] if x["criterion"] == "seal_length"]
+    assert sl["advisory"] and sl["colour"] == "red"  # 4 mm < 10 mm
