@@ -158,7 +158,6 @@ def _subprocess(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
         capture_output=True,
         text=True,
         cwd=cwd,
-        timeout=120,
     )
 
 

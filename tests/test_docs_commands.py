@@ -105,7 +105,7 @@ def workdir(tmp_path) -> Path:
 
 def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "MPLBACKEND": "Agg"}
-    return subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
+    return subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True)
 
 
 def _argv(cmd: str) -> list[str]:

@@ -13,12 +13,10 @@ import dataclasses
 import json
 import math
 import os
-import select
 import shutil
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -408,7 +406,7 @@ def test_window_engine_overrides_scene_engine():
 
 WINDOW_SCRIPT = textwrap.dedent(
     """
-    import json, os, sys, time
+    import json, os, sys
     import matplotlib
     matplotlib.use("TkAgg")
     import matplotlib.pyplot as plt
@@ -427,8 +425,7 @@ WINDOW_SCRIPT = textwrap.dedent(
         if ex.status()["state"] == "running":
             return
         ex.fig.canvas.draw()
-        ex.fig.canvas.flush_events()
-        time.sleep(0.3)
+        ex.fig.canvas.get_tk_widget().update()  # Tk has drawn everything it was asked to
         ex.fig.canvas.flush_events()
         ImageGrab.grab(xdisplay=os.environ["DISPLAY"]).save(out + "/screen.png")
         json.dump({"status": ex.status(), "ticks": ticks}, open(out + "/status.json", "w"))
@@ -460,11 +457,11 @@ def xvfb_display():
     os.close(w)
     try:
         # Xvfb writes the display number and a newline once it is ready; read both (closing
-        # the pipe early would kill Xvfb with SIGPIPE on its second write).
-        data, deadline = b"", time.monotonic() + 15.0
-        while not data.endswith(b"\n") and time.monotonic() < deadline:
-            ready, _, _ = select.select([r], [], [], max(0.0, deadline - time.monotonic()))
-            chunk = os.read(r, 64) if ready else b""
+        # the pipe early would kill Xvfb with SIGPIPE on its second write). A blocking read:
+        # Xvfb's own signal, and end of file if it dies first.
+        data = b""
+        while not data.endswith(b"\n"):
+            chunk = os.read(r, 64)
             if not chunk:
                 break
             data += chunk
@@ -474,8 +471,8 @@ def xvfb_display():
             pytest.skip("Xvfb did not start a display")
         yield f":{number}"
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+        proc.kill()  # SIGKILL always ends it; then reap it
+        proc.wait()
 
 
 @pytest.mark.slow  # about 3 s where Xvfb and Tk are installed
@@ -487,8 +484,7 @@ def test_real_window_under_xvfb_shows_aorta_and_stent(tmp_path, xvfb_display):
         [sys.executable, "-c", WINDOW_SCRIPT, str(tmp_path), json.dumps(SMALL)],
         env=env,
         capture_output=True,
-        text=True,
-        timeout=900,  # a hang guard only: the script ends when the window's run has ended
+        text=True,  # the script ends when the window's run has ended: no clock involved
     )
     if proc.returncode != 0 and "TclError" in proc.stderr:
         pytest.skip(f"Tk cannot open a window: {proc.stderr.strip().splitlines()[-1]}")

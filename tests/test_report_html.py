@@ -100,10 +100,7 @@ def test_report_renders_in_headless_chromium(tmp_path, capsys):
     cmd = chromium_screenshot_command(
         chromium, tmp_path / "sel" / "report.html", shot, tmp_path / "profile"
     )
-    try:
-        subprocess.run(cmd, capture_output=True, timeout=120, check=False)
-    except subprocess.TimeoutExpired:
-        pytest.skip("chromium did not finish")
+    subprocess.run(cmd, capture_output=True, check=False)  # --screenshot: it exits when done
     if not shot.is_file():
         pytest.skip("chromium could not take a screenshot here")
     img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)

@@ -22,8 +22,6 @@ _spec = importlib.util.spec_from_file_location("scenarios_common", SCENARIOS / "
 _common = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_common)
 
-TIMEOUT_S = 240
-
 #: script -> {png relative to its out dir: number of panels (ncols)}
 PICTURES: dict[str, dict[str, tuple[int, int]]] = {
     "run_round": {"round.png": (2, 2)},
@@ -73,11 +71,7 @@ def runs(tmp_path_factory):
         )
     done = {}
     for name, (proc, out) in procs.items():
-        try:
-            stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            stdout, stderr = proc.communicate()
+        stdout, stderr = proc.communicate()
         done[name] = (proc.returncode, stdout, stderr, out)
     return done
 
@@ -130,7 +124,6 @@ def test_bad_input_exits_2(tmp_path):
         env={**os.environ, "MPLBACKEND": "Agg"},
         capture_output=True,
         text=True,
-        timeout=60,
     )
     assert proc.returncode == 2, proc.stderr
     assert "crimped_diameter_mm" in proc.stderr

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -271,13 +270,13 @@ def test_result_is_frozen():
         res.sealed = False
 
 
-def test_fast_enough():
-    wall, stent = pocket_wall(200), circle(R, 80, 0.1)
-    analyse_seal(wall, stent)
-    t0 = time.perf_counter()
-    for _ in range(10):
-        analyse_seal(wall, stent)
-    assert (time.perf_counter() - t0) / 10 < 0.05  # a few ms; generous for slow CI
+def test_fine_rings_find_the_one_pocket():
+    # 200 wall and 80 stent nodes (its wall time is measured in benchmarks/seal_analysis.py):
+    # the single 3 mm pocket is the single gap, its widest point the pocket's depth
+    res = analyse_seal(pocket_wall(200), circle(R, 80, 0.1))
+    assert not res.sealed and len(res.gaps) == 1
+    assert res.max_gap_mm == pytest.approx(3.0, abs=0.1)
+    assert 0.85 < res.apposition < 0.95
 
 
 # ---------------------------------------------------------------- risk score

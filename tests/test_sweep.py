@@ -277,21 +277,26 @@ def test_cli_killed_with_sigkill_then_rerun_finishes_the_rest(tmp_path):
     plan = _write_plan(tmp_path, name="kill", samples=10, diameters=(24.0, 26.0, 28.0))
     n_tasks = len(expand(load_plan(plan)))
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "stent_pymunk", "sweep", str(plan), "--out", str(out)]
-    cmd += ["--workers", "1", "--shard-rows", "2", "--quiet"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        # Wait for the first whole shard (an event, not a duration; bounded so a broken run
-        # cannot hang the suite).
-        deadline = time.monotonic() + 120
-        while not list((out / "shards").glob("part-*.parquet")):
-            assert proc.poll() is None and time.monotonic() < deadline
-            time.sleep(0.05)
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
+    args = ["sweep", str(plan), "--out", str(out), "--workers", "1", "--shard-rows", "2"]
+    args += ["--quiet"]
+    # The real CLI, killed by SIGKILL right after its first shard is on disk: an event of the
+    # program itself, not a duration (the same way tests/test_writes.py kills a run mid-write).
+    child = (
+        "import os, signal, sys\n"
+        "from stent_pymunk.sweep import table\n"
+        "from stent_pymunk.cli import main\n"
+        "real = table.ShardWriter._write\n"
+        "def write_then_die(self, rows):\n"
+        "    real(self, rows)\n"
+        "    os.kill(os.getpid(), signal.SIGKILL)\n"
+        "table.ShardWriter._write = write_then_die\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", child, *args], capture_output=True, check=False)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
     before = len(read_rows(out / "shards"))
     assert 0 < before < n_tasks
+    cmd = [sys.executable, "-m", "stent_pymunk", *args]
     r = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr
     assert f"{n_tasks} tasks, {before} had rows already, {n_tasks - before} run now" in r.stdout

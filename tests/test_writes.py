@@ -157,7 +157,6 @@ def _child(out: Path, sig: str) -> subprocess.CompletedProcess:
         capture_output=True,
         text=True,
         env=env,
-        timeout=120,
     )
 
 
