@@ -25,6 +25,7 @@ from stent_pymunk.sizing.verdicts import OVERSIZE_GREEN
 
 __all__ = [
     "CONFIDENCE_TAGS",
+    "ACCEPTED_CONFIDENCE",
     "DEFAULT_CATALOG_PATH",
     "CONVENTIONS",
     "OVERSIZING_WINDOW",
@@ -45,6 +46,8 @@ __all__ = [
 DEFAULT_CATALOG_PATH: Path = Path(__file__).resolve().parent / "data" / "devices.toml"
 #: Status tags (``docs/references.md``): verified, verified in peer code, recalled, derived.
 CONFIDENCE_TAGS: tuple[str, ...] = ("V", "V-peer", "R", "D")
+#: The tags a recommendation accepts by default: recalled ("R") rows are left out.
+ACCEPTED_CONFIDENCE: tuple[str, ...] = ("V", "V-peer", "D")
 #: Where the IFU measures the vessel diameter.
 CONVENTIONS: tuple[str, ...] = ("inner", "outer", "unknown")
 #: The green band of the oversizing light (its one home: :mod:`stent_pymunk.sizing.verdicts`).
@@ -578,7 +581,7 @@ def candidates(
     *,
     stent_length_mm: float | None = None,
     neck_resolution_mm: float | None = 1.0,
-    confidence: Sequence[str] = ("V", "V-peer", "D"),
+    confidence: Sequence[str] = ACCEPTED_CONFIDENCE,
     families: Sequence[str] | None = None,
 ) -> Selection:
     """Devices whose IFU neck range contains the measured neck diameter.

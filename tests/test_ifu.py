@@ -232,3 +232,17 @@ def test_top_choice_stability_across_sigma():
     assert "at D+2 mm: Medtronic Endurant II (bifurcated, ETBF) 28 mm" in res.stability
     calm = assess_catalog(CATALOG, _round(30.0, sigma_mm=1.0, **inputs), families=["endurant-ii"])
     assert calm.stability == "top choice stable across D +/- 1 mm"
+
+
+def test_assess_device_one_size_prescribed_or_not():
+    anat = _round(22.0)
+    at_d, prescribed = ifu.assess_device(CATALOG, anat, "endurant-ii", 25.0)
+    assert prescribed and at_d.device.proximal_diameter_mm == 25.0
+    same = [a for a in assess_catalog(CATALOG, anat).assessments if a.label == at_d.label]
+    assert [x.colour for x in same[0].lights] == [x.colour for x in at_d.lights]
+    neighbour, prescribed = ifu.assess_device(CATALOG, anat, "endurant-ii", 28.0)
+    assert not prescribed and neighbour.device.proximal_diameter_mm == 28.0
+    with pytest.raises(InputError, match="family"):
+        ifu.assess_device(CATALOG, anat, "no-such-family", 25.0)
+    with pytest.raises(InputError, match="diameter_mm"):
+        ifu.assess_device(CATALOG, anat, "endurant-ii", 27.0)

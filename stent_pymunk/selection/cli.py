@@ -357,7 +357,9 @@ def run_select_command(args: argparse.Namespace) -> int:
         file=sys.stdout if args.format == "table" else sys.stderr,
         flush=True,
     )
-    confidence = ("V", "V-peer", "D") + (("R",) if args.include_unverified else ())
+    from ..catalog import ACCEPTED_CONFIDENCE
+
+    confidence = ACCEPTED_CONFIDENCE + (("R",) if args.include_unverified else ())
     out = Path(args.out)
     _io.prepare_output_dir(out)  # before the runs: an unusable --out fails now, not after
     extra["provenance"] = _io.provenance(

@@ -21,7 +21,7 @@ from typing import Any, TypedDict
 import numpy as np
 
 from ..anatomy.sections import section_from_points, section_metrics
-from ..catalog import Catalog, load_catalog
+from ..catalog import ACCEPTED_CONFIDENCE, Catalog, load_catalog
 from ..errors import InputError, SimulationUnstable
 from ..sizing.ifu import assess_catalog
 from ..sizing.inputs import PatientAnatomy
@@ -225,7 +225,7 @@ def select_devices(
     n_stent_nodes: int = 10,
     n_wall_nodes: int = 40,
     families: Sequence[str] | None = None,
-    confidence: Sequence[str] = ("V", "V-peer", "D"),
+    confidence: Sequence[str] = ACCEPTED_CONFIDENCE,
     neck_measure: str = "area",
     extra: dict | None = None,
 ) -> SelectionResult:

@@ -14,7 +14,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import overload
 
-from ..catalog import BAND_HALF_WIDTH_MM, CONFIDENCE_TAGS, Catalog, Device, sizes_for
+from ..catalog import (
+    ACCEPTED_CONFIDENCE,
+    BAND_HALF_WIDTH_MM,
+    CONFIDENCE_TAGS,
+    Catalog,
+    Device,
+    sizes_for,
+)
 from ..errors import InputError
 from ..laws.stent import default_stent_law
 from ..units import mmhg_to_pa
@@ -49,6 +56,7 @@ __all__ = [
     "sizes_for",
     "hostile_neck",
     "assess_catalog",
+    "assess_device",
 ]
 
 #: Column order of the per-device lights (advisories last).
@@ -464,7 +472,7 @@ def _assess_all(
     catalog: Catalog,
     anatomy: PatientAnatomy,
     *,
-    confidence: Sequence[str] = ("V", "V-peer", "D"),
+    confidence: Sequence[str] = ACCEPTED_CONFIDENCE,
     families: Sequence[str] | None = None,
 ) -> tuple[tuple[DeviceAssessment, ...], tuple[str, ...]]:
     """The ranked assessments and the excluded families, without the stability check."""
@@ -496,6 +504,40 @@ def _assess_all(
     return rank(out), tuple(excluded)
 
 
+def assess_device(
+    catalog: Catalog,
+    anatomy: PatientAnatomy,
+    family: str,
+    diameter_mm: float,
+    *,
+    confidence: Sequence[str] = ACCEPTED_CONFIDENCE,
+) -> tuple[DeviceAssessment, bool]:
+    """One size of one family on one patient, whether or not the IFU prescribes it here.
+
+    For studies that look at neighbour sizes too (``stent-pymunk sweep``): the same gate and
+    lights as :func:`assess_catalog`, unranked.
+
+    Returns
+    -------
+    tuple
+        (the assessment, whether this size is the family's IFU size at the neck diameter).
+
+    Raises
+    ------
+    InputError
+        An unknown family, or no accepted size of that diameter.
+    """
+    if family not in catalog.families:
+        raise InputError(f"family = {family!r}: unknown; known: {', '.join(catalog.families)}")
+    fam = tuple(d for d in catalog.family(family) if d.confidence in confidence)
+    dev = next((d for d in fam if d.proximal_diameter_mm == diameter_mm), None)
+    if dev is None:
+        raise InputError(f"diameter_mm = {diameter_mm:g}: no accepted {family} size of it")
+    index = next(i for i, d in enumerate(catalog.devices) if d is dev)
+    d = in_convention(anatomy, dev.measurement_convention, anatomy.neck_diameter_mm)
+    return _assess(anatomy, fam, dev, index), dev in sizes_for(fam, d)
+
+
 def _top(ranked: Sequence[DeviceAssessment]) -> tuple[str, ...]:
     return tuple(a.label for a in ranked if a.rank == 1 and a.device is not None and a.group == 0)
 
@@ -515,7 +557,7 @@ def assess_catalog(
     catalog: Catalog,
     anatomy: PatientAnatomy,
     *,
-    confidence: Sequence[str] = ("V", "V-peer", "D"),
+    confidence: Sequence[str] = ACCEPTED_CONFIDENCE,
     families: Sequence[str] | None = None,
 ) -> SizingResult:
     """Assess every family of the catalog on one patient and rank them.

@@ -64,13 +64,13 @@ def devices_for_patient(neck_mm: float, spec: dict) -> list[dict]:
     list of dict
         ``id``, ``label``, ``family`` (None for a fixed diameter) and ``diameter_mm``.
     """
-    from ..catalog import sizes_for
+    from ..catalog import ACCEPTED_CONFIDENCE, sizes_for
 
     cat = _catalog(spec["catalog"])
     out: list[dict] = []
     for fam in spec["families"]:
         sizes = sorted(
-            (d for d in cat.family(fam) if d.confidence in _CONFIDENCE),
+            (d for d in cat.family(fam) if d.confidence in ACCEPTED_CONFIDENCE),
             key=lambda d: d.proximal_diameter_mm,
         )
         hits = set(sizes_for(sizes, neck_mm))
@@ -98,10 +98,6 @@ def devices_for_patient(neck_mm: float, spec: dict) -> list[dict]:
             }
         )
     return out
-
-
-#: Catalog confidence tags accepted, as ``select`` does by default (recalled rows left out).
-_CONFIDENCE = ("V", "V-peer", "D")
 
 
 @lru_cache(maxsize=1)
@@ -147,28 +143,20 @@ def _scene(task: dict, poly: np.ndarray):
 def _sizing(task: dict, poly: np.ndarray) -> tuple[str | None, str | None]:
     """IFU status and lights of the task's device on the sampled section (JSON string)."""
     from ..anatomy.metrics import section_metrics
-    from ..sizing.ifu import _assess
+    from ..sizing.ifu import assess_device
     from ..sizing.inputs import PatientAnatomy
 
     dev_spec = task["device"]
     if dev_spec["family"] is None:
         return None, None  # a fixed diameter has no IFU table
     cat = _catalog(task.get("catalog"))
-    fam = tuple(d for d in cat.family(dev_spec["family"]) if d.confidence in _CONFIDENCE)
-    dev = next(d for d in fam if d.proximal_diameter_mm == dev_spec["diameter_mm"])
     m = section_metrics(poly)
     anat = PatientAnatomy(
         neck_diameter_mm=float(m.diameter_area_eq_mm),
         neck_d_min_mm=float(m.caliper_min_mm),
         neck_d_max_mm=float(m.caliper_max_mm),
     )
-    index = {id(d): i for i, d in enumerate(cat.devices)}
-    a = _assess(anat, fam, dev, index[id(dev)])
-    from ..catalog import sizes_for
-    from ..sizing.lights import in_convention
-
-    d = in_convention(anat, dev.measurement_convention, anat.neck_diameter_mm)
-    ifu_size = dev in sizes_for(fam, d)
+    a, ifu_size = assess_device(cat, anat, dev_spec["family"], dev_spec["diameter_mm"])
     status = a.ifu_status if ifu_size else "not the IFU size"
     lights = {x.criterion: x.colour for x in a.lights}
     key = list(a.sort_key)
@@ -177,7 +165,7 @@ def _sizing(task: dict, poly: np.ndarray) -> tuple[str | None, str | None]:
         "ifu_size_at_d": ifu_size,
         "lights": lights,
         "rank": key,
-        "catalog_index": index[id(dev)],
+        "catalog_index": a.catalog_index,
     }
     return status, json.dumps(doc, sort_keys=True)
 
