@@ -129,23 +129,10 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         default="area",
         help="section diameter used as the neck diameter (default: %(default)s)",
     )
-    parser.add_argument(
-        "--engine",
-        choices=list(ENGINES),
-        default="pymunk",
-        help="simulation engine of the advisory light; none = no simulation (default: %(default)s)",
-    )
-    parser.add_argument(
-        "--jobs",
-        type=int,
-        default=1,
-        help="parallel simulations (0 = all cores; default: %(default)s)",
-    )
-    parser.add_argument(
-        "--quality",
-        choices=list(QUALITIES),
-        default="fast",
-        help="speed-accuracy preset of the simulations (docs/performance.md; default: %(default)s)",
+    _add_simulation_options(
+        parser,
+        list(ENGINES),
+        "simulation engine of the advisory light; none = no simulation (default: %(default)s)",
     )
     parser.add_argument(
         "--format", choices=FORMATS, default="table", help="stdout format (default: %(default)s)"
@@ -280,11 +267,7 @@ def run_select_command(args: argparse.Namespace) -> int:
         )
     if getattr(args, "seal_zone", None) is not None and (not mesh_mode or args.engine == "none"):
         raise InputError("--seal-zone: needs mesh input (--mesh, --proximal) and an engine")
-    jobs = args.jobs
-    if jobs is None or jobs < 0:
-        raise InputError(f"--jobs {jobs}: must be >= 0 (0 = all cores)")
-    if jobs == 0:
-        jobs = os.cpu_count() or 1
+    jobs = _jobs(args)
     anatomy = _anatomy(args)
     extra: dict[str, Any] = {}
     sections = {}
@@ -563,6 +546,31 @@ def run_devices_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_simulation_options(parser: argparse.ArgumentParser, engines: list, engine_help: str):
+    """``--engine``, ``--quality`` and ``--jobs``, shared by ``select`` and ``sizes``."""
+    parser.add_argument("--engine", choices=engines, default="pymunk", help=engine_help)
+    parser.add_argument(
+        "--quality",
+        choices=list(QUALITIES),
+        default="fast",
+        help="speed-accuracy preset of the simulations (docs/performance.md; default: %(default)s)",
+    )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="parallel simulations, 0 = all cores (default: %(default)s)",
+    )
+
+
+def _jobs(args: argparse.Namespace) -> int:
+    """``--jobs``: a count >= 1 (0 means every core)."""
+    jobs = args.jobs
+    if jobs is None or jobs < 0:
+        raise InputError(f"--jobs {jobs}: must be >= 0 (0 = all cores)")
+    return jobs or (os.cpu_count() or 1)
+
+
 def add_sizes_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the options of ``stent-pymunk sizes`` (the sizing chart) to ``parser``; returns it."""
     parser.add_argument("--section", required=True, help="section CSV (x_mm,y_mm), lumen")
@@ -571,19 +579,9 @@ def add_sizes_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
         default="-5:40:5",
         help="oversizes on D_area, %%: FROM:TO:STEP or a comma list (default: %(default)s)",
     )
-    parser.add_argument(
-        "--engine",
-        choices=[e for e in ENGINES if e != "none"],
-        default="pymunk",
-        help="simulation engine (default: %(default)s)",
+    _add_simulation_options(
+        parser, [e for e in ENGINES if e != "none"], "simulation engine (default: %(default)s)"
     )
-    parser.add_argument(
-        "--quality",
-        choices=list(QUALITIES),
-        default="fast",
-        help="speed-accuracy preset of the simulations (docs/performance.md; default: %(default)s)",
-    )
-    parser.add_argument("--jobs", type=int, default=1, help="parallel simulations (0 = all cores)")
     parser.add_argument(
         "--catalog", help="device catalog TOML whose IFU sizes are marked (default: none marked)"
     )
@@ -633,10 +631,7 @@ def run_sizes_command(args: argparse.Namespace) -> int:
     from .sweep import sweep_csv, write_sweep_outputs
 
     ovs = _oversizes(args.oversize)
-    jobs = args.jobs
-    if jobs is None or jobs < 0:
-        raise InputError(f"--jobs {jobs}: must be >= 0 (0 = all cores)")
-    jobs = jobs or (os.cpu_count() or 1)
+    jobs = _jobs(args)
     poly = _require_file("--section", args.section)
     out = _io.prepare_output_dir(args.out)
     print(  # on stderr: stdout is the CSV
