@@ -308,6 +308,7 @@ class PymunkRun(Stepper):
         self.ramp_start = edge_lengths(stent_r.init_xy)
         if self.ramp_steps:
             stent.set_ramp(stent_r, 0.0, self.ramp_start)
+        self._configure_space()
 
         # Batch rows: dynamic bodies in add order, the static body somewhere once used
         # (docs/pymunk_behaviour.md §6): map rows through the body ids, once.
@@ -362,6 +363,9 @@ class PymunkRun(Stepper):
         self.t_space = 0.0
         self.law_errors = [stent.law_errors] + ([wall.law_errors] if wall else [])
         self.wall_time_s = time.perf_counter() - t_start
+
+    def _configure_space(self) -> None:
+        """Change the space before its batch rows are mapped (a hook: nothing here)."""
 
     def _read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         buf = self.buf
@@ -510,39 +514,162 @@ class PymunkRun(Stepper):
 
 
 class _Segments:
-    """The contact segments of all dynamic rings, re-set lazily in one vectorised pass.
+    """The contact segments of the relaxation: whole edges, re-set lazily in one pass.
 
-    Segment ``i`` of a ring is re-set (one raw cffi call) only when its edge length
-    changed by more than ``segment_tolerance`` tip gaps since it was last set, as
-    :meth:`_RingBodies.update_segments` does ring by ring.
+    Segment ``i`` of a ring runs from node ``i`` (its body's origin) along the body's axis
+    to ``L_set + tol``, ``L_set`` the edge length when it was last set; it is re-set (one raw
+    cffi call) only when the length moved by more than ``tol`` = :data:`.relax.SEGMENT_TOLERANCE`
+    radii, so the segment always covers the whole edge ``[0, L]`` (no tip gap: which part of
+    it may take a contact is decided by :class:`_ContactFeatures`).
     """
 
-    def __init__(self, rings: list[_RingBodies], knobs: adapter.Preset):
-        nxt, gap, shapes, off = [], [], [], 0
+    def __init__(self, rings: list[_RingBodies], tolerance: float):
+        nxt, tol, shapes, off = [], [], [], 0
         for r in rings:
             n = len(r.bodies)
             nxt.append(off + r._next)
-            gap.append(np.full(n, r.gap))
+            tol.append(np.full(n, tolerance * r.radius))
             shapes += r._cshapes
             off += n
         self.next = np.concatenate(nxt)
-        self.gap = np.concatenate(gap)
-        self.tol = knobs.segment_tolerance * self.gap
+        self.tol = np.concatenate(tol)
         self.shapes = shapes
-        self.set_len = np.full(off, -1.0)
+        self.set_len = np.full(off, -np.inf)
         self.fn = lib.cpSegmentShapeSetEndpoints
 
     def update(self, p: np.ndarray) -> None:
         """Re-set the segments whose length moved past the tolerance (positions ``p``)."""
         d = p[self.next] - p
-        L = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) - self.gap
+        L = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
         idx = np.flatnonzero(np.abs(L - self.set_len) > self.tol)
         if not len(idx):
             return
         self.set_len[idx] = L[idx]
-        cs, f, g = self.shapes, self.fn, self.gap
-        for i, li in zip(idx.tolist(), L[idx].tolist(), strict=True):
-            f(cs[i], (float(g[i]), 0.0), (li, 0.0))
+        cs, f, end = self.shapes, self.fn, L[idx] + self.tol[idx]
+        for i, li in zip(idx.tolist(), end.tolist(), strict=True):
+            f(cs[i], (0.0, 0.0), (li, 0.0))
+
+
+class _ContactFeatures:
+    """Node-to-segment contacts for the relaxation: each contact on the feature it belongs to.
+
+    The equilibrium check (:func:`.equilibrium.residual`) balances frictionless node-to-edge
+    reactions ([Wriggers2006] ch. 5): a node touching the *face* of an edge pushes along the
+    edge's normal, shared ``(1 - R, R)`` by the edge's end nodes; a node in the *vertex region*
+    of a convex corner (the Voronoi region of the vertex, [Ericson2005] 5.1.2) pushes the
+    corner node along any normal of the corner's cone. pymunk's shapes cover the same
+    surface, but a contact taken by the wrong shape moves its load to the wrong node: the far
+    cap of body ``k``'s segment lies on node ``k+1``, yet a force there acts on body ``k``,
+    whose groove passes only the part across the edge to node ``k+1`` (the part along the edge
+    stays on node ``k``); a circle touching a circle near, not at, a corner pushes along a
+    slanted line. Either leaves a residual of the order of ``r / L`` of the contact force
+    that the relaxation cannot remove (``docs/robustness.md``, "pymunk relaxation").
+
+    This ``pre_solve`` of the stent-wall pair keeps exactly the model's contacts: a node's
+    circle against the other ring's segment ``k`` when the circle's centre projects inside the
+    edge (``0 < x < L_k``: the face; pymunk's normal is then the edge normal and the groove
+    shares the push ``(1 - R, R)``), or onto its start cap (``x <= 0``) while beyond the end of
+    edge ``k - 1`` (the vertex region of node ``k``: the push acts on node ``k``'s own body);
+    every other pair (circle-circle, segment-segment, a far cap) is not processed this step.
+    The other shapes stay in the space (they still bound the rings for pymunk's broad phase).
+    """
+
+    def __init__(
+        self, space: pymunk.Space, rings: list[_RingBodies], wall_xy: np.ndarray | None = None
+    ):
+        #: segment shape -> its body, the next and the previous body (dynamic rings)
+        self.seg: dict[pymunk.Shape, tuple[pymunk.Body, pymunk.Body, pymunk.Body]] = {}
+        #: static wall segment -> (start, unit direction, length, previous edge's of those)
+        self.fixed: dict[pymunk.Shape, tuple[float, ...]] = {}
+        #: node circle -> its body (None: a static circle, at its offset)
+        self.circ: dict[pymunk.Shape, pymunk.Body | None] = {}
+        for r in rings:
+            b, n = r.bodies, len(r.bodies)
+            for k, sh in enumerate(r.segments):
+                self.seg[sh] = (b[k], b[(k + 1) % n], b[k - 1])
+            for body in b:
+                self.circ.update((sh, body) for sh in body.shapes if isinstance(sh, pymunk.Circle))
+        if wall_xy is not None:
+            self._static_features(space, wall_xy)
+        space.on_collision(STENT_TYPE, WALL_TYPE, pre_solve=self.pre_solve)
+
+    def _static_features(self, space: pymunk.Space, xy: np.ndarray) -> None:
+        """A rigid wall: its static segments' geometry, and a static circle on every node.
+
+        The circles (radius of the segments) let a wall corner touch a stent face as a node,
+        which the rule above needs; on the static body they add no degree of freedom.
+        """
+        n = len(xy)
+        d = np.roll(xy, -1, axis=0) - xy
+        L = np.hypot(d[:, 0], d[:, 1])
+        u = d / L[:, None]
+        segs = [sh for sh in space.static_body.shapes if isinstance(sh, pymunk.Segment)]
+        radius = segs[0].radius if segs else 0.0
+        for sh in segs:
+            k = int(np.argmin(np.hypot(*(xy - np.array(sh.a)).T)))
+            j = (k - 1) % n
+            self.fixed[sh] = (*xy[k], *u[k], L[k], *xy[j], *u[j], L[j])
+        circles = []
+        for x, y in xy.tolist():
+            c = pymunk.Circle(space.static_body, radius, (x, y))
+            c.filter, c.collision_type = segs[0].filter, WALL_TYPE
+            c.friction, c.elasticity = 0.0, segs[0].elasticity
+            circles.append(c)
+        space.add(*circles)
+        self.circ.update(dict.fromkeys(circles))
+
+    def pre_solve(self, arb: pymunk.Arbiter, _space: pymunk.Space, _data) -> None:
+        """Process the pair only if it is a node-to-face or node-in-vertex-region contact."""
+        a, b = arb.shapes
+        if a in self.circ:
+            c, s = a, b
+        elif b in self.circ:
+            c, s = b, a
+        else:
+            arb.process_collision = False
+            return
+        if s in self.circ:
+            arb.process_collision = False
+            return
+        cb = self.circ[c]
+        q = c.offset if cb is None else cb.position
+        geo = self.seg.get(s)
+        if geo is None:  # a static wall segment
+            ax, ay, ux, uy, L, px, py, vx, vy, Lp = self.fixed[s]
+            x = (q.x - ax) * ux + (q.y - ay) * uy
+            if x > 0.0:
+                arb.process_collision = x < L
+            else:
+                arb.process_collision = (q.x - px) * vx + (q.y - py) * vy >= Lp
+            return
+        body, nxt, prv = geo
+        o, ang = body.position, body.angle
+        x = (q.x - o.x) * math.cos(ang) + (q.y - o.y) * math.sin(ang)
+        if x > 0.0:
+            arb.process_collision = x < (nxt.position - o).length
+            return
+        po, pa = prv.position, prv.angle
+        xp = (q.x - po.x) * math.cos(pa) + (q.y - po.y) * math.sin(pa)
+        arb.process_collision = xp >= (o - po).length
+
+
+def _lengthen_tissue_arms(space: pymunk.Space, rb: _RingBodies, ring: Ring, factor: float) -> None:
+    """Move the static anchors of a ring's tissue springs ``factor`` ring circumferences away.
+
+    The two orthogonal springs of :meth:`_RingBodies._tissue` give ``-k_t d`` to
+    ``O(|d| / arm)``; at the default arm that error is a residual floor of about 1e-5 on hard
+    tissue (``docs/robustness.md``). A longer arm leaves the force exact to ``|d| / arm``
+    (1e-7 for a millimetre at 1e4 circumferences) and the stiffness unchanged.
+    """
+    arm = factor * ring.rest_circumference
+    row = {b: i for i, b in enumerate(rb.bodies)}
+    for con in rb.constraints:
+        if not isinstance(con, pymunk.DampedSpring) or con.b is not space.static_body:
+            continue
+        x0, y0 = (float(v) for v in ring.anchor_xy[row[con.a]])
+        ax, ay = con.anchor_b
+        con.anchor_b = (x0 + arm, y0) if abs(ax - x0) > abs(ay - y0) else (x0, y0 + arm)
+        con.rest_length = arm
 
 
 def relaxation_model(model: Model) -> Model:
@@ -604,11 +731,6 @@ class PymunkRelaxRun(PymunkRun):
         )
         knobs = adapter.Preset(dt_fraction=1.0, segment_tolerance=relax.SEGMENT_TOLERANCE)
         super().__init__(relaxed, choice, knobs)
-        for con in self.space.constraints:
-            # Joint error correction per pseudo step (pymunk's default corrects 99.8 % of
-            # a joint's error per unit time, i.e. per step here, which destabilised rings
-            # of 500 nodes: energy growth, benchmarks/scaling.py).
-            con.error_bias = relax.JOINT_ERROR_BIAS
         self.tol = relax.QS_TOL[model.quality]
         self.n_max = relax.QS_MAX_STEPS[model.quality]
         self.done = False
@@ -624,9 +746,24 @@ class PymunkRelaxRun(PymunkRun):
         self._ow = lay[BodyFields.ANGULAR_VELOCITY][0]
         self._m2 = np.repeat(self.mass, 2)
         self._psys = ParticleSystem([model.stent, model.aorta])
-        self._segs = _Segments([self.stent] + ([self.wall] if self.wall else []), self.knobs)
+        self._segs = _Segments(self._rings, relax.SEGMENT_TOLERANCE)
         self._after_reset = False
         self._scale = residual(model, *self._split(self.p), self.contact_gap, self._psys).scale_mN
+
+    def _configure_space(self) -> None:
+        """The relaxation's space settings (class docstring), before the batch rows."""
+        space, model = self.space, self.model
+        space.iterations = relax.ITERATIONS
+        for con in space.constraints:
+            # Joint error correction per pseudo step (pymunk's default corrects 99.8 % of
+            # a joint's error per unit time, i.e. per step here, which destabilised rings
+            # of 500 nodes: energy growth, benchmarks/scaling.py).
+            con.error_bias = relax.JOINT_ERROR_BIAS
+        self._rings = [self.stent] + ([self.wall] if self.wall else [])
+        for rb, ring in zip(self._rings, (model.stent, model.aorta), strict=False):
+            _lengthen_tissue_arms(space, rb, ring, relax.TISSUE_ARM_FACTOR)
+        wall_xy = model.aorta.init_xy if self.rigid else None
+        self._features = _ContactFeatures(space, self._rings, wall_xy)
 
     def _set_velocities(self, v: np.ndarray, w: np.ndarray) -> None:
         rec = self._vrec

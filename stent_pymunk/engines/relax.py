@@ -46,6 +46,8 @@ __all__ = [
     "JOINT_ERROR_BIAS",
     "FULL_CHECK_EVERY",
     "SEGMENT_TOLERANCE",
+    "ITERATIONS",
+    "TISSUE_ARM_FACTOR",
     "gershgorin",
     "relaxation_masses",
     "KineticDamper",
@@ -68,8 +70,13 @@ JOINT_ERROR_BIAS = 0.5
 #: Steps between two unconditional residual checks of the pymunk engine's relaxation.
 FULL_CHECK_EVERY = 200
 #: Contact segments of the pymunk relaxation are re-set when their length moved by more
-#: than this many tip gaps (``adapter.Preset.segment_tolerance``).
+#: than this many segment radii (``pymunk_engine._Segments``).
 SEGMENT_TOLERANCE = 0.1
+#: ``space.iterations`` of the pymunk relaxation (pymunk's default is 10).
+ITERATIONS = 50
+#: Tissue-spring anchors of the pymunk relaxation sit this many ring circumferences away
+#: (the dynamic runs' ``adapter.TISSUE_ARM_FACTOR`` is 100).
+TISSUE_ARM_FACTOR = 1e4
 #: Largest node displacement of a relaxation step in the pymunk engine, as a fraction of
 #: its contact thickness ``r_s + r_w`` (no continuous collision detection).
 CAP_GAP = 0.5
