@@ -565,13 +565,21 @@ class _ContactFeatures:
     slanted line. Either leaves a residual of the order of ``r / L`` of the contact force
     that the relaxation cannot remove (``docs/robustness.md``, "pymunk relaxation").
 
-    This ``pre_solve`` of the stent-wall pair keeps exactly the model's contacts: a node's
-    circle against the other ring's segment ``k`` when the circle's centre projects inside the
-    edge (``0 < x < L_k``: the face; pymunk's normal is then the edge normal and the groove
-    shares the push ``(1 - R, R)``), or onto its start cap (``x <= 0``) while beyond the end of
-    edge ``k - 1`` (the vertex region of node ``k``: the push acts on node ``k``'s own body);
-    every other pair (circle-circle, segment-segment, a far cap) is not processed this step.
-    The other shapes stay in the space (they still bound the rings for pymunk's broad phase).
+    This ``pre_solve`` of the stent-wall pair keeps exactly the residual's contacts:
+
+    * a node's circle against the other ring's segment ``k`` when the circle's centre projects
+      inside the edge (``0 < x < L_k``, the face): pymunk's normal is then the edge normal
+      and the groove shares the push ``(1 - R, R)``;
+    * a stent node's circle against the start cap of wall segment ``k`` (``x <= 0``) while
+      beyond the end of edge ``k - 1``: the vertex region of wall node ``k``, whose own body
+      takes the push (a wall node at a stent corner is that corner's contact on the wall, as
+      in the residual, so the reverse pair is not processed);
+    * no other pair (circle-circle, segment-segment, a far cap) this step. The shapes stay in
+      the space; every node stays ``r_s + r_w`` off the other ring's edges, so no edge can
+      cross another without a node crossing it first.
+
+    A rigid wall gets a static circle on each node so that its corners are nodes too.
+    Measured in ``docs/robustness.md`` ("pymunk relaxation").
     """
 
     def __init__(
@@ -647,6 +655,9 @@ class _ContactFeatures:
         x = (q.x - o.x) * math.cos(ang) + (q.y - o.y) * math.sin(ang)
         if x > 0.0:
             arb.process_collision = x < (nxt.position - o).length
+            return
+        if s.collision_type == STENT_TYPE:  # a wall node at a stent corner: the stent's side
+            arb.process_collision = False
             return
         po, pa = prv.position, prv.angle
         xp = (q.x - po.x) * math.cos(pa) + (q.y - po.y) * math.sin(pa)
