@@ -388,6 +388,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--cases", type=int, default=12, help="this many cases, evenly picked")
     ap.add_argument("--all", action="store_true", help="every case of the suite")
     ap.add_argument("--real", choices=("auto", "yes", "no"), default="auto")
+    ap.add_argument(
+        "--tissue", choices=("all", *T.TISSUES), default="all", help="only this tissue's cases"
+    )
     ap.add_argument("--configs", default="all", help="engine:preset,... or all")
     ap.add_argument(
         "--solver", action="append", choices=("dynamic", "quasi_static"), help="repeatable"
@@ -441,9 +444,8 @@ def main(argv: list[str] | None = None) -> None:
         args.commands = commands
     else:
         k, n = _part(args.part)
-        cases = _pick(T.cases(real), 2 if args.quick else None if args.all else args.cases)[
-            k - 1 :: n
-        ]
+        suite = [c for c in T.cases(real) if args.tissue in ("all", c.tissue)]
+        cases = _pick(suite, 2 if args.quick else None if args.all else args.cases)[k - 1 :: n]
         rows, probe_rows = measure(cases, configs, solvers, args.reference, probe_cfg)
         if args.part:
             (OUT / f"robustness_part{k}of{n}.json").write_text(

@@ -431,12 +431,29 @@ def test_fast_subset_sizing_solve_matches_the_converged_run(flattened_hard, engi
     assert distance_pct(out, ref, case.diameter_mm) <= CONVERGED_TOL_PCT
 
 
-#: The slow tier's cases: each passes the suite's comparison or is flagged by the probe on
-#: every machine. The rest of the suite is measured by ``benchmarks/robustness.py``.
-SLOW_CASES = (
-    Case("flattened", 0.20, "hard"),
-    Case("noise-1mm", 0.30, "soft"),
-    Case("saitta-s160", 0.10, "hard"),
+#: Cases on which the pymunk relaxation stopped at its step limit before it processed each
+#: contact on its own feature (``docs/robustness.md``, "pymunk relaxation").
+FORMERLY_STALLED = (
+    Case("two-nodules", 0.10, "hard"),
+    Case("two-nodules", 0.20, "hard"),
+    Case("two-nodules", 0.30, "hard"),
+    Case("noise-1mm", 0.20, "hard"),
+    Case("noise-1mm", 0.30, "hard"),
+)
+#: The slow tier's cases: three chosen ones, the formerly stalled ones and every 9th case of
+#: the whole suite from the 5th (12 cases spread over shapes, oversizes and tissues; the real
+#: planes skip without the data). Each must pass the suite's comparison or be flagged by the
+#: probe. The whole suite is measured by ``benchmarks/robustness.py``.
+SLOW_CASES = tuple(
+    dict.fromkeys(
+        (
+            Case("flattened", 0.20, "hard"),
+            Case("noise-1mm", 0.30, "soft"),
+            Case("saitta-s160", 0.10, "hard"),
+            *FORMERLY_STALLED,
+            *cases(real=True)[4::9],
+        )
+    )
 )
 
 
@@ -453,11 +470,15 @@ def test_one_answer_per_neck_or_the_probe_flags_it(case):
         "spread_plain_pct": c.spread_plain_pct,
         "error_plain_pct": c.error_plain_pct,
         "verdicts": {k: o.verdict for k, o in c.outcomes.items()},
+        "status": {k: (o.status, o.residual_rel) for k, o in c.outcomes.items()},
         "converged": None if c.reference is None else c.reference.verdict,
         "probe": (c.probe_shape_spread_pct, c.probe_agree),
     }
     assert all(o.solver == "quasi_static" for o in c.outcomes.values()), detail
     assert c.passes or c.flagged, detail
+    if case in FORMERLY_STALLED:  # the relaxation converges there now, in the sizing presets
+        pm = {q: c.outcomes[("pymunk", q)] for q in ("fast", "balanced")}
+        assert all(o.status == "settled" for o in pm.values()), detail
 
 
 def test_turn_free_distance_ignores_the_orientation_only():

@@ -720,7 +720,13 @@ class PymunkRelaxRun(PymunkRun):
     * a **velocity cap**: a step that would move a node more than :data:`.relax.CAP_GAP` of
       the contact thickness ``r_s + r_w`` is scaled down (all velocities by one factor;
       pymunk has no continuous collision detection);
-    * contacts by pymunk's own solver (inelastic);
+    * contacts by pymunk's own solver (inelastic), each on its own feature
+      (:class:`_ContactFeatures`: node-to-face or node-in-vertex-region, whole-edge segments,
+      :class:`_Segments`), so that pymunk's equilibrium is the one the residual checks;
+      :data:`.relax.ITERATIONS` solver iterations (sequential impulses converge with the
+      iteration count, [Catto2005]; 10 left a pseudo-equilibrium on stiff supported walls)
+      and tissue-spring anchors :data:`.relax.TISSUE_ARM_FACTOR` circumferences away
+      (:func:`_lengthen_tissue_arms`);
     * **convergence on the residual** (:func:`.equilibrium.residual` with the contact
       thickness) below the preset's :data:`.relax.QS_TOL`, checked every
       :data:`.relax.FULL_CHECK_EVERY` steps and on every step after a kinetic reset whose

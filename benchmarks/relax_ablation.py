@@ -1,0 +1,111 @@
+"""What each part of the pymunk relaxation's fix does (issue 18): an ablation on hard necks.
+
+Runs the pymunk engine's quasi-static solve (``PymunkRelaxRun``) on the robustness cases that
+stopped at their step limit before the fix (``tests/test_robustness.py``: two nodules at
+10/20/30 %, 1 mm noise at 20/30 %, hard tissue), in every preset, with
+
+* ``as built``: the relaxation as shipped;
+* ``all pairs``: every stent-wall contact pair processed (``_ContactFeatures`` off; whole-edge
+  segments, so a far cap can take a node's contact);
+* ``10 iterations``: pymunk's default ``space.iterations`` instead of ``relax.ITERATIONS``;
+* ``arm 100``: the tissue springs' anchors at the dynamic runs' 100 circumferences instead
+  of ``relax.TISSUE_ARM_FACTOR``;
+
+and reports per variant and preset the runs settled (residual under the preset's tolerance),
+the largest and median final residual and the mean steps. The variants patch module
+constants or the contact filter for the run only. Writes ``benchmarks/out/relax_ablation.md``.
+
+    nice .venv/bin/python benchmarks/relax_ablation.py
+"""
+
+from __future__ import annotations
+
+import contextlib
+import statistics
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "tests"))
+
+import test_robustness as T  # noqa: E402
+from _bench import OUT, fmt, md_table, provenance  # noqa: E402
+
+from stent_pymunk.engines import pymunk_engine as pe  # noqa: E402
+from stent_pymunk.engines import relax  # noqa: E402
+from stent_pymunk.engines.model import build_model  # noqa: E402
+
+CASES = (
+    T.Case("two-nodules", 0.10, "hard"),
+    T.Case("two-nodules", 0.20, "hard"),
+    T.Case("two-nodules", 0.30, "hard"),
+    T.Case("noise-1mm", 0.20, "hard"),
+    T.Case("noise-1mm", 0.30, "hard"),
+)
+
+
+def _accept_all(_self, arb, _space, _data) -> None:
+    arb.process_collision = True
+
+
+@contextlib.contextmanager
+def variant(name: str):
+    """Patch the relaxation for one variant (module docstring), restore afterwards."""
+    saved = (relax.ITERATIONS, relax.TISSUE_ARM_FACTOR, pe._ContactFeatures.pre_solve)
+    if name == "all pairs":
+        pe._ContactFeatures.pre_solve = _accept_all  # type: ignore[method-assign]
+    elif name == "10 iterations":
+        relax.ITERATIONS = 10
+    elif name == "arm 100":
+        relax.TISSUE_ARM_FACTOR = 100.0
+    try:
+        yield
+    finally:
+        relax.ITERATIONS, relax.TISSUE_ARM_FACTOR, pe._ContactFeatures.pre_solve = saved
+
+
+def main() -> None:
+    """Run the variants (module docstring)."""
+    t0 = time.perf_counter()
+    rows = []
+    for name in ("as built", "all pairs", "10 iterations", "arm 100"):
+        for quality in T.QUALITIES:
+            res, steps = [], []
+            with variant(name):
+                for case in CASES:
+                    model = build_model(T.scene(case, "pymunk", quality, "quasi_static"))
+                    raw = pe.PymunkEngine().run(model)
+                    res.append((raw.status == "settled", raw.diagnostics.residual_rel))
+                    steps.append(raw.steps)
+            rows.append(
+                {
+                    "variant": name,
+                    "preset": quality,
+                    "tolerance": relax.QS_TOL[quality],
+                    "settled": f"{sum(s for s, _ in res)}/{len(res)}",
+                    "max_residual": max(r for _, r in res),
+                    "median_residual": statistics.median(r for _, r in res),
+                    "mean_steps": statistics.mean(steps),
+                }
+            )
+            print(rows[-1], flush=True)
+    text = "\n".join(
+        [
+            "Command: `nice .venv/bin/python benchmarks/relax_ablation.py`. Cases: "
+            + ", ".join(f"`{c.name}`" for c in CASES)
+            + "; pymunk engine, quasi-static solve.",
+            "",
+            md_table(rows, list(rows[0])),
+            "",
+            f"Total script time {fmt(time.perf_counter() - t0)} s. {provenance()}",
+        ]
+    )
+    OUT.mkdir(exist_ok=True)
+    (OUT / "relax_ablation.md").write_text(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
