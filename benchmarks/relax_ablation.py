@@ -14,12 +14,15 @@ stopped at their step limit before the fix (``tests/test_robustness.py``: two no
 and reports per variant and preset the runs settled (residual under the preset's tolerance),
 the largest and median final residual and the mean steps. The variants patch module
 constants or the contact filter for the run only. Writes ``benchmarks/out/relax_ablation.md``.
+All four variants take about 5 minutes on the shared machine; ``--variant`` runs some
+(each under 2 minutes).
 
-    nice .venv/bin/python benchmarks/relax_ablation.py
+    nice .venv/bin/python benchmarks/relax_ablation.py [--variant "all pairs" ...]
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import statistics
 import sys
@@ -66,11 +69,17 @@ def variant(name: str):
         relax.ITERATIONS, relax.TISSUE_ARM_FACTOR, pe._ContactFeatures.pre_solve = saved
 
 
+VARIANTS = ("as built", "all pairs", "10 iterations", "arm 100")
+
+
 def main() -> None:
     """Run the variants (module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variant", action="append", choices=VARIANTS, help="repeatable")
+    args = ap.parse_args()
     t0 = time.perf_counter()
     rows = []
-    for name in ("as built", "all pairs", "10 iterations", "arm 100"):
+    for name in args.variant or VARIANTS:
         for quality in T.QUALITIES:
             res, steps = [], []
             with variant(name):
