@@ -17,7 +17,14 @@ constants or the contact filter for the run only. Writes ``benchmarks/out/relax_
 All four variants take about 5 minutes on the shared machine; ``--variant`` runs some
 (each under 2 minutes).
 
+``--thickness`` instead checks the one case of the suite that fails unflagged,
+``saitta-s310/+30%/hard`` (needs the shared thoracic aorta): the turn-free distances between
+pymunk's ``accurate`` pose, the zero-thickness converged pose and the converged pose on
+pymunk's contact surfaces (``converged_pose(model, gap=r_s + r_w)``), % of D. Writes
+``benchmarks/out/relax_thickness.md``.
+
     nice .venv/bin/python benchmarks/relax_ablation.py [--variant "all pairs" ...]
+    nice .venv/bin/python benchmarks/relax_ablation.py --thickness
 """
 
 from __future__ import annotations
@@ -38,7 +45,8 @@ from _bench import OUT, fmt, md_table, provenance  # noqa: E402
 
 from stent_pymunk.engines import pymunk_engine as pe  # noqa: E402
 from stent_pymunk.engines import relax  # noqa: E402
-from stent_pymunk.engines.model import build_model  # noqa: E402
+from stent_pymunk.engines.minimise import converged_pose  # noqa: E402
+from stent_pymunk.engines.model import build_model, offset_outward  # noqa: E402
 
 CASES = (
     T.Case("two-nodules", 0.10, "hard"),
@@ -72,12 +80,63 @@ def variant(name: str):
 VARIANTS = ("as built", "all pairs", "10 iterations", "arm 100")
 
 
+#: The suite's case that fails unflagged (``docs/robustness.md``).
+THICK_CASE = T.Case("saitta-s310", 0.30, "hard")
+
+
+def thickness(case: T.Case = THICK_CASE) -> str:
+    """Turn-free distances of pymunk's pose to both converged poses (module docstring)."""
+    if not T.has_saitta():
+        raise SystemExit("--thickness: the shared thoracic aorta is not present")
+    d = case.diameter_mm
+    pm = T.run(case, "pymunk", "accurate", "quasi_static")
+    zero = T.converged(case)
+    raw = pe.PymunkEngine().run(build_model(T.scene(case, "pymunk", "accurate", "quasi_static")))
+    gap = raw.contact_thickness_mm
+    eq = converged_pose(
+        build_model(T.scene(case, "reference", "accurate", "quasi_static")), gap=gap
+    )
+    thick = T.Outcome("", "", offset_outward(eq.stent_xy, gap), eq.aorta_xy)
+    rows = [
+        {
+            "pair": "pymunk accurate - converged (zero thickness)",
+            "turn_free_pct_D": T.turn_free_distance_pct(zero, pm, d),
+        },
+        {
+            "pair": "pymunk accurate - converged on the contact surfaces",
+            "turn_free_pct_D": T.turn_free_distance_pct(thick, pm, d),
+        },
+        {
+            "pair": "converged on the contact surfaces - zero thickness",
+            "turn_free_pct_D": T.turn_free_distance_pct(zero, thick, d),
+        },
+    ]
+    return "\n".join(
+        [
+            "Command: `nice .venv/bin/python benchmarks/relax_ablation.py --thickness`. "
+            f"Case `{case.name}`, contact thickness r_s + r_w = {fmt(gap)} mm; pymunk "
+            f"`accurate` residual {fmt(pm.residual_rel)}.",
+            "",
+            md_table(rows, ["pair", "turn_free_pct_D"]),
+            "",
+            provenance(),
+        ]
+    )
+
+
 def main() -> None:
     """Run the variants (module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variant", action="append", choices=VARIANTS, help="repeatable")
+    ap.add_argument("--thickness", action="store_true", help="the contact-thickness check")
     args = ap.parse_args()
     t0 = time.perf_counter()
+    if args.thickness:
+        text = thickness()
+        OUT.mkdir(exist_ok=True)
+        (OUT / "relax_thickness.md").write_text(text + "\n")
+        print(text)
+        return
     rows = []
     for name in args.variant or VARIANTS:
         for quality in T.QUALITIES:
