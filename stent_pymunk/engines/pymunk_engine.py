@@ -642,8 +642,12 @@ class _ContactFeatures:
         cb = self.circ[c]
         q = c.offset if cb is None else cb.position
         geo = self.seg.get(s)
-        if geo is None:  # a static wall segment
-            ax, ay, ux, uy, L, px, py, vx, vy, Lp = self.fixed[s]
+        if geo is None:  # a static wall segment (a shape of neither kind: pymunk's default)
+            fixed = self.fixed.get(s)
+            if fixed is None:
+                arb.process_collision = True
+                return
+            ax, ay, ux, uy, L, px, py, vx, vy, Lp = fixed
             x = (q.x - ax) * ux + (q.y - ay) * uy
             if x > 0.0:
                 arb.process_collision = x < L
