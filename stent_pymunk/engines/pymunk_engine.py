@@ -556,7 +556,7 @@ class _ContactFeatures:
     The equilibrium check (:func:`.equilibrium.residual`) balances frictionless node-to-edge
     reactions ([Wriggers2006] ch. 5): a node touching the *face* of an edge pushes along the
     edge's normal, shared ``(1 - R, R)`` by the edge's end nodes; a node in the *vertex region*
-    of a convex corner (the Voronoi region of the vertex, [Ericson2005] 5.1.2) pushes the
+    of a convex corner (the Voronoi region of the vertex, [Ericson2005] 5.1) pushes the
     corner node along any normal of the corner's cone. pymunk's shapes cover the same
     surface, but a contact taken by the wrong shape moves its load to the wrong node: the far
     cap of body ``k``'s segment lies on node ``k+1``, yet a force there acts on body ``k``,
