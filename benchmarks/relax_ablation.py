@@ -23,8 +23,16 @@ pymunk's ``accurate`` pose, the zero-thickness converged pose and the converged 
 pymunk's contact surfaces (``converged_pose(model, gap=r_s + r_w)``), % of D. Writes
 ``benchmarks/out/relax_thickness.md``.
 
+``--gap-newton`` checks whether that converged pose on pymunk's contact surfaces can be the
+suite's "tightly converged run" for pymunk (issue 18 item 3): on a few cases of the suite
+(``GAP_CASES``), the Newton solve with ``gap = r_s + r_w`` from the model's start (as
+``converged(case, gap)``) and from pymunk's ``accurate`` pose (residual under 1e-5 on the
+same contact model): its status, residual and iterations, and the residual after its first
+step from pymunk's pose. Writes ``benchmarks/out/relax_gap_newton.md``.
+
     nice .venv/bin/python benchmarks/relax_ablation.py [--variant "all pairs" ...]
     nice .venv/bin/python benchmarks/relax_ablation.py --thickness
+    nice .venv/bin/python benchmarks/relax_ablation.py --gap-newton
 """
 
 from __future__ import annotations
@@ -45,16 +53,11 @@ from _bench import OUT, fmt, md_table, provenance  # noqa: E402
 
 from stent_pymunk.engines import pymunk_engine as pe  # noqa: E402
 from stent_pymunk.engines import relax  # noqa: E402
-from stent_pymunk.engines.minimise import converged_pose  # noqa: E402
-from stent_pymunk.engines.model import build_model, offset_outward  # noqa: E402
+from stent_pymunk.engines.minimise import MAX_ITER, NewtonSolver, converged_pose  # noqa: E402
+from stent_pymunk.engines.minimise import VARIANTS as VARIANTS_NEWTON  # noqa: E402
+from stent_pymunk.engines.model import build_model  # noqa: E402
 
-CASES = (
-    T.Case("two-nodules", 0.10, "hard"),
-    T.Case("two-nodules", 0.20, "hard"),
-    T.Case("two-nodules", 0.30, "hard"),
-    T.Case("noise-1mm", 0.20, "hard"),
-    T.Case("noise-1mm", 0.30, "hard"),
-)
+CASES = T.FORMERLY_STALLED
 
 
 def _accept_all(_self, arb, _space, _data) -> None:
@@ -93,10 +96,7 @@ def thickness(case: T.Case = THICK_CASE) -> str:
     zero = T.converged(case)
     raw = pe.PymunkEngine().run(build_model(T.scene(case, "pymunk", "accurate", "quasi_static")))
     gap = raw.contact_thickness_mm
-    eq = converged_pose(
-        build_model(T.scene(case, "reference", "accurate", "quasi_static")), gap=gap
-    )
-    thick = T.Outcome("", "", offset_outward(eq.stent_xy, gap), eq.aorta_xy)
+    thick = T.converged(case, gap)
     rows = [
         {
             "pair": "pymunk accurate - converged (zero thickness)",
@@ -115,9 +115,67 @@ def thickness(case: T.Case = THICK_CASE) -> str:
         [
             "Command: `nice .venv/bin/python benchmarks/relax_ablation.py --thickness`. "
             f"Case `{case.name}`, contact thickness r_s + r_w = {fmt(gap)} mm; pymunk "
-            f"`accurate` residual {fmt(pm.residual_rel)}.",
+            f"`accurate` residual {fmt(pm.residual_rel)}. Newton on the contact surfaces: "
+            f"{thick.status}, residual {fmt(thick.residual_rel)} after {thick.steps} "
+            "iterations (a `time_limit` pose is not tightly converged: `--gap-newton`).",
             "",
             md_table(rows, ["pair", "turn_free_pct_D"]),
+            "",
+            provenance(),
+        ]
+    )
+
+
+#: Cases of ``--gap-newton`` (the thoracic plane only with the shared data).
+GAP_CASES = tuple(
+    T.Case(*c)
+    for c in (
+        ("flattened", 0.20, "hard"),
+        ("two-nodules", 0.20, "hard"),
+        ("noise-1mm", 0.30, "hard"),
+        ("noise-0.5mm", 0.10, "soft"),
+        ("noise-2mm", 0.20, "soft"),
+    )
+) + (THICK_CASE,)
+
+
+def gap_newton(cases=GAP_CASES, warm_iter: int = 100) -> str:
+    """The Newton solve on pymunk's contact surfaces, cold and from pymunk's pose."""
+    rows = []
+    for case in cases:
+        if case.shape.startswith("saitta") and not T.has_saitta():
+            continue
+        raw = pe.PymunkEngine().run(
+            build_model(T.scene(case, "pymunk", "accurate", "quasi_static"))
+        )
+        gap = raw.contact_thickness_mm
+        cold = T.converged(case, gap)
+        model = build_model(T.scene(case, "reference", "accurate", "quasi_static"))
+        start = (raw.stent_xy, raw.aorta_xy)
+        first = NewtonSolver(model, gap=gap, start=start, variant=VARIANTS_NEWTON[-1])
+        first.iterate()
+        warm = converged_pose(model, gap=gap, start=start, max_iter=warm_iter)
+        rows.append(
+            {
+                "case": case.name,
+                "pymunk_accurate_residual": raw.diagnostics.residual_rel,
+                "cold_status": cold.status,
+                "cold_residual": cold.residual_rel,
+                "cold_iterations": cold.steps,
+                "from_pymunk_first_step_residual": first.result().residual.rel,
+                "from_pymunk_converged": warm.converged,
+                "from_pymunk_residual": warm.residual.rel,
+            }
+        )
+    return "\n".join(
+        [
+            "Command: `nice .venv/bin/python benchmarks/relax_ablation.py --gap-newton`. "
+            f"Newton (`engines.minimise.converged_pose`, tolerance 1e-6, {MAX_ITER} "
+            f"iterations cold, {warm_iter} from pymunk's `accurate` pose) with pymunk's "
+            "contact thickness r_s + r_w; residuals of `engines.equilibrium.residual` on that "
+            "contact model.",
+            "",
+            md_table(rows, list(rows[0])),
             "",
             provenance(),
         ]
@@ -129,14 +187,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variant", action="append", choices=VARIANTS, help="repeatable")
     ap.add_argument("--thickness", action="store_true", help="the contact-thickness check")
+    ap.add_argument("--gap-newton", action="store_true", help="Newton on pymunk's surfaces")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    if args.thickness:
-        text = thickness()
-        OUT.mkdir(exist_ok=True)
-        (OUT / "relax_thickness.md").write_text(text + "\n")
-        print(text)
-        return
+    for flag, fn, name in (
+        (args.thickness, thickness, "thickness"),
+        (args.gap_newton, gap_newton, "gap_newton"),
+    ):
+        if flag:
+            text = fn()
+            OUT.mkdir(exist_ok=True)
+            (OUT / f"relax_{name}.md").write_text(text + "\n")
+            print(text)
+            return
     rows = []
     for name in args.variant or VARIANTS:
         for quality in T.QUALITIES:

@@ -187,6 +187,7 @@ class Outcome:
     status: str = ""
     steps: int = 0
     wall_time_s: float = 0.0
+    contact_thickness_mm: float = 0.0  # the engine's contact thickness (r_s + r_w for pymunk)
 
 
 def scene(
@@ -245,6 +246,7 @@ def outcome_of(sc: Scene) -> Outcome:
         str(res.raw.status),
         int(res.raw.steps),
         time.perf_counter() - t0,
+        float(res.raw.contact_thickness_mm),
     )
 
 
@@ -253,28 +255,34 @@ def run(case: Case, engine: str, quality: str, solver: str, start=None) -> Outco
     return outcome_of(scene(case, engine, quality, solver, start=start))
 
 
-def converged(case: Case) -> Outcome:
+def converged(case: Case, gap: float = 0.0) -> Outcome:
     """The tightly converged run of a case (:func:`~stent_pymunk.engines.minimise.converged_pose`).
 
-    Newton's method on the model's energy to a relative residual of ``TIGHT_TOL`` (1e-6), on
-    the model's own (zero-thickness) contact surfaces, judged by the same seal analysis.
+    Newton's method on the model's energy to a relative residual of ``TIGHT_TOL`` (1e-6), with
+    contact thickness ``gap`` (mm: 0 for the model's zero-thickness surfaces, the reference
+    engine's; ``r_s + r_w`` for the pymunk engine's). The pose is the contact surface
+    (offset outward by ``gap``, as ``simulation.seal_stent_xy``), judged by the same seal
+    analysis.
     """
     from stent_pymunk.engines.minimise import converged_pose
-    from stent_pymunk.engines.model import build_model
+    from stent_pymunk.engines.model import build_model, offset_outward
     from stent_pymunk.sealing import analyse_seal
 
     t0 = time.perf_counter()
-    eq = converged_pose(build_model(scene(case, "reference", "accurate", "quasi_static")))
-    seal = analyse_seal(eq.aorta_xy, eq.stent_xy)
+    model = build_model(scene(case, "reference", "accurate", "quasi_static"))
+    eq = converged_pose(model, gap=gap)
+    stent = offset_outward(eq.stent_xy, gap)
+    seal = analyse_seal(eq.aorta_xy, stent)
     return Outcome(
         "sealed" if seal.sealed else "not sealed",
         "newton",
-        np.asarray(eq.stent_xy, dtype=float),
+        np.asarray(stent, dtype=float),
         np.asarray(eq.aorta_xy, dtype=float),
         float(eq.residual.rel),
         "settled" if eq.converged else "time_limit",
         int(eq.iterations),
         time.perf_counter() - t0,
+        gap,
     )
 
 
