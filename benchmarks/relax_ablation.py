@@ -33,6 +33,13 @@ step from pymunk's pose. Writes ``benchmarks/out/relax_gap_newton.md``.
     nice .venv/bin/python benchmarks/relax_ablation.py [--variant "all pairs" ...]
     nice .venv/bin/python benchmarks/relax_ablation.py --thickness
     nice .venv/bin/python benchmarks/relax_ablation.py --gap-newton
+    nice .venv/bin/python benchmarks/relax_ablation.py --select
+
+``--select`` times ``select_devices`` (pymunk ``fast``, the calibrated set: two Ep ends per
+distinct size) on ``examples/neck_ellipse26x22.csv`` without and with 3 probes, ``as built``
+and with ``10 iterations`` (best of ``--repeat``, this process): wall time, simulations,
+relaxation steps and the time inside ``Space.step``. Writes
+``benchmarks/out/relax_select.md``.
 """
 
 from __future__ import annotations
@@ -182,15 +189,73 @@ def gap_newton(cases=GAP_CASES, warm_iter: int = 100) -> str:
     )
 
 
+def select(repeat: int = 2) -> str:
+    """``select_devices`` on the example ellipse per variant (module docstring)."""
+    import numpy as np
+
+    from stent_pymunk.selection import select_devices
+
+    poly = np.loadtxt(EXAMPLE, delimiter=",", skiprows=1)
+    runs: list = []
+    finish = pe.PymunkRelaxRun.finish
+
+    def logged(self):
+        runs.append((self.steps, self.t_space))
+        return finish(self)
+
+    rows = []
+    pe.PymunkRelaxRun.finish = logged  # type: ignore[method-assign]
+    try:
+        for name in ("as built", "10 iterations"):
+            for probes in (0, 3):
+                best = None
+                for _ in range(repeat):
+                    runs.clear()
+                    t0 = time.perf_counter()
+                    with variant(name):
+                        select_devices(poly, probes=probes)
+                    wall = time.perf_counter() - t0
+                    if best is None or wall < best[0]:
+                        best = (wall, len(runs), sum(r[0] for r in runs), sum(r[1] for r in runs))
+                assert best is not None
+                rows.append(
+                    {
+                        "variant": name,
+                        "probes": probes,
+                        "simulations": best[1],
+                        "steps": best[2],
+                        "space_step_s": best[3],
+                        "wall_s": best[0],
+                    }
+                )
+    finally:
+        pe.PymunkRelaxRun.finish = finish  # type: ignore[method-assign]
+    return "\n".join(
+        [
+            "Command: `nice .venv/bin/python benchmarks/relax_ablation.py --select`. "
+            f"`select_devices` on `{EXAMPLE.name}`, best of {repeat} (wall s, this process).",
+            "",
+            md_table(rows, list(rows[0])),
+            "",
+            provenance(),
+        ]
+    )
+
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "neck_ellipse26x22.csv"
+
+
 def main() -> None:
     """Run the variants (module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variant", action="append", choices=VARIANTS, help="repeatable")
     ap.add_argument("--thickness", action="store_true", help="the contact-thickness check")
     ap.add_argument("--gap-newton", action="store_true", help="Newton on pymunk's surfaces")
+    ap.add_argument("--select", action="store_true", help="select end to end per variant")
     args = ap.parse_args()
     t0 = time.perf_counter()
     for flag, fn, name in (
+        (args.select, select, "select"),
         (args.thickness, thickness, "thickness"),
         (args.gap_newton, gap_newton, "gap_newton"),
     ):
