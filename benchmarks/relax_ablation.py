@@ -7,7 +7,8 @@ stopped at their step limit before the fix (``tests/test_robustness.py``: two no
 * ``as built``: the relaxation as shipped;
 * ``all pairs``: every stent-wall contact pair processed (``_ContactFeatures`` off; whole-edge
   segments, so a far cap can take a node's contact);
-* ``10 iterations``: pymunk's default ``space.iterations`` instead of ``relax.ITERATIONS``;
+* ``10 iterations``: pymunk's default ``space.iterations`` instead of ``relax.ITERATIONS``
+  (``20 iterations``, ``30 iterations``: the cheaper counts between);
 * ``arm 100``: the tissue springs' anchors at the dynamic runs' 100 circumferences instead
   of ``relax.TISSUE_ARM_FACTOR``;
 
@@ -37,7 +38,7 @@ step from pymunk's pose. Writes ``benchmarks/out/relax_gap_newton.md``.
 
 ``--select`` times ``select_devices`` (pymunk ``fast``, the calibrated set: two Ep ends per
 distinct size) on ``examples/neck_ellipse26x22.csv`` without and with 3 probes, ``as built``
-and with ``10 iterations`` (best of ``--repeat``, this process): wall time, simulations,
+and with ``30`` and ``10 iterations`` (best of 2, this process): wall time, simulations,
 relaxation steps and the time inside ``Space.step``. Writes
 ``benchmarks/out/relax_select.md``.
 """
@@ -77,8 +78,8 @@ def variant(name: str):
     saved = (relax.ITERATIONS, relax.TISSUE_ARM_FACTOR, pe._ContactFeatures.pre_solve)
     if name == "all pairs":
         pe._ContactFeatures.pre_solve = _accept_all  # type: ignore[method-assign]
-    elif name == "10 iterations":
-        relax.ITERATIONS = 10
+    elif name.endswith(" iterations"):
+        relax.ITERATIONS = int(name.split()[0])
     elif name == "arm 100":
         relax.TISSUE_ARM_FACTOR = 100.0
     try:
@@ -87,7 +88,7 @@ def variant(name: str):
         relax.ITERATIONS, relax.TISSUE_ARM_FACTOR, pe._ContactFeatures.pre_solve = saved
 
 
-VARIANTS = ("as built", "all pairs", "10 iterations", "arm 100")
+VARIANTS = ("as built", "all pairs", "10 iterations", "20 iterations", "30 iterations", "arm 100")
 
 
 #: The suite's case that fails unflagged (``docs/robustness.md``).
@@ -206,7 +207,7 @@ def select(repeat: int = 2) -> str:
     rows = []
     pe.PymunkRelaxRun.finish = logged  # type: ignore[method-assign]
     try:
-        for name in ("as built", "10 iterations"):
+        for name in ("as built", "30 iterations", "10 iterations"):
             for probes in (0, 3):
                 best = None
                 for _ in range(repeat):
