@@ -187,6 +187,7 @@ class Outcome:
     status: str = ""
     steps: int = 0
     wall_time_s: float = 0.0
+    contact_thickness_mm: float = 0.0  # the engine's contact thickness (r_s + r_w for pymunk)
 
 
 def scene(
@@ -245,6 +246,7 @@ def outcome_of(sc: Scene) -> Outcome:
         str(res.raw.status),
         int(res.raw.steps),
         time.perf_counter() - t0,
+        float(res.raw.contact_thickness_mm),
     )
 
 
@@ -253,28 +255,34 @@ def run(case: Case, engine: str, quality: str, solver: str, start=None) -> Outco
     return outcome_of(scene(case, engine, quality, solver, start=start))
 
 
-def converged(case: Case) -> Outcome:
+def converged(case: Case, gap: float = 0.0) -> Outcome:
     """The tightly converged run of a case (:func:`~stent_pymunk.engines.minimise.converged_pose`).
 
-    Newton's method on the model's energy to a relative residual of ``TIGHT_TOL`` (1e-6), on
-    the model's own (zero-thickness) contact surfaces, judged by the same seal analysis.
+    Newton's method on the model's energy to a relative residual of ``TIGHT_TOL`` (1e-6), with
+    contact thickness ``gap`` (mm: 0 for the model's zero-thickness surfaces, the reference
+    engine's; ``r_s + r_w`` for the pymunk engine's). The pose is the contact surface
+    (offset outward by ``gap``, as ``simulation.seal_stent_xy``), judged by the same seal
+    analysis.
     """
     from stent_pymunk.engines.minimise import converged_pose
-    from stent_pymunk.engines.model import build_model
+    from stent_pymunk.engines.model import build_model, offset_outward
     from stent_pymunk.sealing import analyse_seal
 
     t0 = time.perf_counter()
-    eq = converged_pose(build_model(scene(case, "reference", "accurate", "quasi_static")))
-    seal = analyse_seal(eq.aorta_xy, eq.stent_xy)
+    model = build_model(scene(case, "reference", "accurate", "quasi_static"))
+    eq = converged_pose(model, gap=gap)
+    stent = offset_outward(eq.stent_xy, gap)
+    seal = analyse_seal(eq.aorta_xy, stent)
     return Outcome(
         "sealed" if seal.sealed else "not sealed",
         "newton",
-        np.asarray(eq.stent_xy, dtype=float),
+        np.asarray(stent, dtype=float),
         np.asarray(eq.aorta_xy, dtype=float),
         float(eq.residual.rel),
         "settled" if eq.converged else "time_limit",
         int(eq.iterations),
         time.perf_counter() - t0,
+        gap,
     )
 
 
@@ -431,12 +439,29 @@ def test_fast_subset_sizing_solve_matches_the_converged_run(flattened_hard, engi
     assert distance_pct(out, ref, case.diameter_mm) <= CONVERGED_TOL_PCT
 
 
-#: The slow tier's cases: each passes the suite's comparison or is flagged by the probe on
-#: every machine. The rest of the suite is measured by ``benchmarks/robustness.py``.
-SLOW_CASES = (
-    Case("flattened", 0.20, "hard"),
-    Case("noise-1mm", 0.30, "soft"),
-    Case("saitta-s160", 0.10, "hard"),
+#: Cases on which the pymunk relaxation stopped at its step limit before it processed each
+#: contact on its own feature (``docs/robustness.md``, "pymunk relaxation").
+FORMERLY_STALLED = (
+    Case("two-nodules", 0.10, "hard"),
+    Case("two-nodules", 0.20, "hard"),
+    Case("two-nodules", 0.30, "hard"),
+    Case("noise-1mm", 0.20, "hard"),
+    Case("noise-1mm", 0.30, "hard"),
+)
+#: The slow tier's cases: three chosen ones, the formerly stalled ones and every 9th case of
+#: the whole suite from the 5th (12 cases spread over shapes, oversizes and tissues; the real
+#: planes skip without the data). Each must pass the suite's comparison or be flagged by the
+#: probe. The whole suite is measured by ``benchmarks/robustness.py``.
+SLOW_CASES = tuple(
+    dict.fromkeys(
+        (
+            Case("flattened", 0.20, "hard"),
+            Case("noise-1mm", 0.30, "soft"),
+            Case("saitta-s160", 0.10, "hard"),
+            *FORMERLY_STALLED,
+            *cases(real=True)[4::9],
+        )
+    )
 )
 
 
@@ -453,11 +478,15 @@ def test_one_answer_per_neck_or_the_probe_flags_it(case):
         "spread_plain_pct": c.spread_plain_pct,
         "error_plain_pct": c.error_plain_pct,
         "verdicts": {k: o.verdict for k, o in c.outcomes.items()},
+        "status": {k: (o.status, o.residual_rel) for k, o in c.outcomes.items()},
         "converged": None if c.reference is None else c.reference.verdict,
         "probe": (c.probe_shape_spread_pct, c.probe_agree),
     }
     assert all(o.solver == "quasi_static" for o in c.outcomes.values()), detail
     assert c.passes or c.flagged, detail
+    if case in FORMERLY_STALLED:  # the relaxation converges there now, in the sizing presets
+        pm = {q: c.outcomes[("pymunk", q)] for q in ("fast", "balanced")}
+        assert all(o.status == "settled" for o in pm.values()), detail
 
 
 def test_turn_free_distance_ignores_the_orientation_only():
