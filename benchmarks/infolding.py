@@ -1,11 +1,12 @@
 """Fold depth against oversizing of a fine stent ring in a rigid round neck (docs/infolding.md).
 
 A rigid round 24 mm neck (120 wall nodes), a stent of 40 nodes following the report's
-pressure-diameter law (``stent_law = 'report'``), quasi-static solve, for each oversizing of
-10-40 %: the fold count and depth of the final pose (``engines.fabric.measure_folds``), the
-run's status and residual, whether the ring crosses itself (the model has no self-contact),
-and the fabric's tight micro-pleat ``e / 2``. Two start
-protocols, both deterministic:
+pressure-diameter law (``stent_law = 'report'``), the stent's self-contact on
+(``engines/selfcontact.py``), quasi-static solve, for each oversizing of 10-40 %: the fold
+count and depth of the final pose (``engines.fabric.measure_folds``), the lumen the folds
+take (the ring's convex hull's area less the ring's), the run's status and residual,
+whether the ring crosses itself (a safety net), and the fabric's tight micro-pleat
+``e / 2``. Two start protocols, both deterministic:
 
 * ``crimped``: the model's own start (the stent crimped to 12 mm), moved 0.3 mm off the
   wall's centre (a fixed imperfection that breaks the symmetry);
@@ -15,15 +16,21 @@ protocols, both deterministic:
 
 ``--series`` lists ``start:k_ang[@o1/o2/...]`` items (their own oversizes optional;
 ``k_ang`` the stent bending, mN mm/rad at the report's 10 reference nodes: Table 5.1's tuned
-value is 100, the infolding check's ``engines.fabric.K_ANG_INFOLDING`` 400, not a calibration).
-Prints a Markdown table; ``--docs`` rewrites the block ``infolding-<engine>`` of
-``docs/infolding.md``. Each command below runs in about 3 minutes or less here:
+value is 100, the infolding check's ``engines.fabric.K_ANG_INFOLDING`` 400, not a device
+calibration). ``--sweep`` prints, per ``k_ang``, the onset: the smallest oversizing whose
+seeded fold persists deeper than 2 mm. ``--cost`` times ordinary runs with the self-contact
+off and on. Prints Markdown; ``--docs`` rewrites the block ``infolding-<engine>`` (``--sweep``:
+``infolding-sweep-<engine>``; ``--cost``: ``infolding-cost``; ``--branches``:
+``infolding-branches``, the reference solve from its own start and from the pymunk pose) of
+``docs/infolding.md``. Each
+command below runs in about 3 minutes or less here:
 
+    .venv/bin/python benchmarks/infolding.py --engine pymunk --docs
     .venv/bin/python benchmarks/infolding.py --engine reference --docs
-    .venv/bin/python benchmarks/infolding.py --engine pymunk \\
-        --series lobed:100@0.1/0.2,lobed:400@0.2/0.25/0.3/0.35/0.4 --docs
-    .venv/bin/python benchmarks/infolding.py --engine reference --solver dynamic \\
-        --series lobed:400@0.35 --docs
+    .venv/bin/python benchmarks/infolding.py --engine reference --sweep 100,200,800,1600 --docs
+    .venv/bin/python benchmarks/infolding.py --engine pymunk --sweep 100,200,800,1600 --docs
+    .venv/bin/python benchmarks/infolding.py --cost --docs
+    .venv/bin/python benchmarks/infolding.py --branches 0.35,0.4 --docs
 """
 
 from __future__ import annotations
@@ -33,25 +40,33 @@ import time
 from pathlib import Path
 
 import _bench as B
+import shapely
 
 from stent_pymunk.engines import get_engine
-from stent_pymunk.engines.fabric import K_ANG_INFOLDING, infolding_scene, seeded_fold
+from stent_pymunk.engines.fabric import (
+    INFOLD_DEPTH_MM,
+    K_ANG_INFOLDING,
+    infolding_scene,
+    seeded_fold,
+)
 from stent_pymunk.engines.model import build_model
 from stent_pymunk.simulation import analyse
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "infolding.md"
-OVERSIZES = (0.10, 0.20, 0.25, 0.30, 0.35, 0.40)
+OVERSIZES = (0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40)
 #: Default ``start:k_ang`` series of the table.
-SERIES = f"crimped:100,crimped:{K_ANG_INFOLDING:g},lobed:{K_ANG_INFOLDING:g}"
+SERIES = f"lobed:{K_ANG_INFOLDING:g}"
 
 
-def run_case(
-    oversize: float, k_ang: float, protocol: str, engine: str, solver: str = "quasi_static"
-) -> dict:
-    """One run; its folds, status and residual (``solver = 'dynamic'``: physical time, 30 s)."""
+def lumen_lost_mm2(stent_xy) -> float:
+    """The lumen the folds take: the ring's convex hull's area less the ring's own, mm^2."""
+    ring = shapely.Polygon(stent_xy)
+    return max(float(ring.convex_hull.area - abs(ring.area)), 0.0)
+
+
+def run_case(oversize: float, k_ang: float, protocol: str, engine: str) -> dict:
+    """One quasi-static run of the infolding check; its folds, status and residual."""
     scene = infolding_scene(oversize, k_ang=k_ang, start=protocol)
-    if solver == "dynamic":
-        scene = scene.replace(simulation={"solver": "dynamic", "quality": "fast", "t_max_s": 30.0})
     model = build_model(scene)
     if protocol == "lobed":
         model = seeded_fold(model)
@@ -70,6 +85,7 @@ def run_case(
         "depth": res.folds.max_depth_mm,
         "pleat": res.folds.pleat_depth_mm,
         "crosses": res.folds.self_intersects,
+        "lost": lumen_lost_mm2(raw.stent_xy),
         "wall_s": res.wall_time_s,
     }
 
@@ -78,14 +94,14 @@ def table(rows: list[dict]) -> str:
     """Markdown table of the runs."""
     out = [
         "| start | k_ang | oversize | engine | status | residual | folds | depth (mm) "
-        "| ring crosses itself | pleat e/2 (mm) | wall (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| lumen lost (mm^2) | ring crosses itself | pleat e/2 (mm) | wall (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         out.append(
             f"| {r['protocol']} | {r['k_ang']:g} | {r['oversize']:.0%} | {r['engine']} | "
             f"{r['status']} | {r['residual']:.1e} | {r['count']} | {r['depth']:.2f} | "
-            f"{'yes' if r['crosses'] else 'no'} | "
+            f"{r['lost']:.1f} | {'yes' if r['crosses'] else 'no'} | "
             f"{r['pleat']:.2f} | {r['wall_s']:.1f} |"
         )
     return "\n".join(out)
@@ -99,32 +115,147 @@ def write_doc_block(text: str, name: str) -> None:
     DOC.write_text(doc[:i] + "\n" + text + "\n" + doc[j:])
 
 
+def onset_table(rows: list[dict]) -> str:
+    """Per ``k_ang``: the smallest oversizing whose seeded fold persists deeper than 2 mm."""
+    out = [
+        "| k_ang | onset of infolding | fold depth there (mm) | runs not settled |",
+        "|---|---|---|---|",
+    ]
+    for k in sorted({r["k_ang"] for r in rows}):
+        mine = sorted((r for r in rows if r["k_ang"] == k), key=lambda r: r["oversize"])
+        hit = [r for r in mine if r["depth"] > INFOLD_DEPTH_MM and not r["crosses"]]
+        bad = sum(r["status"] != "settled" for r in mine)
+        top = f"{mine[-1]['oversize']:.0%}"
+        onset = f"{hit[0]['oversize']:.0%}" if hit else f"none up to {top}"
+        depth = f"{hit[0]['depth']:.2f}" if hit else "-"
+        out.append(f"| {k:g} | {onset} | {depth} | {bad} |")
+    return "\n".join(out)
+
+
+def cost_rows(repeat: int = 3) -> str:
+    """Wall time of ordinary runs with the self-contact off and on (best of ``repeat``)."""
+    import numpy as np
+
+    from stent_pymunk.calibration import round_tube_scene
+    from stent_pymunk.scenario import load_scene
+    from stent_pymunk.simulation import simulate
+
+    blob = load_scene("blob").replace(simulation={"quality": "fast"})
+    blob_qs = blob.replace(simulation={"solver": "quasi_static"})
+    neck = round_tube_scene(140e3, 0.2)
+    cases = [
+        ("blob, quality fast (`stent-pymunk run blob --quality fast`)", blob, "pymunk"),
+        ("blob, quality fast", blob_qs, "pymunk"),
+        ("blob, quality fast", blob_qs, "reference"),
+        ("calibrated round neck, Ep 140 kPa, 20 %", neck, "pymunk"),
+        ("calibrated round neck, Ep 140 kPa, 20 %", neck, "reference"),
+    ]
+    out = [
+        "| run | engine | solver | wall off (s) | wall on (s) | same final pose |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, scene, engine in cases:
+        best, pose = {}, {}
+        for on in (None, True):
+            sc = scene.replace(simulation={"self_contact": on})
+            times = []
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                res = simulate(sc, engine=engine)
+                times.append(time.perf_counter() - t0)
+            best[on], pose[on] = min(times), res.raw.stent_xy
+        same = "yes (bit for bit)" if np.array_equal(pose[None], pose[True]) else "no"
+        out.append(
+            f"| {name} | {engine} | {scene.simulation.solver} | {best[None]:.2f} | "
+            f"{best[True]:.2f} | {same} |"
+        )
+        print(out[-1], flush=True)
+    return "\n".join(out)
+
+
+def branch_rows(oversizes: list[float]) -> str:
+    """The reference Newton solve from its own start and from the pymunk engine's final pose.
+
+    Both are converged equilibria of the same model (``minimise.converged_pose``, tolerance
+    1e-6); their potential energy (``ParticleSystem.energy``) says which is lower, and the
+    largest mirror asymmetry about the seeded lobe's axis (``|y_i + y_(n-i)|``, mm) which
+    branch each is on.
+    """
+    import numpy as np
+
+    from stent_pymunk.engines.fabric import hull_depths_mm
+    from stent_pymunk.engines.minimise import converged_pose
+
+    out = [
+        "| oversize | reference Newton started from | converged | fold depth (mm) "
+        "| energy (mN mm) | mirror asymmetry (mm) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for o in oversizes:
+        model = seeded_fold(build_model(infolding_scene(o)))
+        wall = model.aorta.init_xy
+        pm = get_engine("pymunk").run(model).stent_xy
+        for name, start in (("its own start (seeded fold)", None), ("the pymunk pose", pm)):
+            eq = converged_pose(model, start=None if start is None else (start, wall))
+            y = eq.stent_xy[:, 1]
+            asym = float(np.abs(y[1:] + y[:0:-1]).max())
+            out.append(
+                f"| {o:.0%} | {name} | {'yes' if eq.converged else 'no'} | "
+                f"{hull_depths_mm(eq.stent_xy).max():.2f} | {eq.energy_mNmm:.2f} | {asym:.3f} |"
+            )
+            print(out[-1], flush=True)
+    return "\n".join(out)
+
+
 def main() -> int:
     """Run the series, print the table; ``--docs`` writes it into docs/infolding.md."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--docs", action="store_true", help="rewrite the block of docs/infolding.md")
     ap.add_argument("--engine", default="reference", choices=("reference", "pymunk"))
     ap.add_argument("--series", default=SERIES, help="comma list of start:k_ang")
-    ap.add_argument("--solver", default="quasi_static", choices=("quasi_static", "dynamic"))
     ap.add_argument("--oversizes", default=",".join(f"{o:g}" for o in OVERSIZES))
+    ap.add_argument("--sweep", help="comma list of k_ang: onset of infolding per bending")
+    ap.add_argument("--cost", action="store_true", help="time ordinary runs, self-contact off/on")
+    ap.add_argument("--branches", help="comma list of oversizes: reference from the pymunk pose")
     a = ap.parse_args()
+    if a.branches:
+        text = (
+            f"Reproduce: `python benchmarks/infolding.py --branches {a.branches} --docs`. "
+            f"{B.provenance()}\n\n{branch_rows([float(o) for o in a.branches.split(',')])}"
+        )
+        print(text)
+        if a.docs:
+            write_doc_block(text, "infolding-branches")
+        return 0
+    if a.cost:
+        text = (
+            f"Reproduce: `python benchmarks/infolding.py --cost --docs` (best of 3). "
+            f"{B.provenance()}\n\n{cost_rows()}"
+        )
+        print(text)
+        if a.docs:
+            write_doc_block(text, "infolding-cost")
+        return 0
+    series = a.series
+    if a.sweep:
+        series = ",".join(f"lobed:{k}" for k in a.sweep.split(","))
     rows = []
-    for item in a.series.split(","):
+    for item in series.split(","):
         spec, _, own = item.partition("@")
         protocol, k_ang = spec.split(":")
         for o in own.split("/") if own else a.oversizes.split(","):
-            rows.append(run_case(float(o), float(k_ang), protocol, a.engine, a.solver))
+            rows.append(run_case(float(o), float(k_ang), protocol, a.engine))
             print(table(rows[-1:]).splitlines()[-1], flush=True)
     cmd = f"python benchmarks/infolding.py --engine {a.engine}"
-    if a.series != SERIES:
+    if a.sweep:
+        cmd += f" --sweep {a.sweep}"
+    elif a.series != SERIES:
         cmd += f" --series {a.series}"
     if a.oversizes != ",".join(f"{o:g}" for o in OVERSIZES):
         cmd += f" --oversizes {a.oversizes}"
-    block = f"infolding-{a.engine}"
-    if a.solver == "dynamic":
-        cmd += " --solver dynamic"
-        block += "-dynamic"
-    text = f"Reproduce: `{cmd} --docs`. {B.provenance()}\n\n{table(rows)}"
+    block = f"infolding-sweep-{a.engine}" if a.sweep else f"infolding-{a.engine}"
+    body = f"{onset_table(rows)}\n\n{table(rows)}" if a.sweep else table(rows)
+    text = f"Reproduce: `{cmd} --docs`. {B.provenance()}\n\n{body}"
     print(text)
     if a.docs:
         write_doc_block(text, block)

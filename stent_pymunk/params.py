@@ -586,9 +586,14 @@ class SimSettings:
     #: ``'dynamic'``: physical time (the report's chapter 4, the explorer, the GIF);
     #: ``'quasi_static'``: the static equilibrium by dynamic relaxation (``docs/engines.md``).
     solver: str = "dynamic"
+    #: Stent self-contact (``engines/selfcontact.py``): ``True`` where a scene needs it (a
+    #: folding ring); ``None`` (omitted from the dict) or ``False``: off.
+    self_contact: bool | None = None
 
     def __post_init__(self) -> None:
         errors: list[str] = []
+        if self.self_contact not in (None, True, False):
+            errors.append(f"self_contact = {self.self_contact!r}: must be true or false")
         if self.engine not in ENGINES:
             errors.append(f"engine = {self.engine!r}: must be {_one_of(ENGINES)}")
         if self.collision_response not in COLLISION_RESPONSES:

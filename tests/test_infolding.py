@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 
 from stent_pymunk.engines.fabric import (
     INFOLD_DEPTH_MM,
@@ -179,12 +180,86 @@ def test_a_ring_that_crosses_itself_is_flagged():
     assert not measure_folds(_lobed(12.0, 120, 4.0, 0.5)).self_intersects
 
 
-@pytest.mark.slow
-def test_pymunk_seeded_fold_opens_at_20_and_persists_at_25_percent():
-    """docs/infolding.md: the pymunk engine's one physical (converged, uncrossed) fold.
+def test_self_contact_pairs_skip_neighbours_and_point_away_from_the_segment():
+    from stent_pymunk.engines.selfcontact import SKIP, pairs, ring_distance
 
-    At 20 % the opened ring may stop at the relaxation's step cap just above the ``balanced``
-    tolerance (residual 2.9e-3 measured); it must then still be within the ``fast`` one.
+    # a round ring has no pair within a tenth of its edge
+    ring = _circle(12.0, 40)
+    edge = float(np.hypot(*(ring[1] - ring[0])))
+    assert len(pairs(ring, 0.1 * edge)[0]) == 0
+    # a lobe pushed across to 0.01 mm off the far side: its tip meets the far edge
+    xy = _lobed(12.0, 40, 23.99, 0.6)
+    q, ia, ib, R, n, dist = pairs(xy, 0.05)
+    assert len(q) and np.all(dist <= 0.05)
+    assert np.all(ring_distance(q, ia, 40) > SKIP) and np.all(ring_distance(q, ib, 40) > SKIP)
+    c = xy[ia] + R[:, None] * (xy[ib] - xy[ia])
+    assert np.allclose(c + dist[:, None] * n, xy[q])  # n: unit, from the segment to the node
+    assert 0 in q.tolist()  # the lobe's tip (node 0) is one of them
+    assert ring_distance(np.array([0, 1, 39]), np.array([39, 38, 2]), 40).tolist() == [1, 3, 3]
+
+
+def test_self_contact_penalty_forces_are_minus_its_energy_gradient():
+    from dataclasses import replace
+
+    from stent_pymunk.engines.fabric import infolding_scene
+    from stent_pymunk.engines.minimise import NewtonSolver
+    from stent_pymunk.engines.model import build_model
+    from stent_pymunk.engines.selfcontact import pairs, thickness_mm
+
+    model = build_model(infolding_scene(0.3))
+    assert model.self_contact
+    h = thickness_mm(model)
+    stent = _lobed(11.9, 40, 23.8 - 0.5 * h, 0.6)  # the tip half a thickness into the far side
+    on = NewtonSolver(replace(model, stent=replace(model.stent, init_xy=stent)))
+    off = NewtonSolver(
+        replace(model, self_contact=False, stent=replace(model.stent, init_xy=stent))
+    )
+    x = on.x.copy()
+    q = pairs(x[:40], h)[0]
+    assert len(q)  # penetrating pairs: the penalty acts
+
+    def energy(y):  # the self-contact term alone
+        return on.energy(y) - off.energy(y)
+
+    f = on.forces(x, hessian=False)[0] - off.forces(x, hessian=False)[0]
+    assert energy(x) > 0 and np.abs(f).max() > 0
+    eps = 1e-7
+    for node in (0, int(q[0]), 20, 10):  # the tip, a node of a pair, the far side, no pair
+        for d in range(2):
+            xp, xm = x.copy(), x.copy()
+            xp[node, d] += eps
+            xm[node, d] -= eps
+            grad = (energy(xp) - energy(xm)) / (2 * eps)
+            assert f[node, d] == pytest.approx(-grad, rel=1e-5, abs=1e-3)
+
+
+def test_self_contact_setting_is_checked_and_the_dynamic_reference_refuses_it():
+    from stent_pymunk.engines import get_engine
+    from stent_pymunk.engines.fabric import infolding_scene
+    from stent_pymunk.engines.model import build_model
+    from stent_pymunk.params import SimSettings
+
+    with pytest.raises(InputError, match="self_contact"):
+        SimSettings(self_contact="yes")  # type: ignore[arg-type]
+    assert "self_contact" not in SimSettings().to_dict()  # off: scene dicts unchanged
+    dyn = build_model(infolding_scene(0.3).replace(simulation={"solver": "dynamic"}))
+    with pytest.raises(InputError, match="self_contact"):
+        get_engine("reference").start(dyn)
+
+
+#: The infolding series of issue 12 item 3 (docs/infolding.md).
+SERIES = (0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["pymunk", "reference"])
+def test_infolding_series(engine):
+    """Issue 12 item 3 in a rigid round neck, seeded fold, self-contact on (docs/infolding.md).
+
+    Every run converges (the pymunk 20 % run may stop at the relaxation's step cap within the
+    ``fast`` tolerance: residual 2.9e-3 measured), no ring crosses itself, the fold and the
+    fabric's pleats are shallower than 1 mm at 10-20 %, a fold deeper than 2 mm (infolding)
+    appears in 25-40 %, and the lumen the folds take grows with the oversizing.
     """
     from stent_pymunk.engines import get_engine
     from stent_pymunk.engines.fabric import infolding_scene, seeded_fold
@@ -192,16 +267,49 @@ def test_pymunk_seeded_fold_opens_at_20_and_persists_at_25_percent():
     from stent_pymunk.engines.relax import QS_TOL
     from stent_pymunk.simulation import analyse
 
-    folds = {}
-    for o in (0.20, 0.25):
+    depth, lost = [], []
+    for o in SERIES:
         scene = infolding_scene(o)
         model = seeded_fold(build_model(scene))
-        res = analyse(scene, "pymunk", model, get_engine("pymunk").run(model), 0.0)
-        assert res.folds is not None
-        if o == 0.25:
-            assert res.raw.status == "settled"
-        else:
-            assert res.raw.status == "settled" or res.raw.diagnostics.residual_rel < QS_TOL["fast"]
-        folds[o] = res.folds
-    assert folds[0.20].max_depth_mm < 1.0
-    assert folds[0.25].infolding and not folds[0.25].self_intersects
+        raw = get_engine(engine).run(model)
+        res = analyse(scene, engine, model, raw, 0.0)
+        assert res.folds is not None and not res.folds.self_intersects
+        assert raw.status == "settled" or raw.diagnostics.residual_rel < QS_TOL["fast"]
+        if o <= 0.20:
+            assert res.folds.max_depth_mm < 1.0 and res.folds.pleat_depth_mm < 1.0
+        depth.append(res.folds.max_depth_mm)
+        ring = shapely.Polygon(raw.stent_xy)
+        lost.append(ring.convex_hull.area - abs(ring.area))
+    assert any(d > INFOLD_DEPTH_MM for o, d in zip(SERIES, depth, strict=True) if o >= 0.25)
+    assert np.all(np.diff(lost) >= -1e-9), lost
+    if engine == "pymunk":
+        assert np.all(np.diff(depth) >= 0), depth
+
+
+def test_pymunk_self_contact_rejects_neighbours_only():
+    """Six overlapping stent shapes on a ring: only pairs more than SKIP apart collide."""
+    from types import SimpleNamespace
+
+    import pymunk
+
+    from stent_pymunk.engines.pymunk_engine import STENT_TYPE, _stent_self_contact
+
+    space = pymunk.Space()
+    bodies = []
+    for i in range(6):
+        b = pymunk.Body(1.0, 1.0)
+        b.position = (0.01 * i, 0.0)
+        c = pymunk.Circle(b, 1.0)
+        c.collision_type = STENT_TYPE
+        c.filter = pymunk.ShapeFilter(group=1)  # as built: one group, no self-collision
+        space.add(b, c)
+        bodies.append(b)
+    _stent_self_contact(space, SimpleNamespace(bodies=bodies))
+    for _ in range(3):
+        space.step(1e-3)
+    seen = set()
+    for i, b in enumerate(bodies):
+        b.each_arbiter(
+            lambda arb, i=i: seen.add(tuple(sorted(bodies.index(x) for x in arb.bodies)))
+        )
+    assert seen == {(0, 3), (1, 4), (2, 5)}

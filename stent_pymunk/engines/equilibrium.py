@@ -180,6 +180,14 @@ def residual(
     mobile = system.inv_mass > 0
     c1 = _pairs(x, stent_rows, aorta_rows, True, gap, tol)
     c2 = _pairs(x, aorta_rows, stent_rows, False, gap, tol, faces_only=True)
+    k2 = len(c1[0]) + len(c2[0])
+    if model.self_contact:  # stent on stent (.selfcontact), after the wall contacts
+        from .selfcontact import pairs, thickness_mm
+
+        h = thickness_mm(model)
+        c2 = tuple(
+            np.concatenate([u, v]) for u, v in zip(c2, pairs(x[:ns], h + tol)[:5], strict=True)
+        )
     node, ia, ib, R, n = (np.concatenate([u, v]) for u, v in zip(c1, c2, strict=True))
     lam = _reactions(f, mobile, node, ia, ib, R, n)
     push = lam[:, None] * n
@@ -190,7 +198,7 @@ def residual(
     k1 = len(c1[0])  # stent nodes on wall edges: the edge's end nodes carry the push
     np.add.at(wall_force, ia[:k1] - w0, (1 - R[:k1])[:, None] * push[:k1])
     np.add.at(wall_force, ib[:k1] - w0, R[:k1][:, None] * push[:k1])
-    np.add.at(wall_force, node[k1:] - w0, push[k1:])  # wall nodes on stent edges
+    np.add.at(wall_force, node[k1:k2] - w0, push[k1:k2])  # wall nodes on stent edges
     n_c = int(np.count_nonzero(lam > 0))
     mobile = system.inv_mass > 0
     r = np.hypot(f[mobile, 0], f[mobile, 1])

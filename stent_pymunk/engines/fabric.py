@@ -50,16 +50,19 @@ INFOLD_DEPTH_MM: float = 2.0
 MIN_FOLD_DEPTH_MM: float = 0.05
 
 #: Stent bending stiffness of the infolding check, mN mm/rad per angular spring at the
-#: report's 10 reference nodes (Table 5.1's tuned value is 100): four times it, the value at
-#: which a seeded fold opens at 20 % oversizing in the pymunk engine but not at 25 %. **Not a
-#: calibration**: no device data, and past 25 % the persisting folds cross or touch the ring
-#: (``docs/infolding.md``).
+#: report's 10 reference nodes (Table 5.1's tuned value is 100): four times it. **Not a
+#: device calibration**: no stored source gives a stent-graft ring's bending stiffness.
+#: The onset of infolding depends on it (``benchmarks/infolding.py --sweep``,
+#: ``docs/infolding.md``): with 100 a seeded fold persists from 10 %, with 400 it opens up to
+#: 20 % and persists from 25 %; the value was picked in session 3 so that the onset falls
+#: in the clinical range (an onset fitted to the clinical target, not a prediction of it).
 K_ANG_INFOLDING: float = 400.0
 
-#: Flag of a ring that crosses itself.
+#: Flag of a ring that crosses itself (a safety net: with ``self_contact`` on, the ring's
+#: self-contact keeps it from crossing; without it a lobe can pass through the far side).
 CROSSING_FLAG = (
-    "folds: the stent ring crosses itself (the model has no self-contact): fold depths are "
-    "not physical"
+    "folds: the stent ring crosses itself (self-contact off or not enforced): fold depths "
+    "are not physical"
 )
 
 #: Flag of the pleat estimate: where its attachment count comes from.
@@ -128,8 +131,8 @@ class FoldReport:
     flags : tuple of str
         Where the numbers come from, and a warning when the ring crosses itself.
     self_intersects : bool
-        The ring crosses itself: the model has no self-contact, so a lobe can pass through
-        the ring's far side; such a fold's depth is not a physical result.
+        The ring crosses itself (self-contact off, ``Model.self_contact``): a lobe passed
+        through the ring's far side; such a fold's depth is not a physical result.
     """
 
     folds: tuple[Fold, ...]
@@ -366,7 +369,8 @@ def infolding_scene(
 
     A rigid round wall (``3 n_stent`` nodes) of ``wall_diameter_mm``; the stent's nominal
     diameter ``(1 + oversize)`` times it, ``n_stent`` nodes, the report's pressure-diameter
-    law (``stent_law = 'report'``) and bending ``k_ang``; quasi-static solve.
+    law (``stent_law = 'report'``) and bending ``k_ang``; quasi-static solve with the stent's
+    self-contact on (``engines/selfcontact.py``).
     ``start = 'lobed'`` opens the stent to 0.5 mm below the wall diameter (then seed a fold with
     :func:`seeded_fold`); ``'crimped'`` crimps it to half the wall diameter, 0.3 mm off centre
     (a fixed imperfection against the symmetric branch).
@@ -387,4 +391,4 @@ def infolding_scene(
             center_mm=(0.0, 0.0) if lobed else (0.3, 0.0),
         ),
         params=ModelParams(stent_law="report", k_angular_stent_mNmm_per_rad=k_ang),
-    ).replace(simulation={"solver": "quasi_static"})
+    ).replace(simulation={"solver": "quasi_static", "self_contact": True})

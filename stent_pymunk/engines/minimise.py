@@ -249,6 +249,12 @@ class NewtonSolver:
         self.last_rel = math.inf
         self.pen = 0.0
         self.stent_rows = np.arange(ns)
+        #: Self-contact thickness of the stent (:mod:`.selfcontact`), None when off.
+        self.self_h: float | None = None
+        if model.self_contact:
+            from .selfcontact import thickness_mm
+
+            self.self_h = thickness_mm(model)
         self.aorta_rows = np.arange(ns, n)
         self._scale0 = self._edge_scale(sys.x0)
 
@@ -383,7 +389,46 @@ class NewtonSolver:
             r = np.broadcast_to(rows_n[:, :, None], gn.shape).ravel()
             c = np.broadcast_to(rows_n[:, None, :], gn.shape).ravel()
             trip.append((r, c, self.kappa * gn.ravel(), self.kappa * geo.ravel()))
+        if self.self_h is not None:
+            e_s, pen_s = self._self_contact(x, f, trip, free, near, hessian)
+            e += e_s
+            pen = max(pen, pen_s)
         return e, f, trip, pen, free
+
+    def _self_contact(self, x, f, trip, free, near: float, hessian: bool) -> tuple[float, float]:
+        """Stent self-contact penalty (:mod:`.selfcontact`): adds to ``f``, ``trip``, ``free``.
+
+        ``kappa / 2 max(0, h - |q - c|)^2`` per non-adjacent node-segment pair, the gap's
+        gradient ``(n, -(1 - R) n, -R n)`` on ``(q, a, b)``; its Gauss-Newton stiffness
+        only (the geometric term is left out). Pairs within one mean stent edge enter the
+        step-length rule (a node moves at most :data:`STEP_CAP` of an edge per step).
+        """
+        from .selfcontact import pairs
+
+        h = float(self.self_h)  # type: ignore[arg-type]
+        q, ia, ib, R, nq, dist = pairs(x[: self.ns], h + max(near, self.L_stent))
+        t = h - dist
+        hess = t > -near
+        free.append((q[~hess], ia[~hess], ib[~hess], 1 - R[~hess], R[~hess], nq[~hess], -t[~hess]))
+        act = t > 0
+        if not act.any():
+            return 0.0, 0.0
+        ta, q, ia, ib, R, nq = (v[act] for v in (t, q, ia, ib, R, nq))
+        push = (self.kappa * ta)[:, None] * nq
+        np.add.at(f, q, push)
+        np.add.at(f, ia, -(1 - R)[:, None] * push)
+        np.add.at(f, ib, -R[:, None] * push)
+        if hessian:
+            w = np.stack([np.ones_like(R), -(1 - R), -R], axis=1)  # (m, 3)
+            g = (w[:, :, None] * nq[:, None, :]).reshape(-1, 6)  # on (q, a, b) x (x, y)
+            gn = g[:, :, None] * g[:, None, :]
+            rows_n = np.repeat(2 * np.stack([q, ia, ib], axis=1), 2, axis=1)
+            rows_n[:, 1::2] += 1
+            r = np.broadcast_to(rows_n[:, :, None], gn.shape).ravel()
+            c = np.broadcast_to(rows_n[:, None, :], gn.shape).ravel()
+            v = self.kappa * gn.ravel()
+            trip.append((r, c, v, np.zeros_like(v)))
+        return 0.5 * self.kappa * float(np.sum(ta * ta)), float(ta.max())
 
     @staticmethod
     def _blocking(step: np.ndarray, free, depth: float) -> float:

@@ -133,6 +133,8 @@ class Model:
     #: ``'dynamic'`` (physical time, the report's chapter 4) or ``'quasi_static'`` (the
     #: static equilibrium by dynamic relaxation, :mod:`.relax`).
     solver: str = "dynamic"
+    #: Stent self-contact between non-adjacent parts of the ring (:mod:`.selfcontact`).
+    self_contact: bool = False
 
 
 def aorta_shape(scene: Scene) -> np.ndarray:
@@ -440,4 +442,5 @@ def build_model(scene: Scene) -> Model:
         stability_check=sim.stability_check,
         flags=tuple(flags),
         solver=sim.solver,
+        self_contact=bool(sim.self_contact),
     )

@@ -233,6 +233,33 @@ class _RingBodies:
             self._set_len[idx] = d[idx]
 
 
+def _stent_self_contact(space: pymunk.Space, ring: _RingBodies) -> None:
+    """Let the stent's shapes of non-adjacent nodes collide (:mod:`.selfcontact`).
+
+    The stent's shapes leave their shared filter group; a ``begin`` handler on the
+    stent-stent type pair rejects a pair whose bodies are at most :data:`.selfcontact.SKIP`
+    places apart along the ring (``process_collision = False`` in ``begin`` ignores the
+    pair until it separates, so the Python callback runs once per new touching pair, not
+    per step). Touching shapes of nodes further apart get pymunk's contact: the segment
+    radius ``r`` on each side, a centreline separation ``2 r``.
+    """
+    from .selfcontact import SKIP
+
+    n = len(ring.bodies)
+    index = {b: i for i, b in enumerate(ring.bodies)}
+    for b in ring.bodies:
+        for sh in b.shapes:
+            sh.filter = pymunk.ShapeFilter()
+
+    def begin(arb: pymunk.Arbiter, _space: pymunk.Space, _data) -> None:
+        a, b = arb.bodies
+        d = abs(index[a] - index[b]) % n
+        if min(d, n - d) <= SKIP:
+            arb.process_collision = False
+
+    space.on_collision(STENT_TYPE, STENT_TYPE, begin=begin)
+
+
 def _static_wall(space: pymunk.Space, ring: Ring, group: int, elast: float) -> float:
     """A rigid aorta: closed chain of static segments on the static body; returns ``r``."""
     r = adapter.segment_radius(ring)
@@ -293,6 +320,8 @@ class PymunkRun(Stepper):
         space.collision_slop = adapter.collision_slop(model)
         e_stent, e_wall = adapter.shape_elasticity(model)
         self.stent = stent = _RingBodies(space, stent_r, 1, STENT_TYPE, e_stent)
+        if model.self_contact:
+            _stent_self_contact(space, stent)
         self.wall = wall = None
         if rigid:
             self.r_wall = _static_wall(space, aorta_r, 2, e_wall)

@@ -353,6 +353,11 @@ class ReferenceEngine:
             return NewtonRun(
                 model, relax.QS_TOL[model.quality], relax.QS_MAX_ITER[model.quality], flags
             )
+        if model.self_contact:
+            raise InputError(
+                "simulation.self_contact = true: the reference engine has it in its "
+                "quasi-static solve only; use solver = 'quasi_static' or the pymunk engine"
+            )
         return ReferenceRun(model, choose_dt(model))
 
     def run(self, model: Model, *, progress: Progress | None = None) -> RawRun:
