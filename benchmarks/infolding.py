@@ -27,8 +27,8 @@ command below runs in about 3 minutes or less here:
 
     .venv/bin/python benchmarks/infolding.py --engine pymunk --docs
     .venv/bin/python benchmarks/infolding.py --engine reference --docs
-    .venv/bin/python benchmarks/infolding.py --engine reference --sweep 100,200,800,1600 --docs
-    .venv/bin/python benchmarks/infolding.py --engine pymunk --sweep 100,200,800,1600 --docs
+    .venv/bin/python benchmarks/infolding.py --engine reference --sweep 100,200,800 --docs
+    .venv/bin/python benchmarks/infolding.py --engine pymunk --sweep 100,200,800 --docs
     .venv/bin/python benchmarks/infolding.py --cost --docs
     .venv/bin/python benchmarks/infolding.py --branches 0.35,0.4 --docs
 """
@@ -50,6 +50,7 @@ from stent_pymunk.engines.fabric import (
     seeded_fold,
 )
 from stent_pymunk.engines.model import build_model
+from stent_pymunk.engines.relax import QS_TOL
 from stent_pymunk.simulation import analyse
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "infolding.md"
@@ -116,14 +117,18 @@ def write_doc_block(text: str, name: str) -> None:
 
 
 def onset_table(rows: list[dict]) -> str:
-    """Per ``k_ang``: the smallest oversizing whose seeded fold persists deeper than 2 mm."""
+    """Per ``k_ang``: the smallest oversizing whose seeded fold persists deeper than 2 mm.
+
+    Only runs that converged (settled, or within the ``fast`` tolerance) count.
+    """
     out = [
         "| k_ang | onset of infolding | fold depth there (mm) | runs not settled |",
         "|---|---|---|---|",
     ]
     for k in sorted({r["k_ang"] for r in rows}):
         mine = sorted((r for r in rows if r["k_ang"] == k), key=lambda r: r["oversize"])
-        hit = [r for r in mine if r["depth"] > INFOLD_DEPTH_MM and not r["crosses"]]
+        ok = [r for r in mine if r["status"] == "settled" or r["residual"] < QS_TOL["fast"]]
+        hit = [r for r in ok if r["depth"] > INFOLD_DEPTH_MM and not r["crosses"]]
         bad = sum(r["status"] != "settled" for r in mine)
         top = f"{mine[-1]['oversize']:.0%}"
         onset = f"{hit[0]['oversize']:.0%}" if hit else f"none up to {top}"
@@ -176,10 +181,10 @@ def cost_rows(repeat: int = 3) -> str:
 def branch_rows(oversizes: list[float]) -> str:
     """The reference Newton solve from its own start and from the pymunk engine's final pose.
 
-    Both are converged equilibria of the same model (``minimise.converged_pose``, tolerance
-    1e-6); their potential energy (``ParticleSystem.energy``) says which is lower, and the
-    largest mirror asymmetry about the seeded lobe's axis (``|y_i + y_(n-i)|``, mm) which
-    branch each is on.
+    Both are solved to the check's own tolerance (``minimise.converged_pose`` at
+    ``relax.QS_TOL`` of the run's quality, as the series); their potential energy
+    (``ParticleSystem.energy``) says which is lower, and the largest mirror asymmetry about
+    the seeded lobe's axis (``|y_i + y_(n-i)|``, mm) which branch each is on.
     """
     import numpy as np
 
@@ -196,7 +201,9 @@ def branch_rows(oversizes: list[float]) -> str:
         wall = model.aorta.init_xy
         pm = get_engine("pymunk").run(model).stent_xy
         for name, start in (("its own start (seeded fold)", None), ("the pymunk pose", pm)):
-            eq = converged_pose(model, start=None if start is None else (start, wall))
+            eq = converged_pose(
+                model, tol=QS_TOL[model.quality], start=None if start is None else (start, wall)
+            )
             y = eq.stent_xy[:, 1]
             asym = float(np.abs(y[1:] + y[:0:-1]).max())
             out.append(

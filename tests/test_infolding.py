@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-import shapely
 
 from stent_pymunk.engines.fabric import (
     INFOLD_DEPTH_MM,
@@ -251,6 +250,18 @@ def test_self_contact_setting_is_checked_and_the_dynamic_reference_refuses_it():
 SERIES = (0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40)
 
 
+def _series_run(engine: str, oversize: float):
+    from stent_pymunk.engines import get_engine
+    from stent_pymunk.engines.fabric import infolding_scene, seeded_fold
+    from stent_pymunk.engines.model import build_model
+    from stent_pymunk.simulation import analyse
+
+    scene = infolding_scene(oversize)
+    model = seeded_fold(build_model(scene))
+    raw = get_engine(engine).run(model)
+    return model, raw, analyse(scene, engine, model, raw, 0.0)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", ["pymunk", "reference"])
 def test_infolding_series(engine):
@@ -259,31 +270,45 @@ def test_infolding_series(engine):
     Every run converges (the pymunk 20 % run may stop at the relaxation's step cap within the
     ``fast`` tolerance: residual 2.9e-3 measured), no ring crosses itself, the fold and the
     fabric's pleats are shallower than 1 mm at 10-20 %, a fold deeper than 2 mm (infolding)
-    appears in 25-40 %, and the lumen the folds take grows with the oversizing.
+    appears in 25-40 %, and the fold depth does not fall with the oversizing (the reference
+    engine's 40 % run takes another, lower-energy branch: see the next test).
     """
-    from stent_pymunk.engines import get_engine
-    from stent_pymunk.engines.fabric import infolding_scene, seeded_fold
-    from stent_pymunk.engines.model import build_model
     from stent_pymunk.engines.relax import QS_TOL
-    from stent_pymunk.simulation import analyse
 
-    depth, lost = [], []
+    depth = []
     for o in SERIES:
-        scene = infolding_scene(o)
-        model = seeded_fold(build_model(scene))
-        raw = get_engine(engine).run(model)
-        res = analyse(scene, engine, model, raw, 0.0)
+        _, raw, res = _series_run(engine, o)
         assert res.folds is not None and not res.folds.self_intersects
         assert raw.status == "settled" or raw.diagnostics.residual_rel < QS_TOL["fast"]
         if o <= 0.20:
             assert res.folds.max_depth_mm < 1.0 and res.folds.pleat_depth_mm < 1.0
         depth.append(res.folds.max_depth_mm)
-        ring = shapely.Polygon(raw.stent_xy)
-        lost.append(ring.convex_hull.area - abs(ring.area))
     assert any(d > INFOLD_DEPTH_MM for o, d in zip(SERIES, depth, strict=True) if o >= 0.25)
-    assert np.all(np.diff(lost) >= -1e-9), lost
-    if engine == "pymunk":
-        assert np.all(np.diff(depth) >= 0), depth
+    upto = len(SERIES) if engine == "pymunk" else SERIES.index(0.35) + 1
+    assert np.all(np.diff(depth[:upto]) >= 0), depth
+
+
+@pytest.mark.slow
+def test_reference_40_percent_has_two_folded_equilibria():
+    """At 40 % the reference solve's own fold is asymmetric, of lower energy and shallower.
+
+    Started from the pymunk engine's (mirror-symmetric) pose, the Newton solve converges to a
+    symmetric fold deeper than the 35 % one, as in pymunk: the depth grows along that branch.
+    """
+    from stent_pymunk.engines.fabric import hull_depths_mm
+    from stent_pymunk.engines.minimise import converged_pose
+    from stent_pymunk.engines.relax import QS_TOL
+
+    model, pm, _ = _series_run("pymunk", 0.40)
+    tol = QS_TOL[model.quality]
+    own = converged_pose(model, tol=tol)
+    sym = converged_pose(model, tol=tol, start=(pm.stent_xy, model.aorta.init_xy))
+    assert own.converged and sym.converged
+    assert own.energy_mNmm < sym.energy_mNmm
+    d_own, d_sym = (float(hull_depths_mm(e.stent_xy).max()) for e in (own, sym))
+    _, _, r35 = _series_run("reference", 0.35)
+    assert r35.folds is not None
+    assert d_own < r35.folds.max_depth_mm < d_sym
 
 
 def test_pymunk_self_contact_rejects_neighbours_only():

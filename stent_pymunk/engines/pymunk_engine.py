@@ -815,7 +815,7 @@ class PymunkEngine:
         jn = np.hypot(fr[:, o], fr[:, o + 1])
         a_is_stent = np.isin(a_id, stent_ids)
         wall_id = np.where(a_is_stent, b_id, a_id)
-        keep = (count > 0) & (jn > 0)
+        keep = (count > 0) & (jn > 0) & ~(a_is_stent & np.isin(b_id, stent_ids))  # no self-contact
         n = len(wall_xy)
         for k in np.flatnonzero(keep):
             pts = []
