@@ -592,7 +592,7 @@ class SimSettings:
 
     def __post_init__(self) -> None:
         errors: list[str] = []
-        if self.self_contact not in (None, True, False):
+        if not (self.self_contact is None or isinstance(self.self_contact, bool)):
             errors.append(f"self_contact = {self.self_contact!r}: must be true or false")
         if self.engine not in ENGINES:
             errors.append(f"engine = {self.engine!r}: must be {_one_of(ENGINES)}")
