@@ -313,3 +313,27 @@ def test_devices_and_criteria_commands_formats(capsys):
     assert d["oversizing"]["light"] == "green" and "hemodynamic" not in d
     assert main(["criteria", "round", "--stent-diameter", "34", "--format", "csv"]) == 0
     assert capsys.readouterr().out.startswith("criterion,verdict,details")
+
+
+def test_calibrated_quasi_static_tasks_carry_self_contact():
+    """Calibrated quasi-static sizing runs fold-proof (docs/infolding.md "Sizing runs")."""
+    from stent_pymunk.geometry import shapes
+    from stent_pymunk.selection.pipeline import _task_scene, parameter_set_tasks
+
+    base = {
+        "section": "proximal",
+        "polygon": shapes.round_section(24.0 * np.pi, 40),
+        "diameter": 28.0,
+        "n_stent_nodes": 10,
+        "n_wall_nodes": 40,
+        "engine": "pymunk",
+        "quality": "fast",
+        "solver": None,
+    }
+    (cal,) = parameter_set_tasks("calibrated", ep_kpa=140.0)
+    scene = _task_scene({**base, **cal})
+    assert scene.simulation.solver == "quasi_static" and scene.simulation.self_contact is True
+    (rep,) = parameter_set_tasks("report")
+    assert not _task_scene({**base, **rep}).simulation.self_contact  # golden runs untouched
+    (dyn,) = parameter_set_tasks("calibrated", ep_kpa=140.0, solver="dynamic")
+    assert not _task_scene({**base, **dyn}).simulation.self_contact

@@ -75,38 +75,53 @@ class _SectionFill(TypedDict, total=False):
     iliac_diameter_mm: float
 
 
+def _task_scene(task: dict):
+    """The scene of one simulation task (:func:`_simulate_task`).
+
+    A calibrated-set quasi-static run gets the stent's self-contact
+    (``SimSettings.self_contact``, ``docs/infolding.md``): at high oversizing it can fold, and
+    a folded ring without it passes through itself. It costs nothing measurable and leaves
+    the pose bit for bit unchanged when the ring does not touch itself. The report set and
+    physical-time runs keep it off.
+    """
+    from ..params import ModelParams, Scene
+
+    sim: dict[str, Any] = {"engine": task["engine"], "quality": task["quality"]}
+    if task.get("solver") is not None:  # else the scene's default
+        sim["solver"] = task["solver"]
+    if task.get("parameter_set") == "calibrated" and task.get("solver") == "quasi_static":
+        sim["self_contact"] = True
+    changes: dict[str, Any] = {}
+    if task.get("params") is not None:  # a calibrated-set run (calibrated_task)
+        changes["params"] = ModelParams(**task["params"])
+    scene = Scene.from_section(
+        task["polygon"],
+        stent_diameter_mm=task["diameter"],
+        n_wall_nodes=task["n_wall_nodes"],
+        n_stent_nodes=task["n_stent_nodes"],
+        name=f"select-{task['section']}-{task['diameter']:g}mm",
+        simulation=sim,
+        **changes,
+    )
+    if task.get("start"):  # a uniqueness probe's start: (turn deg, shift x mm, shift y mm)
+        turn, dx, dy = task["start"]
+        cx, cy = scene.stent.center_mm
+        scene = scene.replace(stent={"angle_deg": turn, "center_mm": (cx + dx, cy + dy)})
+    return scene
+
+
 def _simulate_task(task: dict, step=None) -> dict:
     """Simulate one stent diameter in one section; plain data in, picklable dict out.
 
     ``step(t_s, t_max_s)``, if given, is the engine's progress callback (per step batch).
     """
-    from ..params import ModelParams, Scene
     from ..simulation import simulate
 
     t0 = time.perf_counter()
     out: dict[str, Any] = {"section": task["section"], "stent_diameter_mm": task["diameter"]}
-    sim = {"engine": task["engine"], "quality": task["quality"]}
-    if task.get("solver") is not None:  # else the scene's default
-        sim["solver"] = task["solver"]
     out.update({k: task[k] for k in ("ep_kpa", "parameter_set", "stent_law") if k in task})
-    changes: dict[str, Any] = {}
-    if task.get("params") is not None:  # a calibrated-set run (calibrated_task)
-        changes["params"] = ModelParams(**task["params"])
     try:
-        scene = Scene.from_section(
-            task["polygon"],
-            stent_diameter_mm=task["diameter"],
-            n_wall_nodes=task["n_wall_nodes"],
-            n_stent_nodes=task["n_stent_nodes"],
-            name=f"select-{task['section']}-{task['diameter']:g}mm",
-            simulation=sim,
-            **changes,
-        )
-        if task.get("start"):  # a uniqueness probe's start: (turn deg, shift x mm, shift y mm)
-            turn, dx, dy = task["start"]
-            cx, cy = scene.stent.center_mm
-            scene = scene.replace(stent={"angle_deg": turn, "center_mm": (cx + dx, cy + dy)})
-        res = simulate(scene, progress=step)
+        res = simulate(_task_scene(task), progress=step)
     except SimulationUnstable as exc:
         out.update(status="unstable", message=str(exc))
     except InputError as exc:

@@ -24,6 +24,7 @@ import json
 import math
 import time
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -116,12 +117,13 @@ def _scene(task: dict, poly: np.ndarray):
     from ..scenario import scene_from_dict
 
     draws = task["draws"]
-    sim = {"engine": task["engine"], "quality": task["quality"]}
+    sim: dict[str, Any] = {"engine": task["engine"], "quality": task["quality"]}
     if _calibrated(task):  # the calibrated set at the sample's Ep, quasi-static
         from ..selection.pipeline import calibrated_task
 
         params: dict = calibrated_task(draws["ep_kPa"])["params"]
         sim["solver"] = "quasi_static"
+        sim["self_contact"] = True  # as the select runs (selection.pipeline._task_scene)
     else:
         params = dict(draws["params"])
         if draws["tissue"] is not None:
