@@ -21,9 +21,12 @@ calibration). ``--sweep`` prints, per ``k_ang``, the onset: the smallest oversiz
 seeded fold persists deeper than 2 mm. ``--cost`` times ordinary runs with the self-contact
 off and on. Prints Markdown; ``--docs`` rewrites the block ``infolding-<engine>`` (``--sweep``:
 ``infolding-sweep-<engine>``; ``--cost``: ``infolding-cost``; ``--branches``:
-``infolding-branches``, the reference solve from its own start and from the pymunk pose) of
+``infolding-branches``, the reference solve from its own start and from the pymunk pose;
+``--stability``: ``infolding-stability``, both folded branches with their Hessian's lowest
+eigenvalues, ``engines/stability.py``) of
 ``docs/infolding.md``. Each
-command below runs in about 3 minutes or less here:
+command below runs in about 3 minutes or less here, except ``--stability`` (about 6: its
+saddles are re-solved on a 1080-node wall):
 
     .venv/bin/python benchmarks/infolding.py --engine pymunk --docs
     .venv/bin/python benchmarks/infolding.py --engine reference --docs
@@ -31,6 +34,7 @@ command below runs in about 3 minutes or less here:
     .venv/bin/python benchmarks/infolding.py --engine pymunk --sweep 100,200,800 --docs
     .venv/bin/python benchmarks/infolding.py --cost --docs
     .venv/bin/python benchmarks/infolding.py --branches 0.35,0.4 --docs
+    .venv/bin/python benchmarks/infolding.py --stability 0.25,0.3,0.35,0.4,0.45 --docs
 """
 
 from __future__ import annotations
@@ -214,6 +218,95 @@ def branch_rows(oversizes: list[float]) -> str:
     return "\n".join(out)
 
 
+#: Wall nodes of the fine-wall check of ``--stability`` (the check's own wall has 120).
+FINE_WALL = 1080
+
+
+def _mirror(xy):
+    """The ring mirrored about the x axis (the seeded lobe's axis), node ``i`` to ``-i``."""
+    import numpy as np
+
+    return np.roll(xy[::-1], 1, axis=0) * np.array([1.0, -1.0])
+
+
+def stability_rows(oversizes: list[float]) -> str:
+    """Both folded branches per oversizing, re-solved tightly, with their lowest Hessian modes.
+
+    * symmetric: the pymunk engine's 40 % pose, mirror-symmetrised about the lobe's axis;
+    * tilted: the reference solve's own 40 % pose (seeded fold, the series' tolerance);
+
+    each the start of the reference Newton solve (``minimise.solve`` to ``TIGHT_TOL``) at
+    40 %, then continued in oversizing, up and down (each solve starts from the previous
+    pose); last the raw pymunk 40 % pose (the branch table's start).
+
+    Each pose gets the lowest eigenvalues of its energy Hessian (``engines.stability``),
+    the lowest mode's share of the ring's rigid rotation, and for a saddle the same solve
+    and eigenvalue on a wall of ``FINE_WALL`` nodes (the check's has 120): a mode that only
+    the wall's facets hold changes there, a fold's own mode does not.
+    """
+    import numpy as np
+
+    from stent_pymunk.engines.fabric import hull_depths_mm
+    from stent_pymunk.engines.minimise import TIGHT_TOL, converged_pose, solve
+    from stent_pymunk.engines.stability import lowest_modes
+
+    out = [
+        "| oversize | branch (start of the Newton solve) | converged | fold depth (mm) "
+        "| lumen lost (mm^2) | energy (mN mm) | mirror asymmetry (mm) | lowest eigenvalues "
+        "(mN/mm) | rotation share of the lowest mode | saddle: lowest eigenvalue, 1080-node "
+        "wall | saddle: fold depth, 1080-node wall (mm) | wall (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+
+    def model_at(o: float, wall_nodes: int | None = None):
+        scene = infolding_scene(o)
+        if wall_nodes:
+            scene = scene.replace(aorta={"n_nodes": wall_nodes})
+        return seeded_fold(build_model(scene))
+
+    def row(o: float, name: str, start) -> np.ndarray:
+        t0 = time.perf_counter()
+        m = model_at(o)
+        s, _ = solve(m, tol=TIGHT_TOL, start=(start, m.aorta.init_xy))
+        md = lowest_modes(s)
+        conv, fine = s.converged, "- | -"
+        if not md.stable:  # a saddle: the same solve on the fine wall
+            mf = model_at(o, FINE_WALL)
+            sf, _ = solve(mf, tol=TIGHT_TOL, start=(start, mf.aorta.init_xy))
+            conv = conv and sf.converged
+            ef = lowest_modes(sf).eigenvalues[0]
+            fine = f"{ef:.2f} | {hull_depths_mm(sf.x[: sf.ns]).max():.2f}"
+        x = s.x[: s.ns]
+        y = x[:, 1]
+        w = ", ".join(f"{v:.2f}" for v in md.eigenvalues[:2])
+        out.append(
+            f"| {o:.0%} | {name} | {'yes' if conv else 'no'} | {hull_depths_mm(x).max():.2f} | "
+            f"{lumen_lost_mm2(x):.1f} | {s.sys.energy(s.x, s._zeros):.2f} | "
+            f"{np.abs(y[1:] + y[:0:-1]).max():.3f} | {w} | {md.rotation_overlap[0] ** 2:.3f} | "
+            f"{fine} | {time.perf_counter() - t0:.1f} |"
+        )
+        print(out[-1], flush=True)
+        return x
+
+    m40 = model_at(0.40)
+    pm = get_engine("pymunk").run(m40).stent_xy
+    starts = {
+        "symmetric (pymunk's 40 % fold, symmetrised, continued)": 0.5 * (pm + _mirror(pm)),
+        "tilted (reference's own 40 % fold, continued)": converged_pose(
+            m40, tol=QS_TOL[m40.quality]
+        ).stent_xy,
+    }
+    up = sorted(o for o in oversizes if o >= 0.40)
+    down = sorted((o for o in oversizes if o < 0.40), reverse=True)
+    for name, x40 in starts.items():
+        for seq in (up, down):
+            x = x40
+            for o in seq:
+                x = row(o, name, x)
+    row(0.40, "symmetric (pymunk's raw 40 % pose)", pm)
+    return "\n".join(out)
+
+
 def main() -> int:
     """Run the series, print the table; ``--docs`` writes it into docs/infolding.md."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -224,7 +317,17 @@ def main() -> int:
     ap.add_argument("--sweep", help="comma list of k_ang: onset of infolding per bending")
     ap.add_argument("--cost", action="store_true", help="time ordinary runs, self-contact off/on")
     ap.add_argument("--branches", help="comma list of oversizes: reference from the pymunk pose")
+    ap.add_argument("--stability", help="comma list of oversizes: both branches' Hessian modes")
     a = ap.parse_args()
+    if a.stability:
+        text = (
+            f"Reproduce: `python benchmarks/infolding.py --stability {a.stability} --docs`. "
+            f"{B.provenance()}\n\n{stability_rows([float(o) for o in a.stability.split(',')])}"
+        )
+        print(text)
+        if a.docs:
+            write_doc_block(text, "infolding-stability")
+        return 0
     if a.branches:
         text = (
             f"Reproduce: `python benchmarks/infolding.py --branches {a.branches} --docs`. "

@@ -289,26 +289,36 @@ def test_infolding_series(engine):
 
 
 @pytest.mark.slow
-def test_reference_40_percent_has_two_folded_equilibria():
-    """At 40 % the reference solve's own fold is asymmetric, of lower energy and shallower.
+def test_reference_40_percent_has_two_stable_folded_equilibria():
+    """At 40 % two folds are both local minima; the tilted one is lower and shallower.
 
-    Started from the pymunk engine's (mirror-symmetric) pose, the Newton solve converges to a
-    symmetric fold deeper than the 35 % one, as in pymunk: the depth grows along that branch.
+    The reference solve's own fold is asymmetric, of lower energy and shallower than the
+    35 % fold. Started from the pymunk engine's (mirror-symmetrised) pose, the Newton solve
+    converges to a symmetric fold deeper than the 35 % one, as in pymunk. Both are strict
+    local minima: the energy Hessian (contact penalties included, ``engines.stability``) is
+    positive definite at each (docs/infolding.md, "Stability").
     """
     from stent_pymunk.engines.fabric import hull_depths_mm
-    from stent_pymunk.engines.minimise import converged_pose
+    from stent_pymunk.engines.minimise import TIGHT_TOL, converged_pose, solve
     from stent_pymunk.engines.relax import QS_TOL
+    from stent_pymunk.engines.stability import lowest_modes
 
     model, pm, _ = _series_run("pymunk", 0.40)
-    tol = QS_TOL[model.quality]
-    own = converged_pose(model, tol=tol)
-    sym = converged_pose(model, tol=tol, start=(pm.stent_xy, model.aorta.init_xy))
-    assert own.converged and sym.converged
-    assert own.energy_mNmm < sym.energy_mNmm
-    d_own, d_sym = (float(hull_depths_mm(e.stent_xy).max()) for e in (own, sym))
+    wall = model.aorta.init_xy
+    own = converged_pose(model, tol=QS_TOL[model.quality])
+    mirrored = np.roll(pm.stent_xy[::-1], 1, axis=0) * np.array([1.0, -1.0])
+    branches = {}
+    for name, start in (("tilted", own.stent_xy), ("symmetric", 0.5 * (pm.stent_xy + mirrored))):
+        s, _ = solve(model, tol=TIGHT_TOL, start=(start, wall))
+        modes = lowest_modes(s)
+        assert s.converged and modes.stable, (name, modes)
+        assert modes.asymmetry < 1e-4
+        branches[name] = (s.sys.energy(s.x, s._zeros), float(hull_depths_mm(s.x[:40]).max()))
+    (e_t, d_t), (e_s, d_s) = branches["tilted"], branches["symmetric"]
+    assert e_t < e_s
     _, _, r35 = _series_run("reference", 0.35)
     assert r35.folds is not None
-    assert d_own < r35.folds.max_depth_mm < d_sym
+    assert d_t < r35.folds.max_depth_mm < d_s
 
 
 def test_pymunk_self_contact_rejects_neighbours_only():

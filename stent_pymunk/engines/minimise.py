@@ -55,6 +55,7 @@ __all__ = [
     "NewtonSolver",
     "NewtonRun",
     "converged_pose",
+    "solve",
 ]
 
 #: Residual tolerance of :func:`converged_pose` (the "tightly converged answer").
@@ -626,6 +627,23 @@ def converged_pose(
     Equilibrium
         Pose, residual, energy, penetration and whether it converged.
     """
+    s, done = solve(model, tol=tol, gap=gap, max_iter=max_iter, start=start)
+    return replace(s.result(), iterations=done)
+
+
+def solve(
+    model: Model,
+    *,
+    tol: float = TIGHT_TOL,
+    gap: float = 0.0,
+    max_iter: int = MAX_ITER,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[NewtonSolver, int]:
+    """The solve of :func:`converged_pose`: its last solver (pose, ``kappa``) and iterations.
+
+    The contact formulations :data:`VARIANTS` in turn, each from ``start``; parameters as
+    :func:`converged_pose`'s.
+    """
     done = 0
     for variant in VARIANTS:
         s = NewtonSolver(model, tol=tol, gap=gap, start=start, variant=variant)
@@ -636,8 +654,7 @@ def converged_pose(
         done += s.iterations
         if s.converged:
             break
-    eq = s.result()
-    return replace(eq, iterations=done)
+    return s, done
 
 
 class NewtonRun(Stepper):
