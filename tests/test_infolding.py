@@ -267,19 +267,16 @@ def _series_run(engine: str, oversize: float):
 def test_infolding_series(engine):
     """Issue 12 item 3 in a rigid round neck, seeded fold, self-contact on (docs/infolding.md).
 
-    Every run converges (the pymunk 20 % run may stop at the relaxation's step cap within the
-    ``fast`` tolerance: residual 2.9e-3 measured), no ring crosses itself, the fold and the
-    fabric's pleats are shallower than 1 mm at 10-20 %, a fold deeper than 2 mm (infolding)
-    appears in 25-40 %, and the fold depth does not fall with the oversizing (the reference
+    Every run settles on its residual, no ring crosses itself, the fold and the fabric's
+    pleats are shallower than 1 mm at 10-20 %, a fold deeper than 2 mm (infolding) appears in
+    25-40 %, and the fold depth does not fall with the oversizing (the reference
     engine's 40 % run takes another, lower-energy branch: see the next test).
     """
-    from stent_pymunk.engines.relax import QS_TOL
-
     depth = []
     for o in SERIES:
         _, raw, res = _series_run(engine, o)
         assert res.folds is not None and not res.folds.self_intersects
-        assert raw.status == "settled" or raw.diagnostics.residual_rel < QS_TOL["fast"]
+        assert raw.status == "settled", (o, raw.status, raw.diagnostics.residual_rel)
         if o <= 0.20:
             assert res.folds.max_depth_mm < 1.0 and res.folds.pleat_depth_mm < 1.0
         depth.append(res.folds.max_depth_mm)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -233,7 +234,7 @@ class _RingBodies:
             self._set_len[idx] = d[idx]
 
 
-def _stent_self_contact(space: pymunk.Space, ring: _RingBodies) -> None:
+def _stent_self_contact(space: pymunk.Space, ring: _RingBodies) -> Callable:
     """Let the stent's shapes of non-adjacent nodes collide (:mod:`.selfcontact`).
 
     The stent's shapes leave their shared filter group; a ``begin`` handler on the
@@ -241,7 +242,8 @@ def _stent_self_contact(space: pymunk.Space, ring: _RingBodies) -> None:
     places apart along the ring (``process_collision = False`` in ``begin`` ignores the
     pair until it separates, so the Python callback runs once per new touching pair, not
     per step). Touching shapes of nodes further apart get pymunk's contact: the segment
-    radius ``r`` on each side, a centreline separation ``2 r``.
+    radius ``r`` on each side, a centreline separation ``2 r``. Returns the ``begin``
+    handler (the relaxation adds its ``pre_solve`` to the same pair).
     """
     from .selfcontact import SKIP
 
@@ -258,6 +260,7 @@ def _stent_self_contact(space: pymunk.Space, ring: _RingBodies) -> None:
             arb.process_collision = False
 
     space.on_collision(STENT_TYPE, STENT_TYPE, begin=begin)
+    return begin
 
 
 def _static_wall(space: pymunk.Space, ring: Ring, group: int, elast: float) -> float:
@@ -320,8 +323,7 @@ class PymunkRun(Stepper):
         space.collision_slop = adapter.collision_slop(model)
         e_stent, e_wall = adapter.shape_elasticity(model)
         self.stent = stent = _RingBodies(space, stent_r, 1, STENT_TYPE, e_stent)
-        if model.self_contact:
-            _stent_self_contact(space, stent)
+        self._self_contact_begin = _stent_self_contact(space, stent) if model.self_contact else None
         self.wall = wall = None
         if rigid:
             self.r_wall = _static_wall(space, aorta_r, 2, e_wall)
@@ -689,7 +691,10 @@ class _ContactFeatures:
         if x > 0.0:
             arb.process_collision = x < (nxt.position - o).length
             return
-        if s.collision_type == STENT_TYPE:  # a wall node at a stent corner: the stent's side
+        if s.collision_type == STENT_TYPE and c.collision_type != STENT_TYPE:
+            # a wall node at a stent corner: that corner's contact on the wall (the stent's
+            # side); a stent node at another stent node's corner (self-contact) is a
+            # node-to-node contact of two true nodes, kept in its vertex region below
             arb.process_collision = False
             return
         po, pa = prv.position, prv.angle
@@ -814,6 +819,13 @@ class PymunkRelaxRun(PymunkRun):
             _lengthen_tissue_arms(space, rb, ring, relax.TISSUE_ARM_FACTOR)
         wall_xy = model.aorta.init_xy if self.rigid else None
         self._features = _ContactFeatures(space, self._rings, wall_xy)
+        if self._self_contact_begin is not None:  # the same feature rule on stent self-contact
+            space.on_collision(
+                STENT_TYPE,
+                STENT_TYPE,
+                begin=self._self_contact_begin,
+                pre_solve=self._features.pre_solve,
+            )
 
     def _set_velocities(self, v: np.ndarray, w: np.ndarray) -> None:
         rec = self._vrec
