@@ -88,8 +88,10 @@ HALVINGS = 30
 EVAL_BUDGET = 150
 #: Below this relative force the line search accepts any step that lowers the force norm.
 FORCE_MERIT = 1e-3
-#: A node within this fraction of an edge of a pocket vertex is held by both its lines.
+#: A node within this fraction of an edge of a pocket vertex is held by both its lines ...
 POCKET = 0.02
+#: ... or, with a contact thickness ``gap``, within ``POCKET_GAP gap`` more.
+POCKET_GAP = 2.0
 #: A Newton step stops where the first new contact is this deep (fraction of the mean stent
 #: edge), so that the next step has it in its matrix.
 LAND = 1e-4
@@ -131,14 +133,36 @@ def _gap_grad(q: np.ndarray, a: np.ndarray, b: np.ndarray, sign: float):
     return g, np.concatenate([n, -n - g_d, g_d], axis=1)
 
 
-def _gap_hessian(q, a, b, sign: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Hessian of ``t^2 / 2`` with ``t = gap - g`` (line gap), two ``(m, 6, 6)`` parts.
+def _vertex_grad(q: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """Vertex gap ``g = |q - a|`` and its gradient on ``(q, a, b)`` (``b`` has none).
+
+    The contact surface ``gap`` off a convex corner is the circle of radius ``gap`` about
+    it (the distance to the nearest point of the ring, [Wriggers2006] ch. 5).
+    """
+    u = q - a
+    g = np.maximum(np.hypot(u[:, 0], u[:, 1]), 1e-300)
+    n = u / g[:, None]
+    return g, np.concatenate([n, -n, np.zeros_like(n)], axis=1)
+
+
+def _any_grad(q, a, b, sign: float, vtx: np.ndarray | None):
+    """:func:`_gap_grad`, with :func:`_vertex_grad` on the rows ``vtx``."""
+    g, gr = _gap_grad(q, a, b, sign)
+    if vtx is not None and vtx.any():
+        g[vtx], gr[vtx] = _vertex_grad(q[vtx], a[vtx], b[vtx])
+    return g, gr
+
+
+def _gap_hessian(
+    q, a, b, sign: float, t: np.ndarray, vtx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Hessian of ``t^2 / 2`` with ``t = gap - g``, two ``(m, 6, 6)`` parts.
 
     On ``(q, a, b)``: the Gauss-Newton term ``grad g grad g^T`` and the contact's geometric
     term ``-t H_g`` (the reaction turning with its edge), ``H_g`` by central differences of
-    the exact gradient (:func:`_gap_grad`).
+    the exact gradient (:func:`_gap_grad`; :func:`_vertex_grad` on the rows ``vtx``).
     """
-    _, g0 = _gap_grad(q, a, b, sign)
+    _, g0 = _any_grad(q, a, b, sign, vtx)
     h = 1e-7 * np.sqrt(np.maximum(np.sum((b - a) ** 2, axis=1), 1e-300))
     H = np.empty((len(q), 6, 6))
     pts = [q, a, b]
@@ -148,8 +172,8 @@ def _gap_hessian(q, a, b, sign: float, t: np.ndarray) -> tuple[np.ndarray, np.nd
         minus = [p.copy() for p in pts]
         plus[i][:, c] += h
         minus[i][:, c] -= h
-        gp = _gap_grad(plus[0], plus[1], plus[2], sign)[1]
-        gm = _gap_grad(minus[0], minus[1], minus[2], sign)[1]
+        gp = _any_grad(plus[0], plus[1], plus[2], sign, vtx)[1]
+        gm = _any_grad(minus[0], minus[1], minus[2], sign, vtx)[1]
         H[:, :, k] = (gp - gm) / (2 * h)[:, None]
     H = 0.5 * (H + H.transpose(0, 2, 1))
     return g0[:, :, None] * g0[:, None, :], -t[:, None, None] * H
@@ -278,8 +302,13 @@ class NewtonSolver:
         two edges' half-planes (a pocket the node may sit in), the neighbour edge's line is
         a constraint too; where it is their union (a corner poking at the node) and the
         projection clamps at it, the line with the larger ``g`` replaces the nearest one.
-        Returns ``(q, ia, ib, wa, wb, n, g)`` per constraint with
-        ``dg = n . (dq - wa da - wb db)`` exactly (unclamped ``wb``, ``wa = 1 - wb``).
+        With a contact thickness ``gap > 0`` a node in a poking corner's vertex region has
+        the vertex distance ``g = |q - v|`` instead (``n`` radial, ``ia`` the vertex,
+        ``wb = 0``): the surface ``gap`` off the ring is rounded there ([Wriggers2006] ch. 5),
+        as in :func:`.equilibrium.residual` and pymunk's caps; at ``gap = 0`` the lines are
+        the surface. Returns ``(q, ia, ib, wa, wb, n, g, vtx)`` per constraint with
+        ``dg = n . (dq - wa da - wb db)`` exactly (unclamped ``wb``, ``wa = 1 - wb``) and
+        ``vtx`` marking the vertex constraints.
         """
         q = x[nodes]
         a = x[ring]
@@ -327,16 +356,26 @@ class NewtonSolver:
         gn, rn = line(next_e)
         # Pocket at the edge's start (end): its neighbour's line too, for a node within
         # POCKET of an edge of the vertex (where a node sits in a corner)
-        near_a = np.hypot(*(q - a[k]).T) <= POCKET * np.sqrt(dd[k])
-        near_b = np.hypot(*(q - a[next_e]).T) <= POCKET * np.sqrt(dd[k])
-        if not self.variant:
+        # POCKET of an edge of the vertex (where a node sits in a corner). With a contact
+        # thickness the node rests ``gap / cos(turn / 2)`` off the vertex, off both lines
+        # (the intersection of the two half-planes moved by ``gap``), so the radius grows by
+        # POCKET_GAP ``gap``; the extra line is exact there (it binds only past the bisector).
+        reach = (POCKET * np.sqrt(dd[k]) if self.variant else 0.0) + POCKET_GAP * self.gap
+        near_a = np.hypot(*(q - a[k]).T) <= reach
+        near_b = np.hypot(*(q - a[next_e]).T) <= reach
+        if not self.variant and self.gap <= 0.0:
             near_a = near_b = np.zeros(len(q), dtype=bool)
         use_p = corner[k] & ~take_o & (near_a | (Rk <= 0.0))
         use_n = corner[next_e] & ~take_o & (near_b | (Rk >= 1.0))
+        # With a contact thickness, a node in a poking corner's vertex region keeps ``gap``
+        # off the vertex itself (the circle about it), as pymunk's cap and the residual's
+        # vertex contact do: its gap is ``|q - v|`` (the "edge" of the row is the vertex).
+        vtx = poke & (g1 > 0.0) if self.gap > 0.0 else np.zeros(len(q), dtype=bool)
+        dv = np.hypot(*(q - a[vert]).T)
         parts = [
-            (rows, k1, g1, r1),
-            (rows[use_p], prev_e[use_p], gp[use_p], rp[use_p]),
-            (rows[use_n], next_e[use_n], gn[use_n], rn[use_n]),
+            (rows, np.where(vtx, vert, k1), np.where(vtx, dv, g1), np.where(vtx, 0.0, r1), vtx),
+            (rows[use_p], prev_e[use_p], gp[use_p], rp[use_p], vtx[use_p] & False),
+            (rows[use_n], next_e[use_n], gn[use_n], rn[use_n], vtx[use_n] & False),
         ]
         if not inside_ok and self.variant:
             # A wall node at a stent vertex is the stent node's contact on the wall edges
@@ -347,7 +386,12 @@ class NewtonSolver:
         e = np.concatenate([p[1] for p in parts])
         g = np.concatenate([p[2] for p in parts])
         wb = np.concatenate([p[3] for p in parts])
-        return nodes[qi], ring[e], ring[(e + 1) % m], 1.0 - wb, wb, nrm[e], g
+        isv = np.concatenate([p[4] for p in parts])
+        nq = nrm[e]
+        if isv.any():
+            u = q[qi[isv]] - a[e[isv]]
+            nq[isv] = u / np.maximum(g[isv], 1e-300)[:, None]
+        return nodes[qi], ring[e], ring[(e + 1) % m], 1.0 - wb, wb, nq, g, isv
 
     def _contact(self, x: np.ndarray, near: float = 0.0, hessian: bool = True):
         """Contact energy, forces, stiffness triplets, penetration and the free constraints.
@@ -384,7 +428,7 @@ class NewtonSolver:
             if not hessian or not hess.any():
                 continue
             q, ia, ib = (v[hess] for v in c[:3])
-            gn, geo = _gap_hessian(x[q], x[ia], x[ib], 1.0 if ok else -1.0, t[hess])
+            gn, geo = _gap_hessian(x[q], x[ia], x[ib], 1.0 if ok else -1.0, t[hess], c[7][hess])
             rows_n = np.repeat(2 * np.stack([q, ia, ib], axis=1), 2, axis=1)
             rows_n[:, 1::2] += 1
             r = np.broadcast_to(rows_n[:, :, None], gn.shape).ravel()
