@@ -50,6 +50,7 @@ import contextlib
 import statistics
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -63,7 +64,7 @@ from stent_pymunk.engines import pymunk_engine as pe  # noqa: E402
 from stent_pymunk.engines import relax  # noqa: E402
 from stent_pymunk.engines.minimise import MAX_ITER, NewtonSolver, converged_pose  # noqa: E402
 from stent_pymunk.engines.minimise import VARIANTS as VARIANTS_NEWTON  # noqa: E402
-from stent_pymunk.engines.model import build_model  # noqa: E402
+from stent_pymunk.engines.model import build_model, offset_outward  # noqa: E402
 
 CASES = T.FORMERLY_STALLED
 
@@ -105,6 +106,10 @@ def thickness(case: T.Case = THICK_CASE) -> str:
     raw = pe.PymunkEngine().run(build_model(T.scene(case, "pymunk", "accurate", "quasi_static")))
     gap = raw.contact_thickness_mm
     thick = T.converged(case, gap)
+    start = (raw.stent_xy, raw.aorta_xy)
+    model = build_model(T.scene(case, "reference", "accurate", "quasi_static"))
+    eq = converged_pose(model, gap=gap, start=start)
+    warm = replace(thick, stent_xy=offset_outward(eq.stent_xy, gap), aorta_xy=eq.aorta_xy)
     rows = [
         {
             "pair": "pymunk accurate - converged (zero thickness)",
@@ -113,6 +118,16 @@ def thickness(case: T.Case = THICK_CASE) -> str:
         {
             "pair": "pymunk accurate - converged on the contact surfaces",
             "turn_free_pct_D": T.turn_free_distance_pct(thick, pm, d),
+        },
+        {
+            "pair": "pymunk accurate - converged on the contact surfaces from pymunk's pose "
+            f"({'converged' if eq.converged else 'not converged'}, residual "
+            f"{fmt(eq.residual.rel)})",
+            "turn_free_pct_D": T.turn_free_distance_pct(warm, pm, d),
+        },
+        {
+            "pair": "the two converged poses on the contact surfaces (cold - from pymunk's)",
+            "turn_free_pct_D": T.turn_free_distance_pct(thick, warm, d),
         },
         {
             "pair": "converged on the contact surfaces - zero thickness",

@@ -5,9 +5,12 @@ data is present, generated irregular necks; 10/20/30 % oversize; soft and hard t
 the chosen engine/preset configurations and solvers, and reports per (engine, preset,
 solver):
 
-* verdict changes against the tightly converged run (``converged`` of the test module), and
-  the **largest verdict-changing error**: the largest pose distance to the converged run
-  (% of D, label-free, contact surfaces) among the runs whose verdict differs from it;
+* verdict changes against the tightly converged run of the configuration's own contact model
+  (``converged(case, gap)`` of the test module with the engine's contact thickness: zero for
+  the reference engine, ``r_s + r_w`` for pymunk), and the **largest verdict-changing
+  error**: the largest pose distance to that run (% of D, label-free, contact surfaces)
+  among the runs whose verdict differs from it; each row keeps the distance to the
+  zero-thickness converged run too (``zero_gap_turn_free_error_pct``);
 * the largest and median pose error, the largest residual, the runs that did not settle;
 * the mean wall time per run;
 
@@ -80,11 +83,12 @@ def _configs(text: str) -> list[tuple[str, str]]:
     return out
 
 
-def _reference(case, how: str):
+def _reference(case, how: str, gap: float = 0.0):
+    """The run a configuration is judged against: with ``newton``, its own contact model's."""
     if how == "none":
         return None
     if how == "newton":
-        return T.converged(case)
+        return T.converged(case, gap)
     return T.run(case, "reference", "accurate", how)
 
 
@@ -93,12 +97,17 @@ def measure(cases, configs, solvers, reference: str, probe_cfg) -> tuple[list[di
     rows, probe_rows = [], []
     for i, case in enumerate(cases):
         d = case.diameter_mm
-        ref = _reference(case, reference)
+        refs = {0.0: _reference(case, reference)}  # contact thickness -> converged run
+        zero = refs[0.0]
         for solver in solvers:
             outs = {}
             for cfg in configs:
                 o = T.run(case, *cfg, solver)
                 outs[cfg] = o
+                gap = o.contact_thickness_mm if reference == "newton" else 0.0
+                if gap not in refs:
+                    refs[gap] = _reference(case, reference, gap)
+                ref = refs[gap]
                 rows.append(
                     {
                         "case": case.name,
@@ -112,6 +121,10 @@ def measure(cases, configs, solvers, reference: str, probe_cfg) -> tuple[list[di
                         "turn_free_error_pct": math.nan
                         if ref is None
                         else T.turn_free_distance_pct(ref, o, d),
+                        "ref_gap_mm": gap,
+                        "zero_gap_turn_free_error_pct": math.nan
+                        if zero is None
+                        else T.turn_free_distance_pct(zero, o, d),
                         "residual_rel": o.residual_rel,
                         "status": o.status,
                         "steps": o.steps,

@@ -6,9 +6,12 @@ with band-limited noise of 0.5, 1 and 2 mm, one and two nodules, a flattened sid
 :data:`OVERSIZES` (10, 20 and 30 % on the section's area-equivalent diameter) in soft and
 hard tissue. For every case, every engine and preset (:data:`CONFIGS`) must give the same seal
 verdict, final poses within :data:`SPREAD_TOL_PCT` (2 %) of the stent diameter D of each
-other and within :data:`CONVERGED_TOL_PCT` (1 %) of a tightly converged run; where a case
-cannot (a non-unique equilibrium), the uniqueness probe (:mod:`stent_pymunk.selection.probes`)
-must flag it (verdict disagreement or a start-spread above 2 % of D).
+other and within :data:`CONVERGED_TOL_PCT` (1 %) of the tightly converged run of its own
+contact model (:func:`converged` with the engine's contact thickness: zero for the reference
+engine, ``r_s + r_w`` for pymunk), with that run's verdict; where a case cannot (a non-unique
+equilibrium), the uniqueness probe (:mod:`stent_pymunk.selection.probes`) must flag it
+(verdict disagreement or a start-spread above 2 % of D). The distance to the zero-thickness
+converged run is kept for every configuration (``Check.error_zero_gap_pct``).
 
 Poses are compared on the contact surfaces (``simulation.seal_stent_xy``: the pymunk ring
 offset by its contact thickness, so that both engines are judged on the same geometry) with
@@ -309,6 +312,10 @@ def turn_free_distance_pct(a: Outcome, b: Outcome, diameter_mm: float) -> float:
 class Check:
     """The suite's comparison of one case: configurations, converged run, probe.
 
+    Each configuration is judged against the converged run of its own contact model
+    (``references[outcome.contact_thickness_mm]``: zero thickness for the reference engine,
+    ``r_s + r_w`` for pymunk; ``docs/robustness.md``); ``reference`` is the zero-thickness
+    one, and every configuration's distance to it is kept (``error_zero_gap_pct``).
     Distances are turn-free (:func:`turn_free_distance_pct`): the ring's orientation is a
     family of equilibria in a near-round neck, which the probe's turned start shows; the
     plain distances are kept too (``*_plain``) and reported by the benchmark.
@@ -318,19 +325,31 @@ class Check:
     outcomes: dict
     reference: Outcome | None
     spread_pct: float
-    error_pct: dict  # config -> turn-free distance to the converged run, % of D
+    error_pct: dict  # config -> turn-free distance to its own converged run, % of D
     verdicts_agree: bool
     spread_plain_pct: float = math.nan
     error_plain_pct: dict | None = None
     probe_shape_spread_pct: float | None = None
     probe_agree: bool | None = None
+    references: dict | None = None  # contact thickness (mm) -> converged Outcome
+    error_zero_gap_pct: dict | None = None  # config -> turn-free distance to `reference`
+
+    def own_reference(self, cfg) -> Outcome | None:
+        """The converged run of the contact model of configuration ``cfg``."""
+        if self.reference is None:
+            return None
+        refs = self.references or {0.0: self.reference}
+        return refs[self.outcomes[cfg].contact_thickness_mm]
 
     @property
     def passes(self) -> bool:
-        """Same verdict everywhere, within 2 % of each other and 1 % of the converged run."""
+        """Same verdict everywhere, within 2 % of each other, 1 % of the own converged run."""
         ok = self.verdicts_agree and self.spread_pct <= SPREAD_TOL_PCT
         if self.reference is not None:
-            ok = ok and all(o.verdict == self.reference.verdict for o in self.outcomes.values())
+            ok = ok and all(
+                o.verdict == self.own_reference(cfg).verdict  # type: ignore[union-attr]
+                for cfg, o in self.outcomes.items()
+            )
             ok = ok and max(self.error_pct.values()) <= CONVERGED_TOL_PCT
         return ok
 
@@ -372,11 +391,17 @@ def check(
     pairs = list(itertools.combinations(vals, 2))
     spread = max((turn_free_distance_pct(a, b, d) for a, b in pairs), default=0.0)
     plain = max((distance_pct(a, b, d) for a, b in pairs), default=0.0)
-    ref = converged(case) if with_reference else None
-    err, err_plain = {}, {}
+    refs: dict = {}
+    if with_reference:  # one converged run per contact model (thickness) among the configs
+        for gap in sorted({0.0, *(o.contact_thickness_mm for o in vals)}):
+            refs[gap] = converged(case, gap)
+    ref = refs.get(0.0)
+    err, err_plain, err_zero = {}, {}, {}
     if ref is not None:
-        err = {cfg: turn_free_distance_pct(ref, o, d) for cfg, o in outs.items()}
-        err_plain = {cfg: distance_pct(ref, o, d) for cfg, o in outs.items()}
+        own = {cfg: refs[o.contact_thickness_mm] for cfg, o in outs.items()}
+        err = {cfg: turn_free_distance_pct(own[cfg], o, d) for cfg, o in outs.items()}
+        err_plain = {cfg: distance_pct(own[cfg], o, d) for cfg, o in outs.items()}
+        err_zero = {cfg: turn_free_distance_pct(ref, o, d) for cfg, o in outs.items()}
     p_shape = p_agree = None
     if probe_config is not None:
         _, p_shape, p_agree, _ = probe(case, *probe_config, solver, base=outs.get(probe_config))
@@ -391,6 +416,8 @@ def check(
         err_plain,
         p_shape,
         p_agree,
+        refs or None,
+        err_zero or None,
     )
 
 
@@ -477,9 +504,10 @@ def test_one_answer_per_neck_or_the_probe_flags_it(case):
         "error_pct": c.error_pct,
         "spread_plain_pct": c.spread_plain_pct,
         "error_plain_pct": c.error_plain_pct,
+        "error_zero_gap_pct": c.error_zero_gap_pct,
         "verdicts": {k: o.verdict for k, o in c.outcomes.items()},
         "status": {k: (o.status, o.residual_rel) for k, o in c.outcomes.items()},
-        "converged": None if c.reference is None else c.reference.verdict,
+        "converged": {g: r.verdict for g, r in (c.references or {}).items()},
         "probe": (c.probe_shape_spread_pct, c.probe_agree),
     }
     assert all(o.solver == "quasi_static" for o in c.outcomes.values()), detail
