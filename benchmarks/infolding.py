@@ -307,6 +307,14 @@ def stability_rows(oversizes: list[float]) -> str:
     return "\n".join(out)
 
 
+def _emit(command: str, body: str, block: str, docs: bool, note: str = "") -> None:
+    """Print one generated table with its command and provenance; write its block."""
+    text = f"Reproduce: `{command}`{note}. {B.provenance()}\n\n{body}"
+    print(text)
+    if docs:
+        write_doc_block(text, block)
+
+
 def main() -> int:
     """Run the series, print the table; ``--docs`` writes it into docs/infolding.md."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -319,32 +327,17 @@ def main() -> int:
     ap.add_argument("--branches", help="comma list of oversizes: reference from the pymunk pose")
     ap.add_argument("--stability", help="comma list of oversizes: both branches' Hessian modes")
     a = ap.parse_args()
-    if a.stability:
-        text = (
-            f"Reproduce: `python benchmarks/infolding.py --stability {a.stability} --docs`. "
-            f"{B.provenance()}\n\n{stability_rows([float(o) for o in a.stability.split(',')])}"
-        )
-        print(text)
-        if a.docs:
-            write_doc_block(text, "infolding-stability")
-        return 0
-    if a.branches:
-        text = (
-            f"Reproduce: `python benchmarks/infolding.py --branches {a.branches} --docs`. "
-            f"{B.provenance()}\n\n{branch_rows([float(o) for o in a.branches.split(',')])}"
-        )
-        print(text)
-        if a.docs:
-            write_doc_block(text, "infolding-branches")
-        return 0
+    for flag, value, rows_of, block in (
+        ("--stability", a.stability, stability_rows, "infolding-stability"),
+        ("--branches", a.branches, branch_rows, "infolding-branches"),
+    ):
+        if value:
+            body = rows_of([float(o) for o in value.split(",")])
+            _emit(f"python benchmarks/infolding.py {flag} {value} --docs", body, block, a.docs)
+            return 0
     if a.cost:
-        text = (
-            f"Reproduce: `python benchmarks/infolding.py --cost --docs` (best of 3). "
-            f"{B.provenance()}\n\n{cost_rows()}"
-        )
-        print(text)
-        if a.docs:
-            write_doc_block(text, "infolding-cost")
+        cmd = "python benchmarks/infolding.py --cost --docs"
+        _emit(cmd, cost_rows(), "infolding-cost", a.docs, note=" (best of 3)")
         return 0
     series = a.series
     if a.sweep:
