@@ -211,6 +211,15 @@ class Equilibrium:
     gap_mm: float
 
 
+def _block_rows(q, ia, ib, blocks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of per-constraint ``(m, 6, 6)`` blocks on ``(q, a, b)``."""
+    rows_n = np.repeat(2 * np.stack([q, ia, ib], axis=1), 2, axis=1)
+    rows_n[:, 1::2] += 1
+    r = np.broadcast_to(rows_n[:, :, None], blocks.shape).ravel()
+    c = np.broadcast_to(rows_n[:, None, :], blocks.shape).ravel()
+    return r, c
+
+
 class NewtonSolver:
     """Newton-LM with an augmented-Lagrangian contact (module docstring); :meth:`iterate`.
 
@@ -370,12 +379,16 @@ class NewtonSolver:
         # With a contact thickness, a node in a poking corner's vertex region keeps ``gap``
         # off the vertex itself (the circle about it), as pymunk's cap and the residual's
         # vertex contact do: its gap is ``|q - v|`` (the "edge" of the row is the vertex).
-        vtx = poke & (g1 > 0.0) if self.gap > 0.0 else np.zeros(len(q), dtype=bool)
-        dv = np.hypot(*(q - a[vert]).T)
+        vtx = np.zeros(len(q), dtype=bool)
+        if self.gap > 0.0:
+            vtx = poke & (g1 > 0.0)
+            k1 = np.where(vtx, vert, k1)
+            g1 = np.where(vtx, np.hypot(*(q - a[vert]).T), g1)
+            r1 = np.where(vtx, 0.0, r1)
         parts = [
-            (rows, np.where(vtx, vert, k1), np.where(vtx, dv, g1), np.where(vtx, 0.0, r1), vtx),
-            (rows[use_p], prev_e[use_p], gp[use_p], rp[use_p], vtx[use_p] & False),
-            (rows[use_n], next_e[use_n], gn[use_n], rn[use_n], vtx[use_n] & False),
+            (rows, k1, g1, r1, vtx),
+            (rows[use_p], prev_e[use_p], gp[use_p], rp[use_p], np.zeros(int(use_p.sum()), bool)),
+            (rows[use_n], next_e[use_n], gn[use_n], rn[use_n], np.zeros(int(use_n.sum()), bool)),
         ]
         if not inside_ok and self.variant:
             # A wall node at a stent vertex is the stent node's contact on the wall edges
@@ -418,22 +431,16 @@ class NewtonSolver:
             free.append(tuple(v[~hess] for v in c[:6]) + (-t[~hess],))
             act = t > 0
             if act.any():
-                ta, q, ia, ib, wa, wb, nq = (v[act] for v in (t,) + c[:6])
+                ta = t[act]
                 pen = max(pen, float(ta.max()))
-                e += 0.5 * self.kappa * float(np.sum(ta * ta))
-                push = (self.kappa * ta)[:, None] * nq
-                np.add.at(f, q, push)
-                np.add.at(f, ia, -wa[:, None] * push)
-                np.add.at(f, ib, -wb[:, None] * push)
+                e += self._penalty(f, ta, *(v[act] for v in c[:6]))
             if not hessian or not hess.any():
                 continue
             q, ia, ib = (v[hess] for v in c[:3])
             gn, geo = _gap_hessian(x[q], x[ia], x[ib], 1.0 if ok else -1.0, t[hess], c[7][hess])
-            rows_n = np.repeat(2 * np.stack([q, ia, ib], axis=1), 2, axis=1)
-            rows_n[:, 1::2] += 1
-            r = np.broadcast_to(rows_n[:, :, None], gn.shape).ravel()
-            c = np.broadcast_to(rows_n[:, None, :], gn.shape).ravel()
-            trip.append((r, c, self.kappa * gn.ravel(), self.kappa * geo.ravel()))
+            trip.append(
+                (*_block_rows(q, ia, ib, gn), self.kappa * gn.ravel(), self.kappa * geo.ravel())
+            )
         if self.self_h is not None:
             e_s, pen_s = self._self_contact(x, f, trip, free, near, hessian)
             e += e_s
@@ -459,21 +466,26 @@ class NewtonSolver:
         if not act.any():
             return 0.0, 0.0
         ta, q, ia, ib, R, nq = (v[act] for v in (t, q, ia, ib, R, nq))
-        push = (self.kappa * ta)[:, None] * nq
-        np.add.at(f, q, push)
-        np.add.at(f, ia, -(1 - R)[:, None] * push)
-        np.add.at(f, ib, -R[:, None] * push)
+        energy = self._penalty(f, ta, q, ia, ib, 1 - R, R, nq)
         if hessian:
             w = np.stack([np.ones_like(R), -(1 - R), -R], axis=1)  # (m, 3)
             g = (w[:, :, None] * nq[:, None, :]).reshape(-1, 6)  # on (q, a, b) x (x, y)
             gn = g[:, :, None] * g[:, None, :]
-            rows_n = np.repeat(2 * np.stack([q, ia, ib], axis=1), 2, axis=1)
-            rows_n[:, 1::2] += 1
-            r = np.broadcast_to(rows_n[:, :, None], gn.shape).ravel()
-            c = np.broadcast_to(rows_n[:, None, :], gn.shape).ravel()
             v = self.kappa * gn.ravel()
-            trip.append((r, c, v, np.zeros_like(v)))
-        return 0.5 * self.kappa * float(np.sum(ta * ta)), float(ta.max())
+            trip.append((*_block_rows(q, ia, ib, gn), v, np.zeros_like(v)))
+        return energy, float(ta.max())
+
+    def _penalty(self, f, t, q, ia, ib, wa, wb, nq) -> float:
+        """Add the penalty forces of the active constraints to ``f``; return their energy.
+
+        ``kappa / 2 t^2`` per constraint of depth ``t > 0``: the push ``kappa t n`` on the
+        node ``q`` and ``-(wa, wb)`` of it on the edge's end nodes ``(ia, ib)``.
+        """
+        push = (self.kappa * t)[:, None] * nq
+        np.add.at(f, q, push)
+        np.add.at(f, ia, -wa[:, None] * push)
+        np.add.at(f, ib, -wb[:, None] * push)
+        return 0.5 * self.kappa * float(np.sum(t * t))
 
     @staticmethod
     def _blocking(step: np.ndarray, free, depth: float) -> float:

@@ -40,6 +40,7 @@ __all__ = [
     "calibrated_task",
     "parameter_set_tasks",
     "select_devices",
+    "self_contact_for",
     "simulate_diameters",
 ]
 
@@ -75,21 +76,26 @@ class _SectionFill(TypedDict, total=False):
     iliac_diameter_mm: float
 
 
-def _task_scene(task: dict):
-    """The scene of one simulation task (:func:`_simulate_task`).
+def self_contact_for(parameter_set: str | None, solver: str | None) -> bool:
+    """Whether a sizing run has the stent's self-contact (``SimSettings.self_contact``).
 
-    A calibrated-set quasi-static run gets the stent's self-contact
-    (``SimSettings.self_contact``, ``docs/infolding.md``): at high oversizing it can fold, and
-    a folded ring without it passes through itself. It costs nothing measurable and leaves
-    the pose bit for bit unchanged when the ring does not touch itself. The report set and
-    physical-time runs keep it off.
+    On for calibrated-set quasi-static runs (``docs/infolding.md``, "Sizing runs"): at high
+    oversizing such a run can fold, and a folded ring without it passes through itself. It
+    costs nothing measurable and leaves the pose bit for bit unchanged when the ring does
+    not touch itself. The report set and physical-time runs keep it off. The one rule of
+    ``select``, ``sizes``, the seal zone, the probes and the cohort sweep.
     """
+    return parameter_set == "calibrated" and solver == "quasi_static"
+
+
+def _task_scene(task: dict):
+    """The scene of one simulation task (:func:`_simulate_task`; :func:`self_contact_for`)."""
     from ..params import ModelParams, Scene
 
     sim: dict[str, Any] = {"engine": task["engine"], "quality": task["quality"]}
     if task.get("solver") is not None:  # else the scene's default
         sim["solver"] = task["solver"]
-    if task.get("parameter_set") == "calibrated" and task.get("solver") == "quasi_static":
+    if self_contact_for(task.get("parameter_set"), task.get("solver")):
         sim["self_contact"] = True
     changes: dict[str, Any] = {}
     if task.get("params") is not None:  # a calibrated-set run (calibrated_task)

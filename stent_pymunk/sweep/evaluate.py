@@ -119,11 +119,11 @@ def _scene(task: dict, poly: np.ndarray):
     draws = task["draws"]
     sim: dict[str, Any] = {"engine": task["engine"], "quality": task["quality"]}
     if _calibrated(task):  # the calibrated set at the sample's Ep, quasi-static
-        from ..selection.pipeline import calibrated_task
+        from ..selection.pipeline import calibrated_task, self_contact_for
 
         params: dict = calibrated_task(draws["ep_kPa"])["params"]
         sim["solver"] = "quasi_static"
-        sim["self_contact"] = True  # as the select runs (selection.pipeline._task_scene)
+        sim["self_contact"] = self_contact_for("calibrated", sim["solver"])
     else:
         params = dict(draws["params"])
         if draws["tissue"] is not None:
