@@ -30,10 +30,11 @@ def test_straight_neck_and_sac():
     assert m.suprarenal_angle_deg == pytest.approx(0.0, abs=TOL_DEG)
     assert m.conicity_pct == pytest.approx(0.0, abs=0.5)
     assert m.focal_bulge_mm == pytest.approx(0.0, abs=0.2)
-    # rows every step from the proximal plane, the last one past the neck end
+    # rows every step from the proximal plane, then the last scanned one, past the neck end
     s = np.array([r.s_mm for r in m.rows]) - neck.proximal_s_mm
-    np.testing.assert_allclose(s, 5.0 * np.arange(len(s)))
-    assert s[-1] > m.neck_length_mm
+    np.testing.assert_allclose(s[:-1], 5.0 * np.arange(len(s) - 1))
+    assert s[-2] < m.neck_length_mm < s[-1] <= s[-2] + 5.0
+    assert m.estimated == () and not any(r.oblique for r in m.rows)
 
 
 def test_angled_neck_70_degrees_with_suprarenal_40():
@@ -43,22 +44,23 @@ def test_angled_neck_70_degrees_with_suprarenal_40():
     assert m.suprarenal_angle_deg == pytest.approx(40.0, abs=TOL_DEG)
     assert m.neck_length_mm == pytest.approx(25.0, abs=1e-9)  # the given distal landmark
     assert m.rows[-1].s_mm == pytest.approx(neck.neck_end_s_mm)
-    # docs/anatomy.md "Limits": the section 5 mm above the kink cuts into the sac (D 50 mm)
-    # and the focal bulge reports it
+    # the section 5 mm above the kink cuts into the sac (D ~50 mm): it lies in the kink's
+    # oblique zone (1.3 r tan 35 deg = 10 mm), is flagged, and the focal bulge ignores it
     above = next(r for r in m.rows if r.s_mm == pytest.approx(neck.neck_end_s_mm - 5.0))
-    assert above.d_area_mm == pytest.approx(50.0, abs=0.5)
-    assert m.focal_bulge_mm == pytest.approx(26.5, abs=0.5)
+    assert above.d_area_mm > 45.0 and above.oblique
+    assert m.focal_bulge_mm == pytest.approx(0.0, abs=0.3)
 
 
-def test_kinked_neck_without_landmark_ends_above_the_kink():
-    # docs/anatomy.md "Limits": the plane normal to the neck reaches into the sac above a
-    # sharp kink, so the 10 % rule ends the neck early; the sac axis starts one neck diameter
-    # below that end, so the angle is still recovered (it read 59 deg before that offset).
+def test_kinked_neck_without_landmark_ends_at_the_kink():
+    # the plane normal to the neck reaches into the sac above a sharp kink (the 10 % rule
+    # alone ended this neck 7.2 mm early); the neck ends at the kink's apex on the smoothed
+    # centerline instead, and the angle is that of the two limbs
     neck = aaa_neck(11.0, 25.0, infrarenal_angle_deg=70.0, suprarenal_angle_deg=40.0)
     m = _morph(neck)
-    above_kink = neck.neck_end_s_mm - m.neck_end_s_mm
-    assert 5.0 < above_kink < 10.0
+    assert m.neck_end_s_mm == pytest.approx(neck.neck_end_s_mm, abs=0.5)
     assert m.infrarenal_angle_deg == pytest.approx(70.0, abs=TOL_DEG)
+    assert m.suprarenal_angle_deg == pytest.approx(40.0, abs=TOL_DEG)
+    assert m.estimated == ()
 
 
 def test_conical_neck():
@@ -80,7 +82,7 @@ def test_short_neck_8mm():
     assert m.neck_length_mm == pytest.approx(neck.neck_length_mm, abs=TOL_MM)
     assert m.neck_length_mm < 10.0
     assert m.conicity_pct is None and any("conicity not assessed" in n for n in m.notes)
-    assert m.focal_bulge_mm is None
+    assert m.focal_bulge_mm == pytest.approx(0.0, abs=0.2)  # sections every 0.5 mm
 
 
 def test_focal_bulge():
@@ -132,6 +134,7 @@ def test_bad_input_names_the_field():
         _morph(short, distal_s_mm=short.neck_end_s_mm)
 
 
+@pytest.mark.slow  # real data; the free scan cuts a section every 0.5 mm down the aorta (5 s)
 def test_thoracic_aorta_morphology_is_finite_and_plausible():
     if not (SAITTA_DIR / "aorta.vtp").is_file():
         pytest.skip(f"real data folder absent: {SAITTA_DIR}")
@@ -148,10 +151,13 @@ def test_thoracic_aorta_morphology_is_finite_and_plausible():
     assert 0.0 <= f["suprarenal_angle_deg"] < 60.0
     assert abs(f["conicity_pct"]) < 20.0
     assert 0.0 <= f["focal_bulge_mm"] < 3.0
-    # without a distal landmark the descending aorta never widens by 10 %: not assessed
+    # without a distal landmark the descending aorta never widens by 10 %; the neck ends at
+    # a bend spread over more than 3 mm, so length and angle are estimates the gate ignores
     free = neck_morphology(mesh, cl, 200.0)
-    assert free.neck_length_mm is None and free.infrarenal_angle_deg is None
-    assert any("neck length not assessed" in n for n in free.notes)
+    assert {"neck_length_mm", "infrarenal_angle_deg"} <= set(free.estimated)
+    assert free.as_anatomy_fields()["neck_length_mm"] is None
+    assert free.to_dict()["neck_length_mm"] == free.neck_length_mm is not None
+    assert any("estimated, confirm" in n and "spread" in n for n in free.notes)
 
 
 # --------------------------------------------------------------------------------------------
@@ -191,3 +197,60 @@ def test_seal_zone_bulge_and_errors():
         seal_zone(neck.mesh, neck.centerline, s0, s0)
     with pytest.raises(InputError, match="slice 0 at s_mm = 0: .*open chain|slice 0 at s_mm = 0"):
         seal_zone(neck.mesh, neck.centerline, 0.0, 10.0)
+
+
+# --------------------------------------------------------------------------------------------
+# the grid of generated necks (issue 24 item 1): within 1.5 mm / 3 deg, or flagged
+# --------------------------------------------------------------------------------------------
+
+
+def _grid():
+    import importlib.util
+    import sys
+
+    from conftest import REPO
+
+    if "neck_grid" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("neck_grid", REPO / "benchmarks/neck_grid.py")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["neck_grid"] = mod
+        spec.loader.exec_module(mod)
+    return sys.modules["neck_grid"]
+
+
+def _check_grid(keys):
+    grid = _grid()
+    cases = [grid.run_case(*k) for k in keys]
+    bad = [c for c in cases if c.status == "FAIL"]
+    assert not bad, grid.table(bad)
+    for c in cases:  # an unflagged value is within the targets; a flagged one says why
+        assert c.status != "ok" or c.within
+        assert c.status == "ok" or c.why
+    return cases
+
+
+def test_grid_subset_within_targets():
+    cases = _check_grid(_grid().QUICK)
+    assert all(c.status == "ok" for c in cases)  # three of the issue's necks and a cone
+
+
+@pytest.mark.slow
+def test_whole_grid_within_targets_or_flagged():
+    cases = _check_grid(_grid().GRID)
+    assert sum(c.status == "ok" for c in cases) >= 0.8 * len(cases)
+
+
+def test_bend_inside_the_neck_is_estimated_and_not_assessed_by_the_gate():
+    from stent_pymunk.sizing.inputs import PatientAnatomy
+
+    # the proximal plane 12 mm above a 40 deg corner, the sac 20 mm below it: a bend inside
+    neck = aaa_neck(11.0, 20.0, suprarenal_angle_deg=40.0)
+    m = neck_morphology(neck.mesh, neck.centerline, neck.proximal_s_mm - 12.0)
+    assert {"neck_length_mm", "infrarenal_angle_deg", "suprarenal_angle_deg"} <= set(m.estimated)
+    assert any("bend" in n and "inside the neck" in n for n in m.notes)
+    assert m.neck_length_mm == pytest.approx(32.0, abs=1.5)  # the value is kept for the planner
+    fields = m.as_anatomy_fields()
+    assert fields["neck_length_mm"] is None and fields["infrarenal_angle_deg"] is None
+    assert PatientAnatomy(**fields).neck_length_mm is None  # the gate: "not assessed"
+    d = m.to_dict()
+    assert d["neck_length_mm"] == m.neck_length_mm and "neck_length_mm" in d["estimated"]
