@@ -463,7 +463,7 @@ def load_catalog(path: str | Path | None = None) -> Catalog:
     doc = parse_toml(read_text(p, "catalog", encoding="utf-8-sig"), f"catalog {where}")
     errors: list[str] = []
     for k in doc:
-        if k not in ("schema_version", "family"):
+        if k not in ("schema_version", "family", "lengths"):  # lengths: selection.planning
             errors.append(f"{k}: unknown top-level key; allowed schema_version, family")
     version = doc.get("schema_version", 1)
     if version != 1:

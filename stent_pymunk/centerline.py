@@ -224,9 +224,10 @@ def compute_centerlines(
         end_gap = float(np.linalg.norm(cl.points[-1] - ends[i].center_mm))
         if i not in targets or start_gap > ends[src].radius_mm or end_gap > ends[i].radius_mm:
             raise InputError(
-                f"centerline: VMTK's path ({cl.length_mm:.1f} mm) does not run from the source "
-                "end to a target end; the surface may be degenerate or not watertight between "
-                "its open ends"
+                f"centerline: VMTK's path ({cl.length_mm:.1f} mm, ends {start_gap:.1f} and "
+                f"{end_gap:.1f} mm from the nearest open ends) does not run from the source end "
+                "to a target end; the surface may be degenerate or not watertight between its "
+                "open ends"
             )
         radius_at_end.append(-ends[i].radius_mm)
     return [lines[i] for i in np.argsort(radius_at_end, kind="stable")]

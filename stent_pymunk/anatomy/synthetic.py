@@ -398,3 +398,157 @@ def aaa_neck(
     above = np.flatnonzero(radius(sd) > 1.1 * float(radius(s0)))
     length = float(sd[above[0]] - s0) if len(above) else float("nan")
     return SyntheticNeck(mesh, centerline, s0, se, length, radius)
+
+
+# --------------------------------------------------------------------------------------------
+# an aorto-iliac tree with two renal arteries: known landmark arc lengths
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SyntheticTree:
+    """A generated aorto-iliac tree and the arc lengths of its landmarks (analytic).
+
+    The aorta runs straight down -z from its open top end at z = 0, so the arc length along the
+    aortic axis is the depth ``-z``. Iliac arc lengths run along the path aorta -> common iliac
+    -> external iliac of each side (``"right"`` = +x).
+
+    Attributes
+    ----------
+    mesh : SurfaceMesh
+        Lumen surface (marching cubes of the union of the vessels), open at the aortic top, the
+        two renal ends and the four iliac ends.
+    renal_s_mm : dict
+        ``side -> arc length`` of each renal artery's axis on the aortic axis.
+    renal_radius_mm : float
+        Renal artery radius (the lowest renal's inferior edge is its axis + this).
+    bifurcation_s_mm : float
+        Arc length of the aortic bifurcation (the corner of the centerline polylines).
+    internal_iliac_s_mm : dict
+        ``side -> arc length`` of the internal iliac origin along that side's iliac path.
+    common_iliac_radius_mm : float
+        Radius of both common iliac arteries.
+    neck_end_s_mm : float
+        Arc length where the aneurysm sac starts to widen.
+    """
+
+    mesh: SurfaceMesh
+    renal_s_mm: dict
+    renal_radius_mm: float
+    bifurcation_s_mm: float
+    internal_iliac_s_mm: dict
+    common_iliac_radius_mm: float
+    neck_end_s_mm: float
+
+
+def _add_capsule(field: np.ndarray, lo: np.ndarray, h: float, a, b, r: float) -> None:
+    """``field = max(field, r - distance to the segment a-b)`` on the grid's box around it."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    i0 = np.clip(np.floor((np.minimum(a, b) - r - lo) / h).astype(int) - 1, 0, None)
+    i1 = np.minimum(np.ceil((np.maximum(a, b) + r - lo) / h).astype(int) + 2, field.shape)
+    if np.any(i1 <= i0):
+        return
+    axes = [lo[k] + h * np.arange(i0[k], i1[k]) for k in range(3)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    ab = b - a
+    t = np.clip(((pts - a) @ ab) / (ab @ ab), 0.0, 1.0)
+    dist = np.linalg.norm(pts - (a + t[..., None] * ab), axis=-1)
+    box = tuple(slice(i0[k], i1[k]) for k in range(3))
+    field[box] = np.maximum(field[box], r - dist)
+
+
+def _decimated(mesh: SurfaceMesh, reduction: float) -> SurfaceMesh:
+    """``vtkDecimatePro`` keeping the topology and the open ends (VMTK runs 10 x faster)."""
+    from stent_pymunk.anatomy._vtkutil import _run_vtk, _triangulated_mesh, _vtk
+    from stent_pymunk.anatomy.mesh_io import _to_vtk_polydata
+
+    v = _vtk()
+    dec = v.vtkDecimatePro()
+    dec.SetInputData(_to_vtk_polydata(mesh.points, polys=mesh.triangles))
+    dec.SetTargetReduction(reduction)
+    dec.PreserveTopologyOn()
+    dec.BoundaryVertexDeletionOff()
+    dec.SplittingOff()
+    _run_vtk(dec, "aorto_iliac_tree")
+    return _triangulated_mesh(dec.GetOutput(), "aorto_iliac_tree")
+
+
+def aorto_iliac_tree(
+    *,
+    renal_s_mm: tuple[float, float] = (30.0, 38.0),
+    neck_length_mm: float = 25.0,
+    aorta_radius_mm: float = 11.0,
+    sac_radius_mm: float = 20.0,
+    bifurcation_s_mm: float = 150.0,
+    renal_drop: float = 0.3,
+    voxel_mm: float = 1.0,
+) -> SyntheticTree:
+    """An aorta with a sac, two renal arteries (right, left) and two iliac bifurcations.
+
+    Vessels (mm): the aorta, radius ``aorta_radius_mm``, down -z from z = +10 (the volume is
+    cut at z = 0, its open top) to the bifurcation at depth ``bifurcation_s_mm``, with a sac of
+    radius ``sac_radius_mm`` (cosine ramps of 15 mm) from ``neck_length_mm`` below the lowest
+    renal's inferior edge; renal arteries of radius 3.5 along +x (right) and -x (left) at the
+    depths ``renal_s_mm``; common iliacs (radius 6) from the bifurcation to (+-20, 0, -(b + 50));
+    from there external iliacs (radius 4.5) to (+-30, -5, ...) and internal iliacs (radius 3.5)
+    to (+-28, 20, ...), both leaving the volume at its bottom 40 mm lower. The union is
+    voxelised at ``voxel_mm``, meshed by :func:`~stent_pymunk.anatomy.label_map.surface_from_label`
+    and opened where the vessels leave the volume.
+    """
+    from stent_pymunk.anatomy.label_map import surface_from_label
+    from stent_pymunk.anatomy.mesh import LabelMap
+
+    _check_pos(aorta_radius_mm=aorta_radius_mm, sac_radius_mm=sac_radius_mm, voxel_mm=voxel_mm)
+    rr, cia_r, b = 4.0, 6.0, float(bifurcation_s_mm)
+    sac0 = max(renal_s_mm) + rr + neck_length_mm
+    if not (min(renal_s_mm) > 15.0 and sac0 + 45.0 < b):
+        raise InputError(
+            f"renal_s_mm = {renal_s_mm}, neck_length_mm = {neck_length_mm}: the renals must lie "
+            f"> 15 mm below the top and the sac (45 mm) above the bifurcation at {b:g} mm"
+        )
+    cia_end = b + 50.0
+    bottom = cia_end + 40.0
+    lo = np.array([-45.0, -28.0, -bottom])
+    shape = tuple(int(n) for n in np.ceil((np.array([45.0, 28.0, 0.0]) - lo) / voxel_mm) + 1)
+    axes = [lo[k] + voxel_mm * np.arange(shape[k]) for k in range(3)]
+    x, y, z = np.meshgrid(*axes, indexing="ij", sparse=True)
+    depth = -z
+    ramp = np.clip((depth - sac0) / 15.0, 0, 1) * np.clip((b - 10.0 - depth) / 15.0, 0, 1)
+    r_ao = aorta_radius_mm + (sac_radius_mm - aorta_radius_mm) * 0.5 * (1 - np.cos(np.pi * ramp))
+
+    # a perfectly regular cylinder makes VMTK's back-tracing stop half way (its Voronoi axis is
+    # degenerate): the aortic axis wanders by 3 mm in y and the radius by 0.3 mm
+    def wobble(d):
+        return 3.0 * np.sin(2 * np.pi * d / 120.0)
+
+    r_ao = r_ao + 0.3 * np.sin(2 * np.pi * depth / 17.0)
+    field = np.where(depth <= b, r_ao - np.hypot(x, y - wobble(depth)), -np.inf)
+    for side, sign in (("right", 1.0), ("left", -1.0)):
+        s_r = renal_s_mm[0] if side == "right" else renal_s_mm[1]
+        knee = (sign * 20.0, 0.0, -cia_end)
+        for a_pt, b_pt, r in (
+            ((0, wobble(s_r), -s_r), (sign * 60, wobble(s_r), -s_r - 60 * renal_drop), rr),
+            ((0, wobble(b), -b), knee, cia_r),
+            (knee, (sign * 32.5, -6.25, -bottom - 10), 4.5),
+            (knee, (sign * 30.0, 25.0, -bottom - 10), 3.5),
+        ):
+            _add_capsule(field, lo, voxel_mm, a_pt, b_pt, r)
+    mask = (field >= 0.0).astype(np.uint8)
+    affine = np.diag([voxel_mm, voxel_mm, voxel_mm, 1.0])
+    affine[:3, 3] = lo
+    closed = surface_from_label(LabelMap(mask, affine, source="aorto_iliac_tree"))
+    inner_lo, inner_hi = lo + 1.5 * voxel_mm, -lo * [1, 1, 0] - 1.5 * voxel_mm
+    c = closed.points[closed.triangles].mean(axis=1)
+    keep = np.all((c > inner_lo) & (c < inner_hi), axis=1)
+    used, tri = np.unique(closed.triangles[keep], return_inverse=True)
+    mesh = _decimated(SurfaceMesh(closed.points[used], tri.reshape(-1, 3)), 0.75)
+    iliac = b + float(np.hypot(20.0, 50.0))
+    return SyntheticTree(
+        mesh,
+        {"right": float(renal_s_mm[0]), "left": float(renal_s_mm[1])},
+        rr,
+        b,
+        {"right": iliac, "left": iliac},
+        cia_r,
+        sac0,
+    )

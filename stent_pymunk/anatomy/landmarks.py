@@ -1,0 +1,218 @@
+"""Landmarks from a centerline network: lowest renal ostium, aortic bifurcation, iliac origins.
+
+The network is the list of centerlines VMTK computes from the aortic inlet to every other open
+end of the lumen (:func:`stent_pymunk.centerline.compute_centerlines`, "several outlets"
+[Antiga2008]): the paths share their course until their vessels part. Definitions (this
+module's; sources in ``docs/references.md``, constants are judgements):
+
+* two paths **diverge** at the first point of one that lies farther than half its own maximum
+  inscribed sphere radius (at least 1 mm) from the other;
+* the **main path** is the first of the list (VMTK's path to the widest outlet); every arc length
+  reported is along it, except the internal iliac origins, which are along their side's path;
+* a path that diverges from the main one heading distally (its end lies mostly along the aortic
+  direction just above the divergence) is iliac; the most proximal iliac divergence is the
+  **aortic bifurcation**, the paths that diverge there form the contralateral side;
+* a path that diverges above the bifurcation heading sideways is an **aortic side branch**; its
+  **ostium** is its first point outside the aortic lumen (farther from the main path than the
+  main path's inscribed radius there), projected onto the main path. The lowest side branch is
+  taken as the **lowest renal artery** and the proximal plane is placed at its inferior edge,
+  the ostium plus the branch's inscribed radius there [SVSNeckTerms];
+* on each side, an iliac path that diverges below the bifurcation is the **internal iliac**; its
+  origin is its ostium on the side's path (the side's path runs to the wider outlet).
+
+A segmented inferior mesenteric artery would be taken for the lowest renal (it leaves the aorta
+sideways below the renals): check the landmark on the picture. Not for clinical use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from stent_pymunk.anatomy.mesh import Centerline
+
+__all__ = ["Landmarks", "find_landmarks", "tree_lengths"]
+
+DIVERGE_FRACTION = 0.5  # judgement: of the inscribed radius, the distance at which paths part
+DIVERGE_MIN_MM = 1.0  # judgement: never closer than this
+DISTAL_COS = 0.5  # judgement: an end within 60 deg of the aortic direction heads distally
+AXIS_MM = 20.0  # judgement: chord above the divergence that gives the aortic direction
+DEFAULT_RADIUS_MM = 4.0  # a centerline without inscribed radii: the tolerance of 2 mm
+ILIAC_SKIP_MM = 8.0  # judgement: sections this far from the iliac branch points only
+
+
+@dataclass(frozen=True, eq=False)
+class Landmarks:
+    """What :func:`find_landmarks` found (None: not found; ``notes`` say why).
+
+    Attributes
+    ----------
+    main : Centerline
+        The path the aortic arc lengths run along.
+    renal_ostia_s_mm : tuple of float
+        Ostia of the aortic side branches on ``main``, proximal first.
+    proximal_s_mm : float or None
+        Inferior edge of the lowest renal artery (the proximal plane of the neck).
+    bifurcation_s_mm : float or None
+        Aortic bifurcation on ``main``.
+    iliac_paths : dict
+        ``"main side"`` / ``"contralateral"`` -> the path of that side (to its wider outlet).
+    internal_iliac_s_mm : dict
+        Same keys -> the internal iliac origin along that side's path.
+    notes : tuple of str
+    """
+
+    main: Centerline
+    renal_ostia_s_mm: tuple[float, ...]
+    proximal_s_mm: float | None
+    bifurcation_s_mm: float | None
+    iliac_paths: dict = field(default_factory=dict)
+    internal_iliac_s_mm: dict = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (arc lengths, mm)."""
+        return {
+            "renal_ostia_s_mm": list(self.renal_ostia_s_mm),
+            "proximal_s_mm": self.proximal_s_mm,
+            "bifurcation_s_mm": self.bifurcation_s_mm,
+            "internal_iliac_s_mm": dict(self.internal_iliac_s_mm),
+            "iliac_path_lengths_mm": {k: v.length_mm for k, v in self.iliac_paths.items()},
+            "notes": list(self.notes),
+        }
+
+
+def _radius(cl: Centerline) -> np.ndarray:
+    if cl.radius_mm is None:
+        return np.full(len(cl.points), DEFAULT_RADIUS_MM)
+    return np.asarray(cl.radius_mm, float)
+
+
+def _divergence(a: Centerline, b: Centerline) -> int | None:
+    """Index of the first point of ``a`` farther than the tolerance from ``b`` (None: never)."""
+    d, _ = cKDTree(b.points).query(a.points)
+    tol = np.maximum(DIVERGE_MIN_MM, DIVERGE_FRACTION * _radius(a))
+    out = np.flatnonzero(d > tol)
+    return int(out[0]) if len(out) else None
+
+
+def _point(cl: Centerline, s: float) -> np.ndarray:
+    arc = cl.arc_length_mm
+    return np.array([np.interp(s, arc, cl.points[:, k]) for k in range(3)])
+
+
+def _heads_distally(main: Centerline, branch: Centerline, i_div: int) -> bool:
+    s = float(branch.arc_length_mm[i_div])
+    axis = _point(main, s) - _point(main, max(0.0, s - AXIS_MM))
+    run = branch.points[-1] - branch.points[i_div]
+    n = float(np.linalg.norm(axis) * np.linalg.norm(run))
+    return n > 0 and float(axis @ run) / n > DISTAL_COS
+
+
+def _ostium(trunk: Centerline, branch: Centerline, i_div: int) -> tuple[float, float]:
+    """(arc length on ``trunk`` of the branch's first point outside the trunk, branch radius)."""
+    d, j = cKDTree(trunk.points).query(branch.points[i_div:])
+    outside = np.flatnonzero(d > _radius(trunk)[j])
+    k = int(outside[0]) if len(outside) else 0
+    return float(trunk.arc_length_mm[j[k]]), float(_radius(branch)[i_div + k])
+
+
+def find_landmarks(lines: list[Centerline]) -> Landmarks:
+    """The landmarks of a centerline network (see the module docstring).
+
+    Parameters
+    ----------
+    lines : list of Centerline
+        Paths from the aortic inlet to the other outlets, the first to the widest outlet.
+
+    Returns
+    -------
+    Landmarks
+        With ``None`` where a landmark is not found (a single path has none).
+    """
+    main, others = lines[0], list(lines[1:])
+    notes: list[str] = []
+    parts = [(cl, _divergence(cl, main)) for cl in others]
+    parts = [(cl, i) for cl, i in parts if i is not None]
+    iliac = [(cl, i) for cl, i in parts if _heads_distally(main, cl, i)]
+    side = [(cl, i) for cl, i in parts if (cl, i) not in iliac]
+    s_of = {id(cl): float(cl.arc_length_mm[i]) for cl, i in parts}
+    bif = min((s_of[id(cl)] for cl, _ in iliac), default=None)
+    if bif is None:
+        notes.append(f"aortic bifurcation not found: no path of the {len(lines)} parts distally")
+    contra = [cl for cl, _ in iliac if bif is not None and s_of[id(cl)] < bif + 5.0]
+    ostia = sorted(_ostium(main, cl, i) for cl, i in side if bif is None or s_of[id(cl)] < bif)
+    proximal = None if not ostia else ostia[-1][0] + ostia[-1][1]
+    if not ostia:
+        notes.append("lowest renal artery not found: no path leaves the aorta sideways")
+    paths, internal = {}, {}
+    groups = {
+        "main side": [main] + [cl for cl, _ in iliac if cl not in contra],
+        "contralateral": contra,
+    }
+    for name, group in groups.items():
+        if not group:
+            continue
+        trunk, rest = group[0], group[1:]
+        paths[name] = trunk
+        div = [(cl, _divergence(cl, trunk)) for cl in rest]
+        div = [(cl, i) for cl, i in div if i is not None]
+        if div:
+            internal[name] = min(_ostium(trunk, cl, i)[0] for cl, i in div)
+        else:
+            notes.append(f"internal iliac origin ({name}) not found")
+    return Landmarks(
+        main,
+        tuple(s for s, _ in ostia),
+        proximal,
+        bif,
+        paths,
+        internal,
+        tuple(notes),
+    )
+
+
+def _median_d_area(mesh, cl: Centerline, lo: float, hi: float) -> float | None:
+    from stent_pymunk.anatomy.sections import section_at
+    from stent_pymunk.errors import InputError
+
+    d = []
+    for s in np.arange(lo, hi + 1e-9, 2.0):
+        try:
+            d.append(section_at(mesh, cl, float(s)).metrics.diameter_area_eq_mm)
+        except InputError:
+            continue
+    return float(np.median(d)) if d else None
+
+
+def tree_lengths(mesh, lm: Landmarks) -> dict:
+    """The lengths that choose a main body and limbs, mm (None: a landmark is missing).
+
+    ``renal_to_bifurcation_mm`` along the main path; per side (``"main side"``,
+    ``"contralateral"``) ``renal_to_internal_iliac_mm`` and ``bifurcation_to_internal_iliac_mm``
+    along that side's path (the paths share the aortic course), the **common iliac diameter**
+    (median D_area of sections every 2 mm from ``ILIAC_SKIP_MM`` below the bifurcation to
+    ``ILIAC_SKIP_MM`` above the internal iliac origin) and the **iliac seal length** available
+    (bifurcation to internal iliac origin).
+    """
+    prox, bif = lm.proximal_s_mm, lm.bifurcation_s_mm
+    out: dict = {
+        "renal_to_bifurcation_mm": None if prox is None or bif is None else bif - prox,
+        "renal_to_internal_iliac_mm": {},
+        "bifurcation_to_internal_iliac_mm": {},
+        "common_iliac_diameter_mm": {},
+        "iliac_seal_length_mm": {},
+    }
+    for side, cl in lm.iliac_paths.items():
+        iia = lm.internal_iliac_s_mm.get(side)
+        if iia is None or bif is None:
+            continue
+        out["renal_to_internal_iliac_mm"][side] = None if prox is None else iia - prox
+        out["bifurcation_to_internal_iliac_mm"][side] = iia - bif
+        out["iliac_seal_length_mm"][side] = iia - bif
+        out["common_iliac_diameter_mm"][side] = _median_d_area(
+            mesh, cl, bif + ILIAC_SKIP_MM, iia - ILIAC_SKIP_MM
+        )
+    return out
