@@ -40,6 +40,7 @@ __all__ = [
     "compute_centerlines",
     "compute_centerline",
     "resolve_centerline",
+    "resolve_network",
     "vmtk_available",
 ]
 
@@ -268,14 +269,36 @@ def resolve_centerline(
     reverse : bool
         Run the centerline the other way (arc length 0 at the other end).
     """
+    return resolve_network(mesh, path, branch=branch, reverse=reverse)[0]
+
+
+def resolve_network(
+    mesh: SurfaceMesh, path: str | Path | None, *, branch: int = 0, reverse: bool = False
+) -> tuple[Centerline, list[Centerline]]:
+    """:func:`resolve_centerline` and every path of the network, for the landmarks.
+
+    The network is every line cell of the file, or every VMTK path from the widest open end;
+    a reversed centerline has none (the landmarks need the paths from the aortic inlet).
+    """
     if path is not None:
-        return read_centerline(path, cell=branch, reverse=reverse)
-    cl = compute_centerline(mesh, branch=branch)
+        chosen = read_centerline(path, cell=branch, reverse=reverse)
+        lines: list[Centerline] = []
+        while not reverse and len(lines) < 64:
+            try:
+                lines.append(read_centerline(path, cell=len(lines)))
+            except InputError:
+                break
+        return chosen, lines
+    lines = compute_centerlines(mesh)
+    if not 0 <= branch < len(lines):
+        raise InputError(f"branch = {branch}: must be in [0, {len(lines) - 1}]")
+    cl = lines[branch]
     if reverse:
         cl = Centerline(
             cl.points[::-1], None if cl.radius_mm is None else cl.radius_mm[::-1], source=cl.source
         )
-    return cl
+        return cl, []
+    return cl, lines
 
 
 def run_centerline_command(args) -> int:

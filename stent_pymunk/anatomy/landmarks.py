@@ -15,8 +15,9 @@ module's; sources in ``docs/references.md``, constants are judgements):
 * a path that diverges above the bifurcation heading sideways is an **aortic side branch**; its
   **ostium** is its first point outside the aortic lumen (farther from the main path than the
   main path's inscribed radius there), projected onto the main path. The lowest side branch is
-  taken as the **lowest renal artery** and the proximal plane is placed at its inferior edge,
-  the ostium plus the branch's inscribed radius there [SVSNeckTerms];
+  taken as the **lowest renal artery** and the proximal plane is placed at its inferior edge
+  [SVSNeckTerms]: from the ostium plus the branch's inscribed radius there, the first section
+  (every 0.5 mm) of the main path whose lumen no longer holds the renal's path;
 * on each side, an iliac path that diverges below the bifurcation is the **internal iliac**; its
   origin is its ostium on the side's path (the side's path runs to the wider outlet).
 
@@ -26,6 +27,7 @@ sideways below the renals): check the landmark on the picture. Not for clinical 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,13 +35,14 @@ from scipy.spatial import cKDTree
 
 from stent_pymunk.anatomy.mesh import Centerline
 
-__all__ = ["Landmarks", "find_landmarks", "tree_lengths"]
+__all__ = ["Landmarks", "find_landmarks", "tree_lengths", "resolve_landmarks"]
 
 DIVERGE_FRACTION = 0.5  # judgement: of the inscribed radius, the distance at which paths part
 DIVERGE_MIN_MM = 1.0  # judgement: never closer than this
 DISTAL_COS = 0.5  # judgement: an end within 60 deg of the aortic direction heads distally
 AXIS_MM = 20.0  # judgement: chord above the divergence that gives the aortic direction
 DEFAULT_RADIUS_MM = 4.0  # a centerline without inscribed radii: the tolerance of 2 mm
+CLEAR_STEP_MM, CLEAR_MAX_MM = 0.5, 20.0  # search of the first plane clear of the renal lumen
 ILIAC_SKIP_MM = 8.0  # judgement: sections this far from the iliac branch points only
 
 
@@ -62,6 +65,8 @@ class Landmarks:
     internal_iliac_s_mm : dict
         Same keys -> the internal iliac origin along that side's path.
     notes : tuple of str
+    lowest_renal : tuple or None
+        ``(path, index where it leaves the main path)`` of the lowest renal artery.
     """
 
     main: Centerline
@@ -71,6 +76,7 @@ class Landmarks:
     iliac_paths: dict = field(default_factory=dict)
     internal_iliac_s_mm: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    lowest_renal: tuple | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready dict (arc lengths, mm)."""
@@ -96,6 +102,11 @@ def _divergence(a: Centerline, b: Centerline) -> int | None:
     tol = np.maximum(DIVERGE_MIN_MM, DIVERGE_FRACTION * _radius(a))
     out = np.flatnonzero(d > tol)
     return int(out[0]) if len(out) else None
+
+
+def _parts(lines: list[Centerline], trunk: Centerline) -> list[tuple[Centerline, int]]:
+    """The paths of ``lines`` that diverge from ``trunk``, with the index where they do."""
+    return [(cl, i) for cl in lines if (i := _divergence(cl, trunk)) is not None]
 
 
 def _point(cl: Centerline, s: float) -> np.ndarray:
@@ -134,8 +145,7 @@ def find_landmarks(lines: list[Centerline]) -> Landmarks:
     """
     main, others = lines[0], list(lines[1:])
     notes: list[str] = []
-    parts = [(cl, _divergence(cl, main)) for cl in others]
-    parts = [(cl, i) for cl, i in parts if i is not None]
+    parts = _parts(others, main)
     iliac = [(cl, i) for cl, i in parts if _heads_distally(main, cl, i)]
     side = [(cl, i) for cl, i in parts if (cl, i) not in iliac]
     s_of = {id(cl): float(cl.arc_length_mm[i]) for cl, i in parts}
@@ -143,7 +153,9 @@ def find_landmarks(lines: list[Centerline]) -> Landmarks:
     if bif is None:
         notes.append(f"aortic bifurcation not found: no path of the {len(lines)} parts distally")
     contra = [cl for cl, _ in iliac if bif is not None and s_of[id(cl)] < bif + 5.0]
-    ostia = sorted(_ostium(main, cl, i) for cl, i in side if bif is None or s_of[id(cl)] < bif)
+    renals = [(cl, i) for cl, i in side if bif is None or s_of[id(cl)] < bif]
+    found = sorted(((*_ostium(main, cl, i), k) for k, (cl, i) in enumerate(renals)))
+    ostia = [(s, r) for s, r, _ in found]
     proximal = None if not ostia else ostia[-1][0] + ostia[-1][1]
     if not ostia:
         notes.append("lowest renal artery not found: no path leaves the aorta sideways")
@@ -157,8 +169,7 @@ def find_landmarks(lines: list[Centerline]) -> Landmarks:
             continue
         trunk, rest = group[0], group[1:]
         paths[name] = trunk
-        div = [(cl, _divergence(cl, trunk)) for cl in rest]
-        div = [(cl, i) for cl, i in div if i is not None]
+        div = _parts(rest, trunk)
         if div:
             internal[name] = min(_ostium(trunk, cl, i)[0] for cl, i in div)
         else:
@@ -171,6 +182,7 @@ def find_landmarks(lines: list[Centerline]) -> Landmarks:
         paths,
         internal,
         tuple(notes),
+        renals[found[-1][2]] if found else None,
     )
 
 
@@ -216,3 +228,63 @@ def tree_lengths(mesh, lm: Landmarks) -> dict:
             mesh, cl, bif + ILIAC_SKIP_MM, iia - ILIAC_SKIP_MM
         )
     return out
+
+
+def _clear_of_branch(mesh, lm: Landmarks) -> float | None:
+    """The first plane from the renal's inferior edge down whose section holds no renal lumen.
+
+    The section of the main path is cut every ``CLEAR_STEP_MM``; it still holds the ostium
+    while the renal path (past its divergence) crosses the plane inside the section's polygon.
+    A renal artery that leaves the aorta downwards has an ostium longer than its diameter.
+    """
+    from stent_pymunk.anatomy.sections import section_at
+    from stent_pymunk.errors import InputError
+    from stent_pymunk.geometry.polygon import points_inside
+
+    if lm.proximal_s_mm is None or lm.lowest_renal is None:
+        return lm.proximal_s_mm
+    branch, i_div = lm.lowest_renal
+    pts = branch.points[i_div:]
+    for s in lm.proximal_s_mm + CLEAR_STEP_MM * np.arange(int(CLEAR_MAX_MM / CLEAR_STEP_MM)):
+        try:
+            sec = section_at(mesh, lm.main, float(min(s, lm.main.length_mm)))
+        except InputError:
+            continue
+        d = (pts - sec.plane.origin) @ sec.plane.normal
+        k = np.flatnonzero(np.sign(d[:-1]) != np.sign(d[1:]))
+        t = (d[k] / (d[k] - d[k + 1]))[:, None]
+        cross = pts[k] + t * (pts[k + 1] - pts[k])
+        if not points_inside(sec.plane.to_plane(cross), sec.polygon_mm).any():
+            return float(s)
+    return lm.proximal_s_mm
+
+
+def resolve_landmarks(mesh, lines: list[Centerline], proximal_s_mm: float | None) -> tuple:
+    """The proximal plane of ``select`` and the landmark records (``--proximal`` wins).
+
+    Returns
+    -------
+    tuple
+        ``(proximal_s_mm, landmarks_dict_or_None, lengths_dict_or_None)``; the landmarks are
+        looked for only when the network has more than one path.
+
+    Raises
+    ------
+    InputError
+        Without ``proximal_s_mm`` when no renal artery is found: one line naming ``--proximal``.
+    """
+    from stent_pymunk.errors import InputError
+
+    lm = find_landmarks(lines) if len(lines) > 1 else None
+    if proximal_s_mm is None and (lm is None or lm.proximal_s_mm is None):
+        why = "one path, no branches" if lm is None else "; ".join(lm.notes)
+        raise InputError(
+            f"select: --proximal S_MM is needed: no renal artery found in the centerline "
+            f"network ({len(lines)} path(s): {why})"
+        )
+    if lm is None:
+        return proximal_s_mm, None, None
+    proximal = _clear_of_branch(mesh, lm) if proximal_s_mm is None else proximal_s_mm
+    lm = dataclasses.replace(lm, proximal_s_mm=proximal)
+    info = lm.to_dict() | {"proximal_from": "landmarks" if proximal_s_mm is None else "--proximal"}
+    return proximal, info, tree_lengths(mesh, lm)

@@ -246,6 +246,11 @@ def _with_morphology(anatomy: PatientAnatomy, morphology) -> PatientAnatomy:
     return dataclasses.replace(anatomy, **fill)
 
 
+def _stream(args: argparse.Namespace):
+    """The stream of the planning lines: stdout for the table format, else stderr."""
+    return sys.stdout if args.format == "table" else sys.stderr
+
+
 def _progress_printer(bar):
     """``progress(done, total, run)``: a line per finished run, printed through ``bar``."""
 
@@ -308,27 +313,26 @@ def run_select_command(args: argparse.Namespace) -> int:
     anatomy = _anatomy(args)
     extra: dict[str, Any] = {}
     sections = {}
-    mesh = cl = morphology = None
+    mesh = cl = morphology = lengths = None
     warned: str | None = None
     if mesh_mode:
-        missing = [k for k in ("mesh", "proximal") if getattr(args, k) is None]
-        if missing:
-            raise InputError(
-                "select: mesh input needs " + ", ".join(f"--{k}" for k in missing) + " as well"
-            )
+        if args.mesh is None:
+            raise InputError("select: mesh input needs --mesh as well")
         from ..anatomy import read_surface, section_at
-        from ..centerline import resolve_centerline
+        from ..anatomy.landmarks import resolve_landmarks
+        from ..centerline import resolve_network
 
         mesh = read_surface(_require_file("--mesh", args.mesh))
         narrow = float(min(mesh.points.max(axis=0) - mesh.points.min(axis=0)))
         if narrow < PLAUSIBLE_NECK_MM[0]:  # a mesh in metres: warn now, sections may fail
             warned = warn_diameter(narrow, "mesh width")
-        cl = resolve_centerline(  # computed with VMTK when --centerline is not given
+        cl, network = resolve_network(  # computed with VMTK when --centerline is not given
             mesh,
             args.centerline and _require_file("--centerline", args.centerline),
             branch=args.centerline_branch,
             reverse=args.reverse_centerline,
         )
+        args.proximal, extra["landmarks"], lengths = resolve_landmarks(mesh, network, args.proximal)
         marks = {"proximal": args.proximal}
         if args.distal is not None:
             marks["distal"] = args.distal
@@ -402,6 +406,11 @@ def run_select_command(args: argparse.Namespace) -> int:
             parameter_set=args.parameter_set,
             probes=args.probes,
         )
+    if lengths:  # the order list (docs/selection.md "Planning sheet")
+        from .planning import planning_sheet, planning_text
+
+        result.extra["planning"] = planning_sheet(result.sizing, lengths)
+        print(planning_text(result.extra["planning"]), file=_stream(args))
     seal_runs: tuple = ()
     if getattr(args, "seal_zone", None) is not None and mesh is not None and cl is not None:
         from .seal_select import attach_seal_zone

@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import _io
 from ..geometry.calipers import convex_hull
+from .planning import planning_html
 from .records import SelectionResult
 from .report import COLUMNS, light_columns
 
@@ -388,6 +389,7 @@ amber device lights.</p>
 <h2>Candidate poses (2D simulation, advisory)</h2>
 {_img(read("candidates"), "candidate poses", 1100)}
 {anatomy}
+{planning_html(result.extra.get("planning"))}
 {seal_maps}
 <h2>Sizing chart</h2>
 {chart}

@@ -12,9 +12,11 @@ catalogued" (grey). The rule, for a bifurcated body whose fabric top sits at the
   (30 mm for Endurant), so a limb of length ``l`` reaches ``D + adjust + l - overlap``
   (contralateral, the source's formula) or ``E + l - overlap`` (ipsilateral) below the proximal
   plane; the longest catalogued limb that still ends above the internal iliac origin is
-  proposed, with the **remaining length** to that origin and the **iliac seal** it gives (its
-  end below the aortic bifurcation; amber below the family's minimum iliac seal);
-* the limb **diameter** is the family's limb table at the side's common iliac diameter.
+  proposed (none: "no limb", the gate or leg is the end), with the **remaining length** to that
+  origin and the **iliac seal** it gives (its end below the aortic bifurcation; flagged below
+  the family's minimum iliac seal);
+* the limb **diameter** is the family's limb table at the side's common iliac diameter (the
+  table's bands are whole millimetres: a diameter within 0.5 mm of a band belongs to it).
 
 The sides are those of :class:`~stent_pymunk.anatomy.landmarks.Landmarks` ("main side": the path
 to the widest outlet, taken as the ipsilateral, delivery side). Not for clinical use.
@@ -26,7 +28,13 @@ import html
 import tomllib
 from importlib import resources
 
-__all__ = ["catalogued_lengths", "plan_family", "planning_sheet", "planning_html"]
+__all__ = [
+    "catalogued_lengths",
+    "plan_family",
+    "planning_sheet",
+    "planning_text",
+    "planning_html",
+]
 
 SIDES = ("main side", "contralateral")
 
@@ -38,27 +46,35 @@ def catalogued_lengths() -> dict[str, dict]:
 
 
 def _limb(table: dict, reach_mm: float, start_mm: float, target_mm: float) -> dict:
-    """The longest limb from ``start_mm`` (gate or leg end) that ends above ``target_mm``."""
+    """The longest limb from ``start_mm`` (gate or leg end) that ends above ``target_mm``.
+
+    When none fits, the gate or leg itself is the end (no limb), which seals in the iliac only
+    if it ends below the bifurcation.
+    """
     overlap = float(table["overlap_min_mm"])
     fits = [x for x in table["limb_lengths_mm"] if start_mm + x - overlap <= target_mm]
-    if not fits:
-        return {"length_mm": None, "why": f"no catalogued limb ends above {target_mm:.0f} mm"}
-    length = float(max(fits))
-    end = start_mm + length - overlap
+    length = float(max(fits)) if fits else None
+    end = start_mm if length is None else start_mm + length - overlap
     return {
         "length_mm": length,
         "overlap_mm": overlap,
         "end_mm": end,
         "remaining_to_internal_iliac_mm": target_mm - end,
         "iliac_seal_mm": end - reach_mm,
+        "why": ""
+        if fits
+        else f"no catalogued limb ends above the internal iliac ({target_mm:.0f} mm)",
     }
 
 
 def _limb_diameter(device, vessel_mm: float | None) -> float | None:
+    """The family's limb for the vessel; the bands are whole mm, so +-0.5 mm belongs to them."""
     if vessel_mm is None:
         return None
     rows = [
-        x for x in getattr(device, "limbs", ()) if x.vessel_min_mm <= vessel_mm <= x.vessel_max_mm
+        x
+        for x in getattr(device, "limbs", ())
+        if x.vessel_min_mm - 0.5 <= vessel_mm < x.vessel_max_mm + 0.5
     ]
     return rows[0].limb_diameter_mm if rows else None
 
@@ -145,17 +161,48 @@ def _mm(v) -> str:
     return "-" if v is None else f"{v:.0f}"
 
 
-def planning_html(sheet: dict | None) -> str:
-    """The planning sheet as an HTML section ("" without one); grey rows where not planned."""
-    if not sheet:
-        return ""
+def _head(sheet: dict) -> str:
     ln = sheet["lengths"]
-    head = (
+    return (
         f"renal to bifurcation {_mm(ln['renal_to_bifurcation_mm'])} mm; renal to internal iliac "
         + ", ".join(f"{s} {_mm(ln['renal_to_internal_iliac_mm'].get(s))} mm" for s in SIDES)
         + "; common iliac D "
         + ", ".join(f"{s} {_mm(ln['common_iliac_diameter_mm'].get(s))} mm" for s in SIDES)
     )
+
+
+def _cells(r: dict) -> list[str]:
+    """Main body, main-side limb, contralateral limb of a planned row, in words."""
+    mb = r["main_body"]
+    cells = [f"{mb['diameter_mm']:g} x {mb['length_mm']:g} mm"]
+    for s in SIDES:
+        lb = r["limbs"][s]
+        d = "?" if lb.get("diameter_mm") is None else f"{lb['diameter_mm']:g}"
+        seal = "" if lb["seal_ok"] is not False else " (below the IFU minimum)"
+        part = "no limb" if lb["length_mm"] is None else f"{d} x {lb['length_mm']:g} mm"
+        cells.append(
+            f"{part} (overlap {lb['overlap_mm']:g}, iliac seal {_mm(lb['iliac_seal_mm'])} mm"
+            f"{seal}, {_mm(lb['remaining_to_internal_iliac_mm'])} mm to the internal iliac)"
+        )
+    return cells
+
+
+def planning_text(sheet: dict) -> str:
+    """The planning sheet for the terminal."""
+    lines = ["lengths: " + _head(sheet)]
+    for r in sheet["rows"]:
+        if r["status"] != "planned":
+            lines.append(f"  {r['device']}: {r['status']}")
+            continue
+        body, ipsi, contra = _cells(r)
+        lines.append(f"  {r['device']}: body {body}; main-side limb {ipsi}; contralateral {contra}")
+    return "\n".join(lines)
+
+
+def planning_html(sheet: dict | None) -> str:
+    """The planning sheet as an HTML section ("" without one); grey rows where not planned."""
+    if not sheet:
+        return ""
     rows = []
     for r in sheet["rows"]:
         if r["status"] != "planned":
@@ -164,27 +211,12 @@ def planning_html(sheet: dict | None) -> str:
                 f"{_e(r['status'])}</td></tr>"
             )
             continue
-        mb = r["main_body"]
-        cells = [f"{mb['diameter_mm']:g} x {mb['length_mm']:g} mm"]
-        for s in SIDES:
-            lb = r["limbs"][s]
-            d = "?" if lb.get("diameter_mm") is None else f"{lb['diameter_mm']:g}"
-            cells.append(
-                "-"
-                if lb["length_mm"] is None
-                else f"{d} x {lb['length_mm']:g} mm, overlap {lb['overlap_mm']:g}, seal "
-                f"{_mm(lb['iliac_seal_mm'])}, {_mm(lb['remaining_to_internal_iliac_mm'])} mm to "
-                "internal iliac"
-            )
-        rows.append(
-            f"<tr><td>{_e(r['device'])}</td>"
-            + "".join(f"<td>{_e(c)}</td>" for c in cells)
-            + "</tr>"
-        )
+        cells = "".join(f"<td>{_e(c)}</td>" for c in _cells(r))
+        rows.append(f"<tr><td>{_e(r['device'])}</td>{cells}</tr>")
     return (
         "<h2>Planning sheet (order list)</h2>"
-        f'<p class="note">{_e(head)}. Lengths from the vessel tree; device lengths from '
-        "devices.toml [lengths] (sources there); not for clinical use.</p>"
+        f'<p class="note">{_e(_head(sheet))}. Lengths from the vessel tree; device lengths from '
+        "devices.toml [lengths] (sources there); grey: not planned. Not for clinical use.</p>"
         "<table><tr><th>device</th><th>main body</th><th>main-side limb</th>"
         "<th>contralateral limb</th></tr>" + "".join(rows) + "</table>"
     )
