@@ -5,8 +5,9 @@ end of the lumen (:func:`stent_pymunk.centerline.compute_centerlines`, "several 
 [Antiga2008]): the paths share their course until their vessels part. Definitions (this
 module's; sources in ``docs/references.md``, constants are judgements):
 
-* two paths **diverge** at the first point of one that lies farther than half its own maximum
-  inscribed sphere radius (at least 1 mm) from the other;
+* two paths **diverge** where the gap between them is zero, extrapolated linearly back from
+  where it passes half of and the whole tolerance (half the path's own maximum inscribed
+  sphere radius, at least 1 mm);
 * the **main path** is the first of the list (VMTK's path to the widest outlet); every arc length
   reported is along it, except the internal iliac origins, which are along their side's path;
 * a path that diverges from the main one heading distally (its end lies mostly along the aortic
@@ -101,7 +102,13 @@ def _divergence(a: Centerline, b: Centerline) -> int | None:
     d, _ = cKDTree(b.points).query(a.points)
     tol = np.maximum(DIVERGE_MIN_MM, DIVERGE_FRACTION * _radius(a))
     out = np.flatnonzero(d > tol)
-    return int(out[0]) if len(out) else None
+    if not len(out):
+        return None
+    # the gap grows about linearly past the split: extrapolate from half and full tolerance
+    half = int(np.flatnonzero(d > 0.5 * tol)[0])
+    arc = a.arc_length_mm
+    split = max(0.0, 2.0 * arc[half] - arc[out[0]])
+    return int(min(np.searchsorted(arc, split), out[0]))
 
 
 def _parts(lines: list[Centerline], trunk: Centerline) -> list[tuple[Centerline, int]]:
