@@ -5,7 +5,9 @@ Run from the repository root::
     PYTHONPATH=. .venv/bin/python docs/make_anatomy_figures.py
 
 Writes ``docs/images/anatomy_neck45.png`` (a generated neck with a 45° infrarenal and a 20°
-suprarenal kink, :func:`stent_pymunk.anatomy.synthetic.aaa_neck`) and, when the shared thoracic
+suprarenal kink, :func:`stent_pymunk.anatomy.synthetic.aaa_neck`, no distal landmark),
+``docs/images/anatomy_tree.png`` (the generated aorto-iliac tree with the landmarks found on
+VMTK's centerline network; needs VMTK) and, when the shared thoracic
 aorta is present (``$STENT_PYMUNK_DATA`` or ``../shared/data``),
 ``docs/images/anatomy_thoracic.png``.
 Prints the morphology values the page quotes and the time the thoracic picture took.
@@ -46,15 +48,14 @@ def main() -> None:
         sac_radius_mm=22.0,
         transition_mm=15.0,
     )
-    m = neck_morphology(
-        neck.mesh, neck.centerline, neck.proximal_s_mm, distal_s_mm=neck.neck_end_s_mm
-    )
+    m = neck_morphology(neck.mesh, neck.centerline, neck.proximal_s_mm)  # no distal landmark
     save_anatomy_png(
         OUT / "anatomy_neck45.png", neck.mesh, neck.centerline, morphology=m, up=(0, 0, -1)
     )
     print(
         "neck45", {k: None if v is None else round(v, 2) for k, v in m.as_anatomy_fields().items()}
     )
+    _tree_picture()
     data = Path(os.environ.get("STENT_PYMUNK_DATA") or REPO.parent / "shared" / "data")
     d = data / "saitta-thoracic-aorta"
     if not (d / "aorta.vtp").is_file():
@@ -74,6 +75,28 @@ def main() -> None:
         "thoracic",
         {k: None if v is None else round(v, 2) for k, v in m.as_anatomy_fields().items()},
     )
+
+
+def _tree_picture() -> None:
+    """The generated aorto-iliac tree with the landmarks VMTK's network gives (needs VMTK)."""
+    from stent_pymunk.anatomy.landmarks import landmark_marks, resolve_landmarks
+    from stent_pymunk.anatomy.synthetic import aorto_iliac_tree
+    from stent_pymunk.centerline import compute_centerlines
+
+    tree = aorto_iliac_tree()
+    lines = compute_centerlines(tree.mesh)
+    s0, info, lengths = resolve_landmarks(tree.mesh, lines, None)
+    m = neck_morphology(tree.mesh, lines[0], s0)
+    secs = list(sections_at(tree.mesh, lines[0], {"proximal": s0}).values())
+    save_anatomy_png(
+        OUT / "anatomy_tree.png",
+        tree.mesh,
+        lines[0],
+        secs,
+        morphology=m,
+        landmarks=landmark_marks(info),
+    )
+    print("tree", {k: v for k, v in (info or {}).items() if k != "notes"}, lengths)
 
 
 if __name__ == "__main__":

@@ -204,3 +204,15 @@ def test_select_on_the_tree_finds_the_plane_and_prints_the_lengths(tree_files, t
     doc = json.loads((tmp_path / "b" / "selection.json").read_text())
     assert doc["landmarks"]["proximal_from"] == "--proximal"
     assert doc["input"]["proximal_s_mm"] == 60.0
+
+
+@pytest.mark.slow  # a full figure (about 2 s)
+def test_anatomy_picture_marks_the_landmarks():
+    from stent_pymunk.anatomy.plots import figure_anatomy
+
+    neck = aaa_neck(11.0, 20.0, ring_step_mm=1.0, n_around=48)
+    marks = {"renal ostium 1": 26.0, "aortic bifurcation": 90.0}
+    fig = figure_anatomy(neck.mesh, neck.centerline, landmarks=marks, profile=())
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert any(t.startswith("aortic bifurcation\ns 90 mm") for t in texts)
+    assert any(t.startswith("renal ostium 1\ns 26 mm") for t in texts)

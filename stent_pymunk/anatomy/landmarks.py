@@ -36,7 +36,13 @@ from scipy.spatial import cKDTree
 
 from stent_pymunk.anatomy.mesh import Centerline
 
-__all__ = ["Landmarks", "find_landmarks", "tree_lengths", "resolve_landmarks"]
+__all__ = [
+    "Landmarks",
+    "find_landmarks",
+    "tree_lengths",
+    "resolve_landmarks",
+    "landmark_marks",
+]
 
 DIVERGE_FRACTION = 0.5  # judgement: of the inscribed radius, the distance at which paths part
 DIVERGE_MIN_MM = 1.0  # judgement: never closer than this
@@ -295,3 +301,13 @@ def resolve_landmarks(mesh, lines: list[Centerline], proximal_s_mm: float | None
     lm = dataclasses.replace(lm, proximal_s_mm=proximal)
     info = lm.to_dict() | {"proximal_from": "landmarks" if proximal_s_mm is None else "--proximal"}
     return proximal, info, tree_lengths(mesh, lm)
+
+
+def landmark_marks(info: dict | None) -> dict[str, float]:
+    """Name -> arc length on the main path of the found landmarks (for the anatomy picture)."""
+    if not info:
+        return {}
+    marks = {f"renal ostium {i + 1}": s for i, s in enumerate(info["renal_ostia_s_mm"])}
+    if info["bifurcation_s_mm"] is not None:
+        marks["aortic bifurcation"] = info["bifurcation_s_mm"]
+    return marks

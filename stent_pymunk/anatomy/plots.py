@@ -12,7 +12,7 @@ can inspect the artists; the ``save_*`` functions write a PNG and return its pat
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -190,6 +190,7 @@ def save_section_png(path: str | Path, section: Section, **kwargs) -> Path:
 SURFACE_RGB = np.array([0.85, 0.45, 0.42])  # lumen surface base colour (lit by Lambert's law)
 _PLANE_COLORS = ("#1f5fbf", "#2a9d3a", "#8e44ad", "#d35400", "#17becf", "#7f7f7f")
 NECK_COLOR = "#e6a100"
+LANDMARK_COLOR = "#7b1fa2"  # landmarks from the vessel tree (purple)
 
 
 def _row_keys(rows: np.ndarray) -> np.ndarray:
@@ -301,6 +302,7 @@ def figure_anatomy(
     sections: Sequence[Section] = (),
     *,
     morphology: NeckMorphology | None = None,
+    landmarks: Mapping[str, float] | None = None,
     profile: Sequence[NeckSectionRow] | None = None,
     profile_step_mm: float = 5.0,
     up=None,
@@ -315,7 +317,8 @@ def figure_anatomy(
     :data:`SURFACE_RGB`); the view is along the world axis of least centerline extent, with the
     proximal end of the centerline on top (``up`` overrides: a signed world axis). Each section
     outline is drawn and labelled (name, arc length, D_area); with ``morphology`` also the neck end
-    plane, the chords behind the angles and their values.
+    plane, the chords behind the angles and their values; with ``landmarks`` (name -> arc
+    length, e.g. the lowest renal ostium and the aortic bifurcation) a plane per landmark.
 
     Right panel (``fig.axes[1]``): D_area, with the D_min-D_max band, against arc length (every
     ``profile_step_mm`` along the whole centerline, where a section can be cut), a vertical
@@ -380,10 +383,13 @@ def figure_anatomy(
         marks.append(("neck top", None, morphology.proximal_s_mm))
         if morphology.neck_end_s_mm is not None:
             marks.append(("neck end", None, morphology.neck_end_s_mm))
+    marks += [(k, None, float(v)) for k, v in (landmarks or {}).items()]
     label_gap = 0.045 * float(hi[1] - lo[1] + 2 * pad)  # label spacing, data units
     placed: list[float] = []
     for i, (name, sec, s) in enumerate(marks):
-        color = NECK_COLOR if sec is None else _PLANE_COLORS[i % len(_PLANE_COLORS)]
+        color = _PLANE_COLORS[i % len(_PLANE_COLORS)]
+        if sec is None:  # the neck's own planes, and the landmarks (darker)
+            color = NECK_COLOR if name.startswith("neck") else LANDMARK_COLOR
         if sec is None:
             try:
                 sec = cut_section(mesh, plane_at(centerline, s, name=name))
@@ -545,7 +551,9 @@ def _stretched(ax, rows, marks, m: NeckMorphology | None) -> None:
     for i, (name, sec, s) in enumerate(marks):
         if not np.isfinite(s):
             continue
-        color = NECK_COLOR if sec is None else _PLANE_COLORS[i % len(_PLANE_COLORS)]
+        color = _PLANE_COLORS[i % len(_PLANE_COLORS)]
+        if sec is None:  # the neck's own planes, and the landmarks (darker)
+            color = NECK_COLOR if name.startswith("neck") else LANDMARK_COLOR
         ax.axvline(s, color=color, lw=1.0, zorder=2)
         ax.text(
             s,

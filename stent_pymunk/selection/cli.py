@@ -433,9 +433,17 @@ def run_select_command(args: argparse.Namespace) -> int:
             paths["candidates"] = png
         if cl is not None:  # mesh mode (the centerline is resolved there)
             from ..anatomy import plots
+            from ..anatomy.landmarks import landmark_marks
 
             paths["anatomy"] = plots.save_centerline_png(
-                out / "anatomy.png", cl, list(sections.values()), mesh=mesh, morphology=morphology
+                out / "anatomy.png",
+                cl,
+                list(sections.values()),
+                mesh=mesh,
+                morphology=morphology,
+                landmarks=landmark_marks(
+                    extra.get("landmarks") if args.centerline_branch == 0 else None
+                ),
             )
             for name, sec in sections.items():
                 paths[f"section_{name}"] = plots.save_section_png(out / f"section_{name}.png", sec)
