@@ -143,6 +143,22 @@ def _ostium(trunk: Centerline, branch: Centerline, i_div: int) -> tuple[float, f
     return float(trunk.arc_length_mm[j[k]]), float(_radius(branch)[i_div + k])
 
 
+def _iliac_sides(groups: dict, notes: list[str]) -> tuple[dict, dict]:
+    """Each side's path (the first of its group) and its internal iliac origin on it."""
+    paths, internal = {}, {}
+    for name, group in groups.items():
+        if not group:
+            continue
+        trunk, rest = group[0], group[1:]
+        paths[name] = trunk
+        div = _parts(rest, trunk)
+        if div:
+            internal[name] = min(_ostium(trunk, cl, i)[0] for cl, i in div)
+        else:
+            notes.append(f"internal iliac origin ({name}) not found")
+    return paths, internal
+
+
 def find_landmarks(lines: list[Centerline]) -> Landmarks:
     """The landmarks of a centerline network (see the module docstring).
 
@@ -172,21 +188,11 @@ def find_landmarks(lines: list[Centerline]) -> Landmarks:
     proximal = None if not ostia else ostia[-1][0] + ostia[-1][1]
     if not ostia:
         notes.append("lowest renal artery not found: no path leaves the aorta sideways")
-    paths, internal = {}, {}
     groups = {
         "main side": [main] + [cl for cl, _ in iliac if cl not in contra],
         "contralateral": contra,
     }
-    for name, group in groups.items():
-        if not group:
-            continue
-        trunk, rest = group[0], group[1:]
-        paths[name] = trunk
-        div = _parts(rest, trunk)
-        if div:
-            internal[name] = min(_ostium(trunk, cl, i)[0] for cl, i in div)
-        else:
-            notes.append(f"internal iliac origin ({name}) not found")
+    paths, internal = _iliac_sides(groups, notes)
     return Landmarks(
         main,
         tuple(s for s, _ in ostia),
@@ -279,7 +285,8 @@ def resolve_landmarks(mesh, lines: list[Centerline], proximal_s_mm: float | None
     -------
     tuple
         ``(proximal_s_mm, landmarks_dict_or_None, lengths_dict_or_None)``; the landmarks are
-        looked for only when the network has more than one path.
+        looked for only when the network has more than one path, the lengths given only when
+        the bifurcation and both internal iliac origins were found.
 
     Raises
     ------
@@ -300,7 +307,8 @@ def resolve_landmarks(mesh, lines: list[Centerline], proximal_s_mm: float | None
     proximal = _clear_of_branch(mesh, lm) if proximal_s_mm is None else proximal_s_mm
     lm = dataclasses.replace(lm, proximal_s_mm=proximal)
     info = lm.to_dict() | {"proximal_from": "landmarks" if proximal_s_mm is None else "--proximal"}
-    return proximal, info, tree_lengths(mesh, lm)
+    tree = lm.bifurcation_s_mm is not None and len(lm.internal_iliac_s_mm) == 2
+    return proximal, info, tree_lengths(mesh, lm) if tree else None
 
 
 def landmark_marks(info: dict | None) -> dict[str, float]:

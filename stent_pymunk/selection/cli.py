@@ -332,6 +332,7 @@ def run_select_command(args: argparse.Namespace) -> int:
             branch=args.centerline_branch,
             reverse=args.reverse_centerline,
         )
+        network = network if args.centerline_branch == 0 else [cl]  # landmarks: on branch 0
         args.proximal, extra["landmarks"], lengths = resolve_landmarks(mesh, network, args.proximal)
         marks = {"proximal": args.proximal}
         if args.distal is not None:
@@ -406,11 +407,10 @@ def run_select_command(args: argparse.Namespace) -> int:
             parameter_set=args.parameter_set,
             probes=args.probes,
         )
-    if lengths:  # the order list (docs/selection.md "Planning sheet")
-        from .planning import planning_sheet, planning_text
+    if lengths:  # the order list (docs/anatomy.md "Lengths and the order list")
+        from .planning import planning_sheet
 
         result.extra["planning"] = planning_sheet(result.sizing, lengths)
-        print(planning_text(result.extra["planning"]), file=_stream(args))
     seal_runs: tuple = ()
     if getattr(args, "seal_zone", None) is not None and mesh is not None and cl is not None:
         from .seal_select import attach_seal_zone
@@ -425,6 +425,10 @@ def run_select_command(args: argparse.Namespace) -> int:
         print(rows_as_csv(selection_rows(result)), end="")
     else:
         print(format_selection_table(result, colour=sys.stdout.isatty()))
+    if lengths:
+        from .planning import planning_text
+
+        print(planning_text(result.extra["planning"]), file=_stream(args))
     sys.stdout.flush()
     paths = {"selection": write_selection_json(result, out)}
     if not args.no_picture:
@@ -441,9 +445,7 @@ def run_select_command(args: argparse.Namespace) -> int:
                 list(sections.values()),
                 mesh=mesh,
                 morphology=morphology,
-                landmarks=landmark_marks(
-                    extra.get("landmarks") if args.centerline_branch == 0 else None
-                ),
+                landmarks=landmark_marks(extra.get("landmarks")),
             )
             for name, sec in sections.items():
                 paths[f"section_{name}"] = plots.save_section_png(out / f"section_{name}.png", sec)
