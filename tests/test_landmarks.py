@@ -212,7 +212,7 @@ def test_anatomy_picture_marks_the_landmarks():
 
     neck = aaa_neck(11.0, 20.0, ring_step_mm=1.0, n_around=48)
     marks = {"renal ostium 1": 26.0, "aortic bifurcation": 90.0}
-    fig = figure_anatomy(neck.mesh, neck.centerline, landmarks=marks, profile=())
+    fig = figure_anatomy(neck.mesh, neck.centerline, landmarks=marks)
     texts = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert any(t.startswith("aortic bifurcation\ns 90 mm") for t in texts)
     assert any(t.startswith("renal ostium 1\ns 26 mm") for t in texts)

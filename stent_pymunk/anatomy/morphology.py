@@ -300,15 +300,6 @@ class Bend:
         """Whether a section at ``s_mm`` lies in the oblique zone."""
         return abs(s_mm - self.apex_s_mm) < self.zone_mm
 
-    def to_dict(self) -> dict:
-        """JSON-ready dict."""
-        return {
-            "apex_s_mm": self.apex_s_mm,
-            "angle_deg": self.angle_deg,
-            "spread_mm": self.spread_mm,
-            "zone_mm": self.zone_mm,
-        }
-
 
 def centerline_bends(track: SmoothedCenterline) -> list[Bend]:
     """Bends: runs of curvature > ``KAPPA_MIN_DEG_MM`` that turn >= ``BEND_MIN_DEG`` in all.
