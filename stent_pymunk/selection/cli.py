@@ -64,8 +64,8 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     g.add_argument(
         "--neck-end",
         type=float,
-        help="arc length of the distal end of the neck, mm (default: where D_area first "
-        "exceeds the neck diameter by 10 %%)",
+        help="arc length of the distal end of the neck, mm (default: the 10 %% rule on sections "
+        "normal to the smoothed centerline, or the bend the sac starts at; docs/anatomy.md)",
     )
     g.add_argument(
         "--section-step",
@@ -73,7 +73,12 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         default=5.0,
         help="spacing of the neck sections, mm (default 5)",
     )
-    g.add_argument("--proximal", type=float, help="arc length of the proximal (neck) plane, mm")
+    g.add_argument(
+        "--proximal",
+        type=float,
+        help="arc length of the proximal (neck) plane, mm (default: the lowest renal artery's "
+        "inferior edge, found on the centerline network; required without renal branches)",
+    )
     g.add_argument("--distal", type=float, help="arc length of the distal (iliac) plane, mm")
     g.add_argument(
         "--reverse-centerline", action="store_true", help="arc length 0 at the other end"
