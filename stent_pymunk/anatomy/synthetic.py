@@ -488,12 +488,16 @@ def aorto_iliac_tree(
     Vessels (mm): the aorta, radius ``aorta_radius_mm``, down -z from z = +10 (the volume is
     cut at z = 0, its open top) to the bifurcation at depth ``bifurcation_s_mm``, with a sac of
     radius ``sac_radius_mm`` (cosine ramps of 15 mm) from ``neck_length_mm`` below the lowest
-    renal's inferior edge; renal arteries of radius 3.5 along +x (right) and -x (left) at the
-    depths ``renal_s_mm``; common iliacs (radius 6) from the bifurcation to (+-20, 0, -(b + 50));
-    from there external iliacs (radius 4.5) to (+-30, -5, ...) and internal iliacs (radius 3.5)
-    to (+-28, 20, ...), both leaving the volume at its bottom 40 mm lower. The union is
-    voxelised at ``voxel_mm``, meshed by :func:`~stent_pymunk.anatomy.label_map.surface_from_label`
-    and opened where the vessels leave the volume.
+    renal's inferior edge; renal arteries of radius 4 along +x (right) and -x (left) from the
+    depths ``renal_s_mm``, dropping ``renal_drop`` mm per mm (so a renal axis meets the aortic
+    wall ``renal_drop * aorta_radius_mm`` below its depth); common iliacs (radius 6) from the
+    bifurcation to (+-20, 0, -(b + 50)); from there external iliacs (radius 4.5) towards
+    (+-32.5, -6.25, ...) and internal iliacs (radius 3.5) towards (+-30, 25, ...), both leaving
+    the volume at its bottom 40 mm lower. The aortic axis wanders by 3 mm in y and its radius by
+    0.3 mm (a perfectly regular tube stops VMTK's back-tracing half way). The union is voxelised
+    at ``voxel_mm``, meshed by :func:`~stent_pymunk.anatomy.label_map.surface_from_label`,
+    opened where the vessels leave the volume and decimated by 75 % (``vtkDecimatePro``, the
+    open ends kept).
     """
     from stent_pymunk.anatomy.label_map import surface_from_label
     from stent_pymunk.anatomy.mesh import LabelMap
