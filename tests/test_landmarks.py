@@ -181,8 +181,8 @@ def test_tree_landmarks_within_2_mm(tree_files):
 @pytest.mark.slow
 def test_select_on_the_tree_finds_the_plane_and_prints_the_lengths(tree_files, tmp_path, capsys):
     tree, mesh, cl, lines = tree_files
-    base = ["select", "--mesh", str(mesh), "--centerline", str(cl), "--engine", "none"]
-    base += ["--no-picture", "--quiet"]
+    base = ["select", "--mesh", str(mesh), "--engine", "none", "--no-picture", "--quiet"]
+    # the centerline network computed by VMTK inside select (no --centerline, no --proximal)
     assert main([*base, "--out", str(tmp_path / "a"), "--report"]) == 0
     out = capsys.readouterr().out
     assert "lengths: renal to bifurcation" in out and "Endurant II" in out
@@ -199,7 +199,8 @@ def test_select_on_the_tree_finds_the_plane_and_prints_the_lengths(tree_files, t
     assert grey["status"] == "lengths not catalogued"
     html = (tmp_path / "a" / "report.html").read_text()
     assert "Planning sheet" in html and "lengths not catalogued" in html
-    # --proximal wins
+    # --proximal wins (the network from the file this time)
+    base += ["--centerline", str(cl)]
     assert main([*base, "--out", str(tmp_path / "b"), "--proximal", "60"]) == 0
     doc = json.loads((tmp_path / "b" / "selection.json").read_text())
     assert doc["landmarks"]["proximal_from"] == "--proximal"
