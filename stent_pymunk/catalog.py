@@ -5,15 +5,15 @@ numbers come from the sources of ``docs/references.md``; each entry carries the 
 the ``confidence`` tag of that note (``V``, ``V-peer``, ``R``, ``D``). They are planning aids,
 not IFU: check every row against the current IFU before any clinical use.
 
-Selection follows report section 5.5.2 (a stent is chosen from the circumference at the
-landing planes and the distance between them) with the clinical rule of IFU sizing tables:
-a device size is indicated when the measured neck diameter falls in its treated range.
+A size is the IFU's for a neck when the neck diameter, in the family's measurement convention,
+falls in its printed band (:func:`sizes_for`); the IFU gate, the lights and the ranking are
+:mod:`stent_pymunk.sizing.ifu`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,27 +21,20 @@ from typing import Any
 from stent_pymunk._input import parse_toml, read_text
 from stent_pymunk.errors import InputError
 from stent_pymunk.limits import MAX_COORD_MM
-from stent_pymunk.sizing.verdicts import OVERSIZE_GREEN
 
 __all__ = [
     "CONFIDENCE_TAGS",
     "ACCEPTED_CONFIDENCE",
     "DEFAULT_CATALOG_PATH",
     "CONVENTIONS",
-    "OVERSIZING_WINDOW",
     "REGIONS",
-    "BAND_HALF_WIDTH_MM",
     "sizes_for",
     "Limb",
     "RadialForce",
     "GENERIC_RADIAL_FORCE_SOURCE",
     "Device",
     "Catalog",
-    "Candidate",
-    "Selection",
     "load_catalog",
-    "candidates",
-    "oversizing",
 ]
 
 #: The packaged default catalog.
@@ -52,49 +45,12 @@ CONFIDENCE_TAGS: tuple[str, ...] = ("V", "V-peer", "R", "D")
 ACCEPTED_CONFIDENCE: tuple[str, ...] = ("V", "V-peer", "D")
 #: Where the IFU measures the vessel diameter.
 CONVENTIONS: tuple[str, ...] = ("inner", "outer", "unknown")
-#: The green band of the oversizing light (its one home: :mod:`stent_pymunk.sizing.verdicts`).
-OVERSIZING_WINDOW: tuple[float, float] = OVERSIZE_GREEN
 
-_FAMILY_REQUIRED = ("key", "manufacturer", "name", "measurement_convention", "source", "confidence")
-_FAMILY_OPTIONAL = (
-    "min_neck_length_mm",
-    "notes",
-    "size",
-    "region",
-    "max_infrarenal_angle_deg",
-    "max_suprarenal_angle_deg",
-    "long_neck_length_mm",
-    "long_neck_max_infrarenal_angle_deg",
-    "limits_source",
-    "iliac_min_mm",
-    "iliac_max_mm",
-    "min_iliac_seal_length_mm",
-    "iliac_source",
-    "limb",
-    "radial_force",
-)
-_FAMILY_NUMBERS = (
-    "min_neck_length_mm",
-    "max_infrarenal_angle_deg",
-    "max_suprarenal_angle_deg",
-    "long_neck_length_mm",
-    "long_neck_max_infrarenal_angle_deg",
-    "iliac_min_mm",
-    "iliac_max_mm",
-    "min_iliac_seal_length_mm",
-)
 #: Anatomical regions a family is made for.
 REGIONS: tuple[str, ...] = ("abdominal", "thoracic")
-_SIZE_REQUIRED = ("proximal_diameter_mm", "neck_min_mm", "neck_max_mm")
-_SIZE_OPTIONAL = (
-    "lengths_mm",
-    "sheath_fr",
-    "catalogue_code",
-    "source",
-    "confidence",
-    "notes",
-    "min_neck_length_mm",
-)
+#: Top-level tables of ``devices.toml``: ``lengths`` (device lengths for the planning sheet)
+#: is read by its own module and accepted here unchecked.
+_TOP_LEVEL = ("schema_version", "family", "lengths")
 
 
 @dataclass(frozen=True)
@@ -330,64 +286,114 @@ def _is_num(v) -> bool:
     )
 
 
+def _positive(v) -> bool:
+    return _is_num(v) and v > 0
+
+
+def _nonempty(v) -> bool:
+    return isinstance(v, str) and bool(v.strip())
+
+
+def _limb_ok(lb) -> bool:
+    return (
+        isinstance(lb, dict)
+        and set(lb) == set(_LIMB_KEYS)
+        and all(_positive(lb[k]) for k in _LIMB_KEYS)
+        and lb["vessel_min_mm"] <= lb["vessel_max_mm"]
+    )
+
+
+_NUMBER = (_positive, f"must be a number > 0 and <= {MAX_COORD_MM:g}")
+_TEXT = (lambda v: isinstance(v, str), "must be a string")
+_NONEMPTY = (_nonempty, "must be a non-empty string")
+_ANY = (lambda v: True, "")  # checked elsewhere (sizes, radial_force)
+
+
+def _one_of(choices: tuple[str, ...]) -> tuple[Callable[[object], bool], str]:
+    return (lambda v: v in choices, f"must be one of {', '.join(choices)}")
+
+
+#: field -> (required, check, what is allowed) of a ``[[family]]`` table.
+_FAMILY_FIELDS: dict[str, tuple[bool, tuple[Callable[[object], bool], str]]] = {
+    "key": (True, _NONEMPTY),
+    "manufacturer": (True, _NONEMPTY),
+    "name": (True, _NONEMPTY),
+    "measurement_convention": (True, _one_of(CONVENTIONS)),
+    "source": (True, _NONEMPTY),
+    "confidence": (True, _one_of(CONFIDENCE_TAGS)),
+    "notes": (False, _TEXT),
+    "region": (False, _one_of(REGIONS)),
+    "min_neck_length_mm": (False, _NUMBER),
+    "max_infrarenal_angle_deg": (False, _NUMBER),
+    "max_suprarenal_angle_deg": (False, _NUMBER),
+    "long_neck_length_mm": (False, _NUMBER),
+    "long_neck_max_infrarenal_angle_deg": (False, _NUMBER),
+    "limits_source": (False, _TEXT),
+    "iliac_min_mm": (False, _NUMBER),
+    "iliac_max_mm": (False, _NUMBER),
+    "min_iliac_seal_length_mm": (False, _NUMBER),
+    "iliac_source": (False, _TEXT),
+    "limb": (
+        False,
+        (
+            lambda v: isinstance(v, list) and all(_limb_ok(x) for x in v),
+            "must be [[family.limb]] tables of numbers > 0 limb_diameter_mm, vessel_min_mm, "
+            "vessel_max_mm with vessel_min_mm <= vessel_max_mm",
+        ),
+    ),
+    "size": (False, _ANY),  # required: checked below (a non-empty list)
+    "radial_force": (False, _ANY),
+}
+#: field -> (required, check, what is allowed) of a ``[[family.size]]`` table.
+_SIZE_FIELDS: dict[str, tuple[bool, tuple[Callable[[object], bool], str]]] = {
+    "proximal_diameter_mm": (True, _NUMBER),
+    "neck_min_mm": (True, _NUMBER),
+    "neck_max_mm": (True, _NUMBER),
+    "lengths_mm": (
+        False,
+        (
+            lambda v: isinstance(v, list) and all(_positive(x) for x in v),
+            "must be a list of numbers > 0",
+        ),
+    ),
+    "sheath_fr": (False, _NUMBER),
+    "min_neck_length_mm": (False, _NUMBER),
+    "catalogue_code": (False, _TEXT),
+    "source": (False, _TEXT),
+    "confidence": (False, _one_of(CONFIDENCE_TAGS)),
+    "notes": (False, _TEXT),
+}
+
+
+def _check_table(where: str, table: dict, spec: dict, errors: list[str]) -> bool:
+    """Check ``table`` against a field -> (required, (check, allowed)) ``spec``; True if clean."""
+    n = len(errors)
+    errors += [
+        f"{where}.{k}: missing (required)" for k, (req, _) in spec.items() if req and k not in table
+    ]
+    allowed = ", ".join(spec)
+    errors += [f"{where}.{k}: unknown key; allowed {allowed}" for k in table if k not in spec]
+    errors += [
+        f"{where}.{k} = {table[k]!r}: {why}"
+        for k, (_, (ok, why)) in spec.items()
+        if k in table and not ok(table[k])
+    ]
+    return len(errors) == n
+
+
 def _validate_family(i: int, fam: object, errors: list[str]) -> list[dict[str, Any]]:
-    """Check one ``[[family]]`` table; append messages to ``errors``; return merged sizes."""
+    """Check one ``[[family]]`` table; append messages to ``errors``; return its clean sizes."""
     where = f"family[{i}]"
     if not isinstance(fam, dict):
         errors.append(f"{where}: must be a table")
         return []
     if isinstance(fam.get("key"), str):
         where = f"family[{i}] ({fam['key']})"
-    for k in _FAMILY_REQUIRED:
-        if k not in fam:
-            errors.append(f"{where}.{k}: missing (required)")
-    for k in fam:
-        if k not in _FAMILY_REQUIRED + _FAMILY_OPTIONAL:
-            allowed = ", ".join(_FAMILY_REQUIRED + _FAMILY_OPTIONAL)
-            errors.append(f"{where}.{k}: unknown key; allowed {allowed}")
-    for k in ("key", "manufacturer", "name", "source"):
-        if k in fam and not (isinstance(fam[k], str) and fam[k].strip()):
-            errors.append(f"{where}.{k} = {fam[k]!r}: must be a non-empty string")
-    if "notes" in fam and not isinstance(fam["notes"], str):
-        errors.append(f"{where}.notes = {fam['notes']!r}: must be a string")
-    if "measurement_convention" in fam and fam["measurement_convention"] not in CONVENTIONS:
-        errors.append(
-            f"{where}.measurement_convention = {fam['measurement_convention']!r}: "
-            f"must be one of {', '.join(CONVENTIONS)}"
-        )
-    if "confidence" in fam and fam["confidence"] not in CONFIDENCE_TAGS:
-        errors.append(
-            f"{where}.confidence = {fam['confidence']!r}: "
-            f"must be one of {', '.join(CONFIDENCE_TAGS)}"
-        )
-    for k in _FAMILY_NUMBERS:
-        if k in fam and not (_is_num(fam[k]) and fam[k] > 0):
-            errors.append(f"{where}.{k} = {fam[k]!r}: must be a number > 0 and <= {MAX_COORD_MM:g}")
-    if "region" in fam and fam["region"] not in REGIONS:
-        errors.append(f"{where}.region = {fam['region']!r}: must be one of {', '.join(REGIONS)}")
-    for k in ("limits_source", "iliac_source"):
-        if k in fam and not isinstance(fam[k], str):
-            errors.append(f"{where}.{k} = {fam[k]!r}: must be a string")
+    _check_table(where, fam, _FAMILY_FIELDS, errors)
     if ("long_neck_length_mm" in fam) != ("long_neck_max_infrarenal_angle_deg" in fam):
         errors.append(
             f"{where}: long_neck_length_mm and long_neck_max_infrarenal_angle_deg go together"
         )
-    limbs = fam.get("limb", [])
-    if not isinstance(limbs, list):
-        errors.append(f"{where}.limb: must be a list of [[family.limb]] tables")
-    else:
-        for j, lb in enumerate(limbs):
-            keys = ("limb_diameter_mm", "vessel_min_mm", "vessel_max_mm")
-            if not (
-                isinstance(lb, dict)
-                and set(lb) == set(keys)
-                and all(_is_num(lb[k]) and lb[k] > 0 for k in keys)
-                and lb["vessel_min_mm"] <= lb["vessel_max_mm"]
-            ):
-                errors.append(
-                    f"{where}.limb[{j}] = {lb!r}: must hold numbers > 0 {', '.join(keys)} "
-                    "with vessel_min_mm <= vessel_max_mm"
-                )
     sizes = fam.get("size", [])
     if not isinstance(sizes, list) or not sizes:
         errors.append(f"{where}.size: must be a non-empty list of [[family.size]] tables")
@@ -397,45 +403,56 @@ def _validate_family(i: int, fam: object, errors: list[str]) -> list[dict[str, A
         sw = f"{where}.size[{j}]"
         if not isinstance(size, dict):
             errors.append(f"{sw}: must be a table")
-            continue
-        n_before = len(errors)
-        for k in _SIZE_REQUIRED:
-            if k not in size:
-                errors.append(f"{sw}.{k}: missing (required)")
-        for k in size:
-            if k not in _SIZE_REQUIRED + _SIZE_OPTIONAL:
+        elif _check_table(sw, size, _SIZE_FIELDS, errors):
+            if size["neck_min_mm"] > size["neck_max_mm"]:
                 errors.append(
-                    f"{sw}.{k}: unknown key; allowed {', '.join(_SIZE_REQUIRED + _SIZE_OPTIONAL)}"
+                    f"{sw}.neck_min_mm = {size['neck_min_mm']!r}: must be <= "
+                    f"neck_max_mm = {size['neck_max_mm']!r}"
                 )
-        for k in _SIZE_REQUIRED + ("sheath_fr", "min_neck_length_mm"):
-            if k in size and not (_is_num(size[k]) and size[k] > 0):
-                errors.append(
-                    f"{sw}.{k} = {size[k]!r}: must be a number > 0 and <= {MAX_COORD_MM:g}"
-                )
-        if (
-            _is_num(size.get("neck_min_mm"))
-            and _is_num(size.get("neck_max_mm"))
-            and size["neck_min_mm"] > size["neck_max_mm"]
-        ):
-            errors.append(
-                f"{sw}.neck_min_mm = {size['neck_min_mm']!r}: must be <= "
-                f"neck_max_mm = {size['neck_max_mm']!r}"
-            )
-        if "lengths_mm" in size:
-            ls = size["lengths_mm"]
-            if not (isinstance(ls, list) and all(_is_num(x) and x > 0 for x in ls)):
-                errors.append(f"{sw}.lengths_mm = {ls!r}: must be a list of numbers > 0")
-        if "confidence" in size and size["confidence"] not in CONFIDENCE_TAGS:
-            errors.append(
-                f"{sw}.confidence = {size['confidence']!r}: "
-                f"must be one of {', '.join(CONFIDENCE_TAGS)}"
-            )
-        for k in ("source", "notes", "catalogue_code"):
-            if k in size and not isinstance(size[k], str):
-                errors.append(f"{sw}.{k} = {size[k]!r}: must be a string")
-        if len(errors) == n_before:
-            merged.append(size)
+            else:
+                merged.append(size)
     return merged
+
+
+_LIMB_KEYS = ("limb_diameter_mm", "vessel_min_mm", "vessel_max_mm")
+#: Family-level limits copied to every size (None when absent).
+_FAMILY_FLOATS = (
+    "max_infrarenal_angle_deg",
+    "max_suprarenal_angle_deg",
+    "long_neck_length_mm",
+    "long_neck_max_infrarenal_angle_deg",
+    "iliac_min_mm",
+    "iliac_max_mm",
+    "min_iliac_seal_length_mm",
+)
+
+
+def _device(fam: dict[str, Any], size: dict[str, Any], rf: RadialForce) -> Device:
+    """One validated size row of a validated family as a :class:`Device`."""
+    return Device(
+        family_key=fam["key"],
+        manufacturer=fam["manufacturer"],
+        family=fam["name"],
+        proximal_diameter_mm=float(size["proximal_diameter_mm"]),
+        neck_min_mm=float(size["neck_min_mm"]),
+        neck_max_mm=float(size["neck_max_mm"]),
+        measurement_convention=fam["measurement_convention"],
+        lengths_mm=tuple(float(x) for x in size.get("lengths_mm", ())),
+        sheath_fr=_opt_float(size.get("sheath_fr")),
+        min_neck_length_mm=_opt_float(
+            size.get("min_neck_length_mm", fam.get("min_neck_length_mm"))
+        ),
+        source=size.get("source", fam["source"]),
+        confidence=size.get("confidence", fam["confidence"]),
+        notes="; ".join(x for x in (fam.get("notes", ""), size.get("notes", "")) if x),
+        catalogue_code=size.get("catalogue_code"),
+        region=fam.get("region", "abdominal"),
+        limits_source=fam.get("limits_source", ""),
+        limbs=tuple(Limb(*(float(x[k]) for k in _LIMB_KEYS)) for x in fam.get("limb", ())),
+        iliac_source=fam.get("iliac_source", ""),
+        radial_force=rf,
+        **{k: float(fam[k]) for k in _FAMILY_FLOATS if k in fam},
+    )
 
 
 def load_catalog(path: str | Path | None = None) -> Catalog:
@@ -463,8 +480,8 @@ def load_catalog(path: str | Path | None = None) -> Catalog:
     doc = parse_toml(read_text(p, "catalog", encoding="utf-8-sig"), f"catalog {where}")
     errors: list[str] = []
     for k in doc:
-        if k not in ("schema_version", "family"):
-            errors.append(f"{k}: unknown top-level key; allowed schema_version, family")
+        if k not in _TOP_LEVEL:
+            errors.append(f"{k}: unknown top-level key; allowed {', '.join(_TOP_LEVEL)}")
     version = doc.get("schema_version", 1)
     if version != 1:
         errors.append(f"schema_version = {version!r}: must be 1")
@@ -488,63 +505,22 @@ def load_catalog(path: str | Path | None = None) -> Catalog:
             if key in seen:
                 errors.append(f"family[{i}].key = {key!r}: duplicate of family[{seen[key]}]")
             seen.setdefault(key, i)
-        if any(k not in fam for k in _FAMILY_REQUIRED):
+        if any(req and k not in fam for k, (req, _) in _FAMILY_FIELDS.items()):
             continue
-        for size in sizes:
-            devices.append(
-                Device(
-                    family_key=fam["key"],
-                    manufacturer=fam["manufacturer"],
-                    family=fam["name"],
-                    proximal_diameter_mm=float(size["proximal_diameter_mm"]),
-                    neck_min_mm=float(size["neck_min_mm"]),
-                    neck_max_mm=float(size["neck_max_mm"]),
-                    measurement_convention=fam["measurement_convention"],
-                    lengths_mm=tuple(float(x) for x in size.get("lengths_mm", ())),
-                    sheath_fr=None if "sheath_fr" not in size else float(size["sheath_fr"]),
-                    min_neck_length_mm=_opt_float(
-                        size.get("min_neck_length_mm", fam.get("min_neck_length_mm"))
-                    ),
-                    source=size["source"] if "source" in size else fam["source"],
-                    confidence=size["confidence"] if "confidence" in size else fam["confidence"],
-                    notes="; ".join(x for x in (fam.get("notes", ""), size.get("notes", "")) if x),
-                    catalogue_code=size.get("catalogue_code"),
-                    region=fam.get("region", "abdominal"),
-                    max_infrarenal_angle_deg=_opt_float(fam.get("max_infrarenal_angle_deg")),
-                    max_suprarenal_angle_deg=_opt_float(fam.get("max_suprarenal_angle_deg")),
-                    long_neck_length_mm=_opt_float(fam.get("long_neck_length_mm")),
-                    long_neck_max_infrarenal_angle_deg=_opt_float(
-                        fam.get("long_neck_max_infrarenal_angle_deg")
-                    ),
-                    limits_source=fam.get("limits_source", ""),
-                    iliac_min_mm=_opt_float(fam.get("iliac_min_mm")),
-                    iliac_max_mm=_opt_float(fam.get("iliac_max_mm")),
-                    min_iliac_seal_length_mm=_opt_float(fam.get("min_iliac_seal_length_mm")),
-                    limbs=tuple(
-                        Limb(
-                            float(x["limb_diameter_mm"]),
-                            float(x["vessel_min_mm"]),
-                            float(x["vessel_max_mm"]),
-                        )
-                        for x in fam.get("limb", ())
-                    ),
-                    iliac_source=fam.get("iliac_source", ""),
-                    radial_force=rf,
-                )
-            )
+        devices += [_device(fam, size, rf) for size in sizes]
     if errors:
         raise InputError(f"catalog {where}: {len(errors)} bad field(s): " + "; ".join(errors))
     return Catalog(tuple(devices), where, int(version))
 
 
-#: IFU bands are printed in whole mm (19-20, 21-22, ...): a measured diameter D belongs to
-#: the band ``[lo - 0.5, hi + 0.5)``, so bands tile the line with no gap. The cliff between
-#: two bands is shown by the "band edge: re-measure" light, not hidden by rounding.
-BAND_HALF_WIDTH_MM: float = 0.5
-
-
 def sizes_for(devices: Sequence[Device], d_mm: float | None) -> tuple[Device, ...]:
-    """The sizes of a family whose band ``[lo - 0.5, hi + 0.5)`` holds ``d_mm``.
+    """The IFU sizes of a family for a diameter, from the printed bands (never widened).
+
+    The printed bands are inclusive (Endurant 19-20 -> 23 mm takes 19.0 and 20.0 mm); where
+    bands overlap (TREO 17-18 and 18-19 at 18 mm) both sizes are returned. A diameter outside
+    the family's printed envelope gets none (Endurant 18.9 mm). A diameter inside the envelope
+    between two printed bands (20 < D < 21 mm) takes the nearer band, the midpoint going up,
+    as reading the whole-mm table does; the "band edge: re-measure" light flags it.
 
     Parameters
     ----------
@@ -556,244 +532,25 @@ def sizes_for(devices: Sequence[Device], d_mm: float | None) -> tuple[Device, ..
     Returns
     -------
     tuple of Device
-        Empty outside the family's range (or when ``d_mm`` is None); several where the IFU
-        bands overlap.
+        Empty outside the envelope (or when ``d_mm`` is None); two where printed bands overlap.
 
     Examples
     --------
-    >>> [d.proximal_diameter_mm for d in sizes_for(load_catalog().family("endurant-ii"), 22.4)]
-    [25.0]
+    >>> fam = load_catalog().family("endurant-ii")
+    >>> [[d.proximal_diameter_mm for d in sizes_for(fam, x)] for x in (18.9, 19.0, 20.4, 20.5)]
+    [[], [23.0], [23.0], [25.0]]
     """
-    if d_mm is None:
+    if d_mm is None or not devices:
         return ()
-    h = BAND_HALF_WIDTH_MM
-    return tuple(d for d in devices if d.neck_min_mm - h <= d_mm < d.neck_max_mm + h)
+    if not min(x.neck_min_mm for x in devices) <= d_mm <= max(x.neck_max_mm for x in devices):
+        return ()
+    hits = tuple(x for x in devices if x.neck_min_mm <= d_mm <= x.neck_max_mm)
+    if hits:
+        return hits
+    below = max((x for x in devices if x.neck_max_mm < d_mm), key=lambda x: x.neck_max_mm)
+    above = min((x for x in devices if x.neck_min_mm > d_mm), key=lambda x: x.neck_min_mm)
+    return (above,) if d_mm >= (below.neck_max_mm + above.neck_min_mm) / 2.0 else (below,)
 
 
 def _opt_float(v) -> float | None:
     return None if v is None else float(v)
-
-
-def oversizing(proximal_diameter_mm: float, neck_diameter_mm: float) -> float:
-    """Relative oversizing ``D_graft / D_neck - 1`` (0.15 = 15 %).
-
-    Same formula as peer tools (``vaschax/EVARSIZING``: 26 mm on 24 mm -> 8.33 %).
-    """
-    if not (_is_num(neck_diameter_mm) and neck_diameter_mm > 0):
-        raise InputError(f"neck_diameter_mm = {neck_diameter_mm!r}: must be a number > 0")
-    return proximal_diameter_mm / neck_diameter_mm - 1.0
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """A device indicated for the measured neck.
-
-    Attributes
-    ----------
-    device : Device
-        The indicated size.
-    oversizing : float
-        ``device.proximal_diameter_mm / neck_diameter_mm - 1`` with the measured (unrounded)
-        neck.
-    in_oversizing_window : bool
-        ``oversizing`` within :data:`OVERSIZING_WINDOW` (10-25 %).
-    neck_length_ok : bool or None
-        Landing length >= the IFU minimum neck length; None if either is unknown.
-    lengths_fitting_mm : tuple of float
-        Available lengths <= ``stent_length_mm`` (all lengths if it was not given).
-    """
-
-    device: Device
-    oversizing: float
-    in_oversizing_window: bool
-    neck_length_ok: bool | None = None
-    lengths_fitting_mm: tuple[float, ...] = ()
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict."""
-        return {
-            "device": self.device.to_dict(),
-            "label": self.device.label,
-            "oversizing": self.oversizing,
-            "oversizing_pct": 100.0 * self.oversizing,
-            "in_oversizing_window": self.in_oversizing_window,
-            "neck_length_ok": self.neck_length_ok,
-            "lengths_fitting_mm": list(self.lengths_fitting_mm),
-        }
-
-
-@dataclass(frozen=True)
-class Selection:
-    """Result of :func:`candidates`: the indicated devices and why others are not.
-
-    Attributes
-    ----------
-    neck_diameter_mm : float
-        Measured neck diameter.
-    neck_matched_mm : float
-        The value compared with the IFU bands (rounded to ``neck_resolution_mm``).
-    landing_length_mm, stent_length_mm : float or None
-        The lengths used for filtering, if given.
-    candidates : tuple of Candidate
-        Indicated devices, sorted by |oversizing - 15 %|.
-    reasons : tuple of str
-        When nothing is indicated: why (one overall sentence first); otherwise notes on
-        families that were filtered out.
-    """
-
-    neck_diameter_mm: float
-    neck_matched_mm: float
-    landing_length_mm: float | None
-    stent_length_mm: float | None
-    candidates: tuple[Candidate, ...]
-    reasons: tuple[str, ...] = field(default_factory=tuple)
-
-    @property
-    def indicated(self) -> bool:
-        """True if at least one device is indicated."""
-        return bool(self.candidates)
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict."""
-        return {
-            "neck_diameter_mm": self.neck_diameter_mm,
-            "neck_matched_mm": self.neck_matched_mm,
-            "landing_length_mm": self.landing_length_mm,
-            "stent_length_mm": self.stent_length_mm,
-            "indicated": self.indicated,
-            "candidates": [c.to_dict() for c in self.candidates],
-            "reasons": list(self.reasons),
-        }
-
-
-def _round_to(x: float, res: float | None) -> float:
-    if not res:
-        return x
-    return math.floor(x / res + 0.5) * res
-
-
-def candidates(
-    catalog: Catalog,
-    neck_diameter_mm: float,
-    landing_length_mm: float | None = None,
-    *,
-    stent_length_mm: float | None = None,
-    neck_resolution_mm: float | None = 1.0,
-    confidence: Sequence[str] = ACCEPTED_CONFIDENCE,
-    families: Sequence[str] | None = None,
-) -> Selection:
-    """Devices whose IFU neck range contains the measured neck diameter.
-
-    Parameters
-    ----------
-    catalog : Catalog
-        From :func:`load_catalog`.
-    neck_diameter_mm : float
-        Measured neck diameter, mm, in the convention of the device (see
-        ``Device.measurement_convention``; a lumen-surface section gives inner-wall sizes).
-    landing_length_mm : float, optional
-        Length of the proximal landing (seal) zone, mm. Devices whose IFU minimum neck
-        length is larger are not indicated; devices with an unknown minimum are kept with
-        ``neck_length_ok = None``.
-    stent_length_mm : float, optional
-        Distance between the top and bottom stent planes (report section 5.5.2), mm. A device
-        with known lengths is indicated only if one of them is <= this distance.
-    neck_resolution_mm : float or None
-        IFU tables give whole-mm bands (19-20, 21-22, ...); the measured neck is rounded to
-        this resolution before it is compared with them (20.4 -> 20, 20.5 -> 21). None
-        compares the raw value (then 20.5 falls between the bands).
-    confidence : sequence of str
-        Confidence tags accepted; by default recalled ("R") rows are not recommended.
-    families : sequence of str, optional
-        Restrict to these family keys.
-
-    Returns
-    -------
-    Selection
-        Candidates with their oversizing, and reasons when none is indicated.
-
-    Raises
-    ------
-    InputError
-        If a diameter or length is not a positive number, or a tag/family is unknown.
-    """
-    if not (_is_num(neck_diameter_mm) and neck_diameter_mm > 0):
-        raise InputError(f"neck_diameter_mm = {neck_diameter_mm!r}: must be a number > 0")
-    for name, v in (("landing_length_mm", landing_length_mm), ("stent_length_mm", stent_length_mm)):
-        if v is not None and not (_is_num(v) and v > 0):
-            raise InputError(f"{name} = {v!r}: must be a number > 0 (or None)")
-    bad = [c for c in confidence if c not in CONFIDENCE_TAGS]
-    if bad:
-        raise InputError(f"confidence = {bad!r}: each must be one of {', '.join(CONFIDENCE_TAGS)}")
-    pool = catalog.devices
-    if families is not None:
-        unknown = [f for f in families if f not in catalog.families]
-        if unknown:
-            raise InputError(
-                f"families = {unknown!r}: unknown; known: {', '.join(catalog.families)}"
-            )
-        pool = tuple(d for d in pool if d.family_key in families)
-    neck = float(neck_diameter_mm)
-    matched = _round_to(neck, neck_resolution_mm)
-    shown = f"{neck:.1f} mm" + ("" if matched == neck else f" (matched as {matched:g} mm)")
-    reasons: list[str] = []
-
-    excluded_conf = [d for d in pool if d.confidence not in confidence]
-    usable = [d for d in pool if d.confidence in confidence]
-    in_range = [d for d in usable if d.neck_min_mm <= matched <= d.neck_max_mm]
-    out: list[Candidate] = []
-    for d in in_range:
-        ok_len = None
-        if landing_length_mm is not None and d.min_neck_length_mm is not None:
-            ok_len = landing_length_mm >= d.min_neck_length_mm
-            if not ok_len:
-                reasons.append(
-                    f"{d.label}: landing length {landing_length_mm:.1f} mm is below "
-                    f"its IFU minimum neck length {d.min_neck_length_mm:g} mm"
-                )
-                continue
-        fitting = d.lengths_mm
-        if stent_length_mm is not None and d.lengths_mm:
-            fitting = tuple(x for x in d.lengths_mm if x <= stent_length_mm)
-            if not fitting:
-                reasons.append(
-                    f"{d.label}: shortest length {min(d.lengths_mm):g} mm exceeds "
-                    f"the stent length {stent_length_mm:.1f} mm"
-                )
-                continue
-        os_ = oversizing(d.proximal_diameter_mm, neck)
-        lo, hi = OVERSIZING_WINDOW
-        out.append(Candidate(d, os_, lo <= os_ <= hi, ok_len, tuple(fitting)))
-    out.sort(key=lambda c: (abs(c.oversizing - 0.15), c.device.family_key))
-
-    if not out:
-        if not usable:
-            reasons.insert(
-                0, f"no device of the accepted confidence ({', '.join(confidence)}) in the catalog"
-            )
-        elif not in_range:
-            top = max(d.neck_max_mm for d in usable)
-            bottom = min(d.neck_min_mm for d in usable)
-            if matched > top:
-                head = f"neck {shown} is above the largest treated range {top:g} mm of any device"
-            elif matched < bottom:
-                head = (
-                    f"neck {shown} is below the smallest treated range {bottom:g} mm of any device"
-                )
-            else:
-                head = f"neck {shown} falls in no device's treated range"
-            reasons.insert(0, head)
-        else:
-            reasons.insert(
-                0,
-                f"neck {shown} is in the treated range of "
-                f"{len(in_range)} device(s) but the length criteria exclude all",
-            )
-        conf_hits = [d for d in excluded_conf if d.neck_min_mm <= matched <= d.neck_max_mm]
-        if conf_hits:
-            reasons.append(
-                f"{len(conf_hits)} device(s) of excluded confidence "
-                f"({', '.join(sorted({d.confidence for d in conf_hits}))}) would "
-                "match: " + ", ".join(d.label for d in conf_hits)
-            )
-    return Selection(neck, matched, landing_length_mm, stent_length_mm, tuple(out), tuple(reasons))

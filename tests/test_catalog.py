@@ -1,4 +1,4 @@
-"""Tests of stent_pymunk.catalog: the packaged catalog, validation and selection."""
+"""Tests of stent_pymunk.catalog: the packaged catalog, its validation and the band lookup."""
 
 from __future__ import annotations
 
@@ -6,13 +6,7 @@ import json
 
 import pytest
 
-from stent_pymunk.catalog import (
-    CONFIDENCE_TAGS,
-    CONVENTIONS,
-    candidates,
-    load_catalog,
-    oversizing,
-)
+from stent_pymunk.catalog import CONFIDENCE_TAGS, CONVENTIONS, load_catalog, sizes_for
 from stent_pymunk.errors import InputError
 
 
@@ -45,90 +39,84 @@ def test_default_catalog_loads(catalog):
     assert all(d.min_neck_length_mm == 15.0 for d in catalog.family("zenith-flex"))
 
 
-def test_neck_inside_range_is_candidate(catalog):
-    sel = candidates(catalog, 24.0)
-    assert sel.indicated
-    labels = {(c.device.family_key, c.device.proximal_diameter_mm) for c in sel.candidates}
-    assert ("endurant-ii", 28.0) in labels
-    assert ("zenith-alpha", 28.0) in labels
-    assert ("excluder-c3", 28.5) in labels
-    c = next(c for c in sel.candidates if c.device.family_key == "endurant-ii")
-    assert c.oversizing == pytest.approx(28.0 / 24.0 - 1.0)
-    assert c.in_oversizing_window
-    # recalled rows are not recommended by default
-    assert all(c.device.confidence != "R" for c in sel.candidates)
-    # sorted by distance from 15 % oversizing
-    gaps = [abs(c.oversizing - 0.15) for c in sel.candidates]
-    assert gaps == sorted(gaps)
-    assert json.loads(json.dumps(sel.to_dict()))["indicated"] is True
+#: Every printed band edge per family: (diameter, IFU sizes) just outside, at and inside each
+#: end of the envelope and at the edges between bands (issue 23: never widen an envelope).
+BAND_EDGES = {
+    "endurant-ii": [
+        (18.9, []),
+        (19.0, [23]),
+        (20.0, [23]),
+        (20.49, [23]),
+        (20.5, [25]),
+        (21.0, [25]),
+        (25.0, [28]),
+        (26.0, [32]),
+        (32.0, [36]),
+        (32.1, []),
+    ],
+    "excluder-c3": [
+        (18.9, []),
+        (19.0, [23]),
+        (21.0, [23]),
+        (21.5, [26]),
+        (26.0, [28.5]),
+        (26.49, [28.5]),
+        (26.5, [31]),
+        (32.0, [35]),
+        (32.01, []),
+    ],
+    "excluder-conformable": [
+        (15.9, []),
+        (16.0, [20]),
+        (18.0, [20]),
+        (18.24, [20]),
+        (18.5, [23]),
+        (30.0, [36]),
+        (32.0, [36]),
+        (32.1, []),
+    ],
+    "zenith-alpha": [
+        (17.9, []),
+        (18.0, [22]),
+        (21.49, [24]),
+        (21.5, [26]),
+        (22.0, [26]),
+        (22.5, [28]),
+        (32.0, [36]),
+        (32.1, []),
+    ],
+    "treo": [
+        (16.9, []),
+        (17.0, [20]),
+        (17.5, [20]),
+        (18.0, [20, 22]),
+        (18.5, [22]),
+        (19.0, [22, 24]),
+        (30.0, [33, 36]),
+        (32.0, [36]),
+        (32.1, []),
+    ],
+}
 
 
-def test_neck_above_every_range(catalog):
-    sel = candidates(catalog, 35.0)
-    assert not sel.indicated
-    assert sel.reasons[0] == "neck 35.0 mm is above the largest treated range 32 mm of any device"
+@pytest.mark.parametrize("family", sorted(BAND_EDGES))
+def test_sizes_from_the_printed_bands_at_every_edge(catalog, family):
+    fam = catalog.family(family)
+    got = [[d.proximal_diameter_mm for d in sizes_for(fam, x)] for x, _ in BAND_EDGES[family]]
+    assert got == [[float(s) for s in want] for _, want in BAND_EDGES[family]]
+    assert sizes_for(fam, None) == ()
 
 
-def test_neck_below_every_range(catalog):
-    sel = candidates(catalog, 14.0)
-    assert not sel.indicated
-    assert "below the smallest treated range 16 mm" in sel.reasons[0]
-
-
-def test_neck_rounding_to_whole_mm(catalog):
-    # Endurant bands 19-20 -> 23 mm and 21-22 -> 25 mm
-    def endurant(neck, **kw):
-        sel = candidates(catalog, neck, families=["endurant-ii"], **kw)
-        return [c.device.proximal_diameter_mm for c in sel.candidates]
-
-    assert endurant(20.4) == [23.0]
-    assert endurant(20.6) == [25.0]
-    assert endurant(20.5, neck_resolution_mm=None) == []
-    sel = candidates(catalog, 20.5, families=["endurant-ii"], neck_resolution_mm=None)
-    assert "falls in no device's treated range" in sel.reasons[0]
-
-
-def test_landing_length_filter(catalog):
-    sel = candidates(catalog, 24.0, 8.0, families=["endurant-ii", "zenith-alpha"])
-    fams = {c.device.family_key for c in sel.candidates}
-    assert fams == {"zenith-alpha"}  # Endurant needs >= 10 mm; Alpha has no minimum listed
-    assert sel.candidates[0].neck_length_ok is None
-    assert any("below its IFU minimum neck length 10 mm" in r for r in sel.reasons)
-    sel = candidates(catalog, 24.0, 12.0, families=["endurant-ii"])
-    assert sel.candidates[0].neck_length_ok is True
-    none = candidates(catalog, 24.0, 5.0, families=["endurant-ii"])
-    assert not none.indicated
-    assert "length criteria exclude all" in none.reasons[0]
-
-
-def test_stent_length_filter(catalog):
-    sel = candidates(catalog, 24.0, stent_length_mm=150.0, families=["endurant-ii"])
-    assert sel.candidates[0].lengths_fitting_mm == (124.0, 145.0)
-    sel = candidates(catalog, 24.0, stent_length_mm=100.0, families=["endurant-ii"])
-    assert not sel.indicated
-
-
-def test_recalled_rows_on_request(catalog):
-    sel = candidates(catalog, 24.0, families=["zenith-flex"])
-    assert not sel.indicated
-    assert any("excluded confidence (R)" in r for r in sel.reasons)
-    sel = candidates(catalog, 24.0, families=["zenith-flex"], confidence=CONFIDENCE_TAGS)
-    assert [c.device.proximal_diameter_mm for c in sel.candidates] == [28.0]
-
-
-def test_oversizing_formula():
-    assert oversizing(26.0, 24.0) == pytest.approx(0.0833, abs=1e-4)  # EVARSIZING's test value
-    with pytest.raises(InputError, match="neck_diameter_mm = 0"):
-        oversizing(26.0, 0)
-
-
-def test_bad_arguments(catalog):
-    with pytest.raises(InputError, match="neck_diameter_mm = -3"):
-        candidates(catalog, -3)
-    with pytest.raises(InputError, match="families = \\['nope'\\]: unknown"):
-        candidates(catalog, 24.0, families=["nope"])
-    with pytest.raises(InputError, match="confidence"):
-        candidates(catalog, 24.0, confidence=["maybe"])
+def test_top_level_lengths_table_is_accepted(tmp_path):
+    """Another module reads ``[lengths.<family>]``; the catalog loader accepts it unchecked."""
+    text = load_catalog().path
+    f = tmp_path / "c.toml"
+    body = open(text, encoding="utf-8").read()
+    f.write_text(body + "\n[lengths.endurant-ii]\nmain_body_mm = [124.0]\n", encoding="utf-8")
+    assert len(load_catalog(f).devices) == len(load_catalog().devices)
+    f.write_text(body + "\n[widths]\nx = 1\n", encoding="utf-8")
+    with pytest.raises(InputError, match="widths: unknown top-level key"):
+        load_catalog(f)
 
 
 BAD = """
@@ -226,7 +214,7 @@ def test_limits_regions_and_limbs_validated(tmp_path):
         "region = 'cerebral': must be one of abdominal, thoracic",
         "max_infrarenal_angle_deg = -5: must be a number > 0",
         "long_neck_length_mm and long_neck_max_infrarenal_angle_deg go together",
-        "limb[0] = ",
+        ".limb = ",
     ]:
         assert part in msg
 

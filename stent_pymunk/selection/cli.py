@@ -47,6 +47,7 @@ _ANATOMY_FLAGS: dict[str, str] = {
     "access_diameter": "access_diameter_mm",
     "region": "region",
     "sigma_mm": "sigma_mm",
+    "repeat_mm": "repeat_mm",
     "pulse_pressure": "pulse_pressure_mmhg",
     "ep": "ep_kpa",
 }
@@ -111,6 +112,13 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         type=float,
         default=2.0,
         help="diameter measurement uncertainty, mm (default: %(default)s)",
+    )
+    a.add_argument(
+        "--repeat-mm",
+        type=float,
+        default=1.0,
+        help="repeat-measurement interval D +/- this of the oversizing light, mm, in "
+        "(0, --sigma-mm] (default: %(default)s)",
     )
     a.add_argument("--pulse-pressure", type=float, help="pulse pressure, mmHg (default 40)")
     a.add_argument("--ep", type=float, help="the patient's aortic Ep, kPa (default: a range)")
@@ -205,8 +213,9 @@ def _require_file(flag: str, value: str) -> Path:
 
 def _anatomy(args: argparse.Namespace) -> PatientAnatomy:
     kw = {field: getattr(args, flag) for flag, field in _ANATOMY_FLAGS.items()}
-    if kw["sigma_mm"] is None:
-        kw.pop("sigma_mm")
+    for k in ("sigma_mm", "repeat_mm"):
+        if kw[k] is None:
+            kw.pop(k)
     try:
         return PatientAnatomy(**kw)
     except InputError as exc:

@@ -373,10 +373,12 @@ def render_report_html(
 <div class="banner" id="not-for-clinical-use">{warn}: research planning aid; check every size
 against the device's current IFU</div>
 <h1>EVAR stent-graft sizing report</h1>
+<p id="headline"><b>{_e(result.sizing.headline)}</b></p>
 <p class="note">IFU first, in each device's measurement convention; one traffic light per
-criterion (G green, A amber, R red, - not assessed: a missing input is never a pass; * advisory,
-never ranks). Ranking is lexicographic: inside IFU before outside, then fewer red, then fewer
-amber device lights.</p>
+criterion (G green, A amber, R red, - not assessed: a missing input or a limit not in the
+catalog is never a pass; CAT: what the catalog does not know, never ranks; * advisory, never
+ranks). Ranking is lexicographic: inside IFU, then inside the catalogued limits only, then cannot
+size, then outside; then fewer red, then fewer amber lights of this patient on this device.</p>
 <h2>Patient section</h2>
 <div class="row"><div>{_metrics(result)}</div>
 <div>{_img(_section_png(result), "proximal section with calipers", 420)}</div></div>

@@ -389,7 +389,7 @@ def select_devices(
     if anat.neck_d_min_mm is None and anat.neck_d_max_mm is None:
         fill["neck_d_min_mm"] = float(m_prox.caliper_min_mm)
         fill["neck_d_max_mm"] = float(m_prox.caliper_max_mm)
-    if m_dist is not None and anat.iliac_diameter_mm is None:
+    if m_dist is not None and anat.iliac_diameter_mm is None and anat.region != "thoracic":
         fill["iliac_diameter_mm"] = float(m_dist.diameter_area_eq_mm)
     anat = dataclasses.replace(anat, **fill)
     sizing = assess_catalog(

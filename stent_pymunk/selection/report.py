@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .. import _io
 from ..errors import InputError
+from ..sizing.registry import COLUMNS
 from ..sizing.verdicts import Light
 from .records import Candidate, SelectionResult
 
@@ -23,27 +24,7 @@ __all__ = [
     "write_selection_outputs",
 ]
 
-#: Short column heading of each light.
-COLUMNS: dict[str, str] = {
-    "ifu": "IFU",
-    "oversizing": "OS",
-    "robustness": "ROB",
-    "neck_length": "LEN",
-    "infrarenal_angle": "ANG",
-    "neck_diameter": "DIA",
-    "conicity": "CON",
-    "thrombus": "THR",
-    "calcification": "CAL",
-    "ellipticity": "ELL",
-    "iliac": "ILI",
-    "access": "ACC",
-    "region": "REG",
-    "contact_margin": "CM*",
-    "acute_dilation": "DIL*",
-    "simulation": "SIM*",
-    "start": "ST*",
-    "seal_length": "SL*",
-}
+#: Column heading of each light: the light registry's (``sizing/registry.py``).
 _ANSI = {"green": "\033[42;30m", "amber": "\033[43;30m", "red": "\033[41;97m"}
 _RESET = "\033[0m"
 _MPL = {"green": "#3a9d23", "amber": "#f0a202", "red": "#d62828", "grey": "#b0b0b0"}
@@ -94,7 +75,10 @@ def format_selection_table(result: SelectionResult, *, colour: bool = False) -> 
     """
     m = result.proximal_metrics
     anat = result.sizing.anatomy
+    if result.sizing.note:  # nothing to rank (a thoracic section, no thoracic family)
+        return f"{result.sizing.note} (NOT FOR CLINICAL USE)"
     lines = [
+        result.sizing.headline,
         "NOT FOR CLINICAL USE: planning aid; check every size against the current IFU.",
         f"proximal section: perimeter {m.perimeter_mm:.1f} mm, area {m.area_mm2:.0f} mm^2, "
         f"D_area {m.diameter_area_eq_mm:.2f} mm, D_perim {m.diameter_perimeter_eq_mm:.2f} mm, "
@@ -102,10 +86,12 @@ def format_selection_table(result: SelectionResult, *, colour: bool = False) -> 
     ]
     if result.distal_metrics is not None:
         d = result.distal_metrics
-        lines.append(
-            f"distal section:   D_area {d.diameter_area_eq_mm:.2f} mm (the iliac diameter, "
-            "matched against limbs, not the main body)"
+        what = (
+            "thoracic: the distal landing, never matched against iliac limbs"
+            if anat.region == "thoracic"
+            else "the iliac diameter, matched against limbs, not the main body"
         )
+        lines.append(f"distal section:   D_area {d.diameter_area_eq_mm:.2f} mm ({what})")
     lines.append(
         f"neck diameter ({result.neck_measure}, lumen): {anat.neck_diameter_mm:.2f} mm, "
         f"sigma {anat.sigma_mm:g} mm"
@@ -139,9 +125,10 @@ def format_selection_table(result: SelectionResult, *, colour: bool = False) -> 
             + " ".join(_cell(x, colour, w) for x, w in zip(lights, w_l, strict=True))
         )
     lines.append(
-        "G green, A amber, R red, - not assessed (missing input: never a pass), i info; "
-        "* = advisory (uncalibrated physics or simulation), never ranks; '=' equivalent on the "
-        "available criteria"
+        "G green, A amber, R red, - not assessed (missing input or limit not in catalog: "
+        "never a pass), i info; CAT = what the catalog does not know, never ranks; * = advisory "
+        "(uncalibrated physics or simulation), never ranks; '=' equivalent on the available "
+        "criteria"
     )
     ties = {c.rank for c in result.candidates if c.assessment.tied}
     for r in sorted(ties):

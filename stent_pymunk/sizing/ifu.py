@@ -12,42 +12,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import overload
 
-from ..catalog import (
-    ACCEPTED_CONFIDENCE,
-    BAND_HALF_WIDTH_MM,
-    CONFIDENCE_TAGS,
-    Catalog,
-    Device,
-    sizes_for,
-)
+from ..catalog import ACCEPTED_CONFIDENCE, CONFIDENCE_TAGS, Catalog, Device, sizes_for
 from ..errors import InputError
-from ..laws.stent import default_stent_law
-from ..units import mmhg_to_pa
-from .criteria import DEFAULT_PULSE_PRESSURE_PA, contact_margin, round_tube_criterion
-from .formulas import DEFAULT_AORTA_EP_PA
+from .fit import STATUSES, in_convention, make_fit
 from .inputs import PatientAnatomy
-from .lights import (
-    access_light,
-    angle_light,
-    calcification_light,
-    conicity_light,
-    ellipticity_light,
-    grey,
-    hostile_neck,
-    iliac_light,
-    in_convention,
-    max_infrarenal_angle,
-    neck_diameter_light,
-    neck_length_light,
-    region_light,
-    thrombus_light,
-)
-from .verdicts import Light, oversize_light
+from .lights import hostile_neck
+from .registry import LIGHT_ORDER, RANKED_LIGHTS, REGISTRY
+from .verdicts import Light
 
 __all__ = [
-    "BAND_HALF_WIDTH_MM",
     "LIGHT_ORDER",
     "RANKED_LIGHTS",
     "HOSTILE_FEATURES",
@@ -59,36 +33,8 @@ __all__ = [
     "assess_device",
 ]
 
-#: Column order of the per-device lights (advisories last).
-LIGHT_ORDER: tuple[str, ...] = (
-    "ifu",
-    "oversizing",
-    "robustness",
-    "neck_length",
-    "infrarenal_angle",
-    "neck_diameter",
-    "conicity",
-    "thrombus",
-    "calcification",
-    "ellipticity",
-    "iliac",
-    "access",
-    "region",
-    "contact_margin",
-    "acute_dilation",
-)
-#: Device-specific lights counted by the ranking (patient-level lights are equal for every
-#: device and do not rank; advisories never rank).
-RANKED_LIGHTS: tuple[str, ...] = (
-    "ifu",
-    "oversizing",
-    "robustness",
-    "neck_length",
-    "infrarenal_angle",
-    "iliac",
-    "access",
-    "region",
-)
+#: The one line of a thoracic section when the catalog has no thoracic family.
+NO_THORACIC = "no thoracic device in the catalog: no ranking"
 #: The five patient-level hostile-neck features shown once above the list.
 HOSTILE_FEATURES: tuple[str, ...] = (
     "infrarenal_angle",
@@ -97,8 +43,6 @@ HOSTILE_FEATURES: tuple[str, ...] = (
     "thrombus",
     "calcification",
 )
-
-_SRC_SIGMA = "[PMID10637142] observers differ by > 2 mm; [Cayne2004]"
 
 
 @dataclass(frozen=True)
@@ -122,7 +66,8 @@ class DeviceAssessment:
         Oversizing of this size at ``d_min``, ``d_area`` and ``d_max`` (device convention), and
         ``d_minus`` / ``d_plus`` at D -/+ sigma; None where not measured.
     ifu_status : str
-        ``"inside"``, ``"not fully assessed"``, ``"cannot size"`` or ``"outside"``.
+        One of ``fit.STATUSES``: ``"inside"``, ``"inside (given inputs)"``, ``"inside
+        catalogued limits"``, ``"cannot size"`` or ``"outside"``.
     ifu_reasons : tuple of str
         Why outside (or what was not assessed).
     lights : tuple of Light
@@ -174,8 +119,8 @@ class DeviceAssessment:
 
     @property
     def group(self) -> int:
-        """0 inside or not fully assessed, 1 cannot size, 2 outside IFU."""
-        return {"outside": 2, "cannot size": 1}.get(self.ifu_status, 0)
+        """0 inside (given inputs), 1 catalogued limits only, 2 cannot size, 3 outside."""
+        return STATUSES[self.ifu_status]
 
     @property
     def sort_key(self) -> tuple[int, int, int]:
@@ -219,6 +164,8 @@ class SizingResult:
     stability : str
         Whether the rank-1 devices stay rank 1 when every diameter is D - sigma or D + sigma
         ("choice sensitive to measurement" when not).
+    note : str
+        Why nothing was ranked (a thoracic section without a thoracic family), else "".
     """
 
     anatomy: PatientAnatomy
@@ -226,6 +173,31 @@ class SizingResult:
     hostile: tuple[Light, ...]
     excluded: tuple[str, ...] = field(default_factory=tuple)
     stability: str = ""
+    note: str = ""
+
+    @property
+    def indicated(self) -> bool:
+        """Some sized device is inside IFU (on the given inputs, every limit catalogued)."""
+        return any(a.group == 0 and a.device is not None for a in self.assessments)
+
+    @property
+    def headline(self) -> str:
+        """The first line of every output: whether any device is inside IFU, before any rank."""
+        if self.note:
+            return self.note
+        by = {g: [a for a in self.assessments if a.group == g] for g in range(4)}
+        if self.indicated:
+            return f"{len(by[0])} device size(s) inside IFU on the given inputs"
+        parts = [
+            f"{len(by[g])} {w}"
+            for g, w in (
+                (1, "inside the catalogued limits only (check the IFU)"),
+                (2, "cannot size"),
+                (3, "outside IFU"),
+            )
+            if by[g]
+        ]
+        return "no device inside IFU: " + ", ".join(parts)
 
     @property
     def hostile_summary(self) -> str:
@@ -243,8 +215,11 @@ class SizingResult:
                 "summary": self.hostile_summary,
                 "features": [x.to_dict() for x in self.hostile],
             },
-            "ranking_rule": "lexicographic: inside IFU (or not fully assessed) before cannot "
-            "size before outside IFU; then fewer red, then fewer amber device-specific lights "
+            "indicated": self.indicated,
+            "headline": self.headline,
+            "ranking_rule": "lexicographic: inside IFU (on the given inputs) before inside the "
+            "catalogued limits only before cannot size before outside IFU; then fewer red, then "
+            "fewer amber lights of this patient against this device "
             f"({', '.join(RANKED_LIGHTS)}); equal keys share a rank ('equivalent on the "
             "available criteria'), shown in catalog order; advisories never rank",
             "assessments": [a.to_dict() for a in self.assessments],
@@ -253,190 +228,28 @@ class SizingResult:
         }
 
 
-@overload
-def _oversize(graft: float, d: float) -> float: ...
-@overload
-def _oversize(graft: float, d: float | None) -> float | None: ...
-def _oversize(graft: float, d: float | None) -> float | None:
-    return None if d is None else graft / d - 1.0
-
-
 def _assess(
-    anat: PatientAnatomy, fam: tuple[Device, ...], dev: Device | None, index: int
+    anat: PatientAnatomy,
+    fam: tuple[Device, ...],
+    dev: Device | None,
+    index: int,
+    *,
+    prescribed: bool = True,
 ) -> DeviceAssessment:
-    """One assessment of one family (``dev`` the size at D, or None)."""
-    ref = dev if dev is not None else fam[0]
-    conv = ref.measurement_convention
-    d = in_convention(anat, conv, anat.neck_diameter_mm)
-    sig = anat.sigma_mm
-    at = {
-        "d_minus": sizes_for(fam, None if d is None else d - sig),
-        "d": sizes_for(fam, d),
-        "d_plus": sizes_for(fam, None if d is None else d + sig),
-    }
-    sizes = {k: tuple(x.proximal_diameter_mm for x in v) for k, v in at.items()}
-    fam_lo = min(x.neck_min_mm for x in fam)
-    fam_hi = max(x.neck_max_mm for x in fam)
-    conv_src = f"convention {conv}: {ref.source}"
-    reasons: list[str] = []
-    lights: dict[str, Light] = {}
-    status = "inside"
-    if d is None and anat.neck_diameter_mm is not None and conv == "outer":
-        status = "cannot size"
-        lights["ifu"] = grey(
-            "ifu",
-            "cannot size: outer-to-outer IFU bands need --wall-thickness or the outer "
-            "diameter; never sized on the lumen",
-            conv_src,
-        )
-    elif d is None:
-        status = "cannot size"
-        lights["ifu"] = grey("ifu", "cannot size: no neck diameter", conv_src)
-    elif dev is None:
-        reasons.append(
-            f"neck {d:.1f} mm ({conv}) outside the treated range {fam_lo:g}-{fam_hi:g} mm"
-        )
-    graft = None if dev is None else dev.proximal_diameter_mm
-    oversize: dict[str, float | None] = {
-        "d_min": None,
-        "d_area": None,
-        "d_max": None,
-        "d_minus": None,
-        "d_plus": None,
-    }
-    if graft is not None and d is not None:
-        oversize = {
-            "d_min": _oversize(graft, in_convention(anat, conv, anat.neck_d_min_mm)),
-            "d_area": _oversize(graft, d),
-            "d_max": _oversize(graft, in_convention(anat, conv, anat.neck_d_max_mm)),
-            "d_minus": _oversize(graft, d - sig),
-            "d_plus": _oversize(graft, d + sig),
-        }
-    # device-specific gate checks
-    if d is not None:
-        if anat.neck_length_mm is not None and ref.min_neck_length_mm is not None:
-            if anat.neck_length_mm < ref.min_neck_length_mm:
-                reasons.append(
-                    f"neck length {anat.neck_length_mm:.0f} mm < IFU {ref.min_neck_length_mm:g} mm"
-                )
-        limit = max_infrarenal_angle(anat, ref)
-        if anat.infrarenal_angle_deg is not None and limit is not None:
-            if anat.infrarenal_angle_deg > limit:
-                reasons.append(
-                    f"infrarenal angle {anat.infrarenal_angle_deg:.0f} deg > IFU {limit:g} deg"
-                )
-        sup = ref.max_suprarenal_angle_deg
-        if anat.suprarenal_angle_deg is not None and sup is not None:
-            if anat.suprarenal_angle_deg > sup:
-                reasons.append(
-                    f"suprarenal angle {anat.suprarenal_angle_deg:.0f} deg > IFU {sup:g} deg"
-                )
-    lights["iliac"], why = iliac_light(anat, ref)
-    reasons += why
-    lights["access"], why = access_light(anat, dev if dev is not None else ref)
-    reasons += why if dev is not None else []
-    lights["region"], why = region_light(anat, ref)
-    reasons += why
-    missing = []
-    if anat.neck_length_mm is None:
-        missing.append("neck length")
-    if anat.infrarenal_angle_deg is None:
-        missing.append("infrarenal angle")
-    if reasons:  # a gate failure wins over "cannot size" (e.g. the wrong region)
-        head = "OUTSIDE IFU: " + "; ".join(reasons)
-        if status == "cannot size":
-            head += "; " + lights["ifu"].reason
-        status = "outside"
-        lights["ifu"] = Light("ifu", "red", head, conv_src)
-    elif status != "cannot size":
-        notes = []
-        colour = "green"
-        if conv == "unknown":
-            colour = "amber"
-            notes.append("convention unverified (inner or outer wall?)")
-        if ref.confidence == "R":
-            colour = "amber"
-            notes.append("unverified (R) catalog row")
-        if missing:
-            status = "not fully assessed"
-            colour = "grey" if colour == "green" else colour
-            notes.append("not assessed: " + ", ".join(missing))
-        head = "inside the IFU bands" if notes else "inside IFU on the given inputs"
-        lights["ifu"] = Light("ifu", colour, "; ".join([head, *notes]), conv_src)
-    if graft is not None and d is not None:
-        colour, ov_why = oversize_light(_oversize(graft, d))  # = oversize["d_area"]
-        rng = [v for k in ("d_min", "d_max") if (v := oversize[k]) is not None]
-        extra = f"; D_min..D_max {max(rng):+.0%}..{min(rng):+.0%}" if len(rng) == 2 else ""
-        lights["oversizing"] = Light(
-            "oversizing",
-            colour,
-            f"{graft:g} mm on D_area {d:.1f} mm ({conv}): {ov_why}{extra}; "
-            f"D +/- {sig:g} mm: {oversize['d_plus']:+.0%}..{oversize['d_minus']:+.0%}",
-            "[vanPrehn2009]; [Sternbergh2004]; [SherTadros2017]",
-        )
-        same = sizes["d_minus"] == sizes["d"] == sizes["d_plus"]
-        txt = "/".join(",".join(f"{x:g}" for x in v) or "none" for v in sizes.values())
-        lights["robustness"] = Light(
-            "robustness",
-            "green" if same else "amber",
-            (f"same size across D +/- {sig:g} mm" if same else "band edge: re-measure")
-            + f" (sizes {txt} mm at D-{sig:g}/D/D+{sig:g})",
-            _SRC_SIGMA,
-        )
-    else:
-        lights["oversizing"] = grey("oversizing", "not assessed: no size at D")
-        lights["robustness"] = grey("robustness", "not assessed: no size at D")
-    lights["neck_length"] = neck_length_light(anat, ref)
-    lights["infrarenal_angle"] = angle_light(anat, ref)
-    lights["neck_diameter"] = neck_diameter_light(anat, None if d is None else fam_hi)
-    lights["conicity"] = conicity_light(anat)
-    lights["thrombus"] = thrombus_light(anat)
-    lights["calcification"] = calcification_light(anat)
-    lights["ellipticity"] = ellipticity_light(anat)
-    if graft is not None and d is not None:
-        pp = (
-            DEFAULT_PULSE_PRESSURE_PA
-            if anat.pulse_pressure_mmhg is None
-            else mmhg_to_pa(anat.pulse_pressure_mmhg)
-        )
-        ep = None if anat.ep_kpa is None else anat.ep_kpa * 1e3
-        m = contact_margin(_oversize(graft, d), pulse_pressure_pa=pp, aorta_ep_pa=ep)
-        lo, hi = m.ep_range_pa
-        lights["contact_margin"] = Light(
-            "contact_margin",
-            m.light,
-            f"uncalibrated physics: oversize - PP/Ep = {m.margin_worst:+.1%} (worst, Ep "
-            f"{lo / 1e3:.0f} kPa) to {m.margin_best:+.1%} (Ep {hi / 1e3:.0f} kPa)",
-            "docs/criteria.md, systolic contact margin [D]",
-            advisory=True,
-        )
-        rt = round_tube_criterion(d, default_stent_law(graft), ep or DEFAULT_AORTA_EP_PA)
-        lights["acute_dilation"] = Light(
-            "acute_dilation",
-            "info",
-            f"uncalibrated physics, report stent law (not this device): neck +"
-            f"{rt.aorta_strain:.1%}, contact {rt.contact_pressure_mmhg:.0f} mmHg",
-            "report section 3.1 (round tubes)",
-            advisory=True,
-        )
-    else:
-        lights["contact_margin"] = Light(
-            "contact_margin", "grey", "not assessed: no size at D", advisory=True
-        )
-        lights["acute_dilation"] = Light(
-            "acute_dilation", "grey", "not assessed: no size at D", advisory=True
-        )
+    """One assessment of one family (``dev`` the size, or None): the registry's lights."""
+    fit = make_fit(anat, fam, dev, prescribed=prescribed)
+    ref = fit.ref
     return DeviceAssessment(
         family_key=ref.family_key,
         family_label=f"{ref.manufacturer} {ref.family}",
         device=dev,
-        convention=conv,
-        diameter_mm=d,
-        sizes_mm=sizes,
-        oversize=oversize,
-        ifu_status=status,
-        ifu_reasons=tuple(reasons),
-        lights=tuple(lights[k] for k in LIGHT_ORDER),
+        convention=fit.conv,
+        diameter_mm=fit.d,
+        sizes_mm=fit.sizes,
+        oversize=fit.oversize,
+        ifu_status=fit.status,
+        ifu_reasons=fit.reasons,
+        lights=tuple(s.fn(fit) for s in REGISTRY if s.fn is not None),
         catalog_index=index,
     )
 
@@ -488,8 +301,12 @@ def _assess_all(
     out: list[DeviceAssessment] = []
     excluded: list[str] = []
     index = {id(d): i for i, d in enumerate(catalog.devices)}
-    for key in keys:
-        fam = tuple(d for d in catalog.family(key) if d.confidence in confidence)
+    fams = {k: tuple(d for d in catalog.family(k) if d.confidence in confidence) for k in keys}
+    if anatomy.region == "thoracic" and not any(
+        d.region == "thoracic" for fam in fams.values() for d in fam
+    ):
+        return (), (NO_THORACIC,)
+    for key, fam in fams.items():
         if not fam:
             tags = sorted({d.confidence for d in catalog.family(key)})
             excluded.append(f"{key}: rows of confidence {', '.join(tags)} not accepted")
@@ -535,7 +352,8 @@ def assess_device(
         raise InputError(f"diameter_mm = {diameter_mm:g}: no accepted {family} size of it")
     index = next(i for i, d in enumerate(catalog.devices) if d is dev)
     d = in_convention(anatomy, dev.measurement_convention, anatomy.neck_diameter_mm)
-    return _assess(anatomy, fam, dev, index), dev in sizes_for(fam, d)
+    ifu = dev in sizes_for(fam, d)
+    return _assess(anatomy, fam, dev, index, prescribed=ifu), ifu
 
 
 def _top(ranked: Sequence[DeviceAssessment]) -> tuple[str, ...]:
@@ -582,6 +400,8 @@ def assess_catalog(
         Every family (outside-IFU ones listed, not hidden), ranked.
     """
     ranked, excluded = _assess_all(catalog, anatomy, confidence=confidence, families=families)
+    if excluded == (NO_THORACIC,):
+        return SizingResult(anatomy, (), hostile_neck(anatomy), note=NO_THORACIC)
     top = _top(ranked)
     stability = ""
     if top:

@@ -61,6 +61,10 @@ class PatientAnatomy:
     sigma_mm : float
         Measurement uncertainty of the diameters, mm (default 2: observers "regularly"
         differ by more than 2 mm [PMID10637142]).
+    repeat_mm : float
+        Half-width of the repeat-measurement interval the oversizing light is classified over,
+        mm (default 1: within 1.18 mm SD of paired neck measurements [PMID10637142]); in
+        ``(0, sigma_mm]``.
     pulse_pressure_mmhg : float or None
         Pulse pressure for the contact-margin advisory (None: 40 mmHg assumed).
     ep_kpa : float or None
@@ -84,6 +88,7 @@ class PatientAnatomy:
     access_diameter_mm: float | None = None
     region: str | None = None
     sigma_mm: float = 2.0
+    repeat_mm: float = 1.0
     pulse_pressure_mmhg: float | None = None
     ep_kpa: float | None = None
 
@@ -97,6 +102,7 @@ class PatientAnatomy:
             "iliac_diameter_mm",
             "access_diameter_mm",
             "sigma_mm",
+            "repeat_mm",
             "pulse_pressure_mmhg",
             "ep_kpa",
         )
@@ -137,6 +143,10 @@ class PatientAnatomy:
         lo, hi = self.neck_d_min_mm, self.neck_d_max_mm
         if lo is not None and hi is not None and lo > hi and not errors:
             errors.append(f"neck_d_min_mm = {lo!r}: must be <= neck_d_max_mm = {hi!r}")
+        if not errors and self.repeat_mm > self.sigma_mm:
+            errors.append(
+                f"repeat_mm = {self.repeat_mm!r}: must be > 0 and <= sigma_mm = {self.sigma_mm!r}"
+            )
         od, nd = self.outer_diameter_mm, self.neck_diameter_mm
         if od is not None and nd is not None and od < nd and not errors:
             errors.append(f"outer_diameter_mm = {od!r}: must be >= the lumen neck diameter {nd!r}")

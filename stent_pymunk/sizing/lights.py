@@ -1,100 +1,283 @@
-"""The per-criterion traffic lights of IFU-first sizing (``docs/criteria.md``, section 5.4 table).
+"""The per-criterion traffic lights of IFU-first sizing (``docs/criteria.md``, "Traffic lights").
 
 Each function returns a :class:`~stent_pymunk.sizing.verdicts.Light` with a reason and a source
-(keys of ``docs/references.md``); grey means "not assessed" (a missing input), never a pass.
-Thresholds marked ``[D, judgement]`` are this project's judgement (derived from the cited
-sources, not taken from them; ``docs/criteria.md`` says which).
+(keys of ``docs/references.md``); grey means "not assessed" (a missing input, or a limit the
+catalog lacks: "check the IFU"), never a pass. The device lights read a
+:class:`~stent_pymunk.sizing.fit.Fit`; which light exists, its column and whether it ranks is
+:mod:`stent_pymunk.sizing.registry`. Thresholds marked ``[D, judgement]`` are this project's
+judgement (derived from the cited sources, not taken from them; ``docs/criteria.md`` says which).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, Protocol
 
-from ..catalog import BAND_HALF_WIDTH_MM, Device
+from ..laws.stent import default_stent_law
+from ..units import mmhg_to_pa
+from .criteria import DEFAULT_PULSE_PRESSURE_PA, contact_margin, round_tube_criterion
+from .fit import Fit, LimitCheck
+from .formulas import DEFAULT_AORTA_EP_PA
 from .inputs import PatientAnatomy
-from .verdicts import Light
+from .verdicts import Light, oversize_colour, oversize_light
 
 __all__ = [
-    "in_convention",
     "grey",
+    "ifu_light",
+    "catalog_light",
+    "oversizing_light",
+    "robustness_light",
     "neck_length_light",
-    "max_infrarenal_angle",
     "angle_light",
+    "limit_light",
+    "iliac_light",
     "neck_diameter_light",
     "conicity_light",
     "thrombus_light",
     "calcification_light",
     "ellipticity_light",
-    "iliac_light",
-    "access_light",
-    "region_light",
+    "contact_margin_light",
+    "acute_dilation_light",
     "hostile_neck",
     "SIMULATION_SOURCE",
     "simulation_light",
     "start_light",
 ]
 
-_SRC_LENGTH = "[Zenith-AU] endoleak 57 % in necks <= 10 mm; [PMID19939708] pull-out -40-49 %"
-_SRC_ANGLE = "[EUROSTAR-angle] > 60 deg: early type I OR 2.32; [Zuidema2022] OR 4.27"
-_SRC_DIAM = "[Stather2012] Leicester HNA; [Zuidema2022] OR 3.32; [LargeNeck-MA] HR 6.69"
+SRC_LENGTH = "[Zenith-AU] endoleak 57 % in necks <= 10 mm; [PMID19939708] pull-out -40-49 %"
+SRC_ANGLE = "[EUROSTAR-angle] > 60 deg: early type I OR 2.32; [Zuidema2022] OR 4.27"
+SRC_DIAM = "[Stather2012] Leicester HNA; [Zuidema2022] OR 3.32; [LargeNeck-MA] HR 6.69"
+SRC_SIGMA = "[PMID10637142] observers differ by > 2 mm; [Cayne2004]"
+SRC_ACCESS = "sheath French / 3 = minimum vessel mm ([Kagamin-IFU] byFrenchSize) [V-peer]"
+SRC_OVERSIZE = "[vanPrehn2009]; [Sternbergh2004]; [SherTadros2017]"
+_PULLOUT = "; bench pull-out 40-49 % lower at 10 than at 15 mm seal (Endurant/Excluder)"
+#: (upper bound, colour, band) of the patient-level neck length (mm, ``value < bound``) and
+#: infrarenal angle (deg, ``value <= bound``) bands.
+_LENGTH_BANDS = (
+    (10.0, "red", "< 10 mm"),
+    (15.0, "amber", "10-15 mm"),
+    (math.inf, "green", ">= 15 mm"),
+)
+_ANGLE_BANDS = (
+    (45.0, "green", "<= 45 deg [D, judgement]"),
+    (60.0, "amber", "45-60 deg"),
+    (math.inf, "red", "> 60 deg"),
+)
 
 
-def in_convention(anat: PatientAnatomy, conv: str, lumen: float | None) -> float | None:
-    """The diameter in a family's convention: the lumen, or the outer wall for "outer"."""
-    return anat.outer(lumen) if conv == "outer" else lumen
-
-
-def grey(criterion: str, reason: str, source: str = "") -> Light:
+def grey(criterion: str, reason: str, source: str = "", advisory: bool = False) -> Light:
     """A grey (not assessed) light."""
-    return Light(criterion, "grey", reason, source)
+    return Light(criterion, "grey", reason, source, advisory)
 
 
-def neck_length_light(anat: PatientAnatomy, dev: Device) -> Light:
-    """Neck length: >= 15 mm green, 10-15 mm amber, < 10 mm or < the device minimum red."""
-    length = anat.neck_length_mm
-    dmin = dev.min_neck_length_mm
-    if length is None:
-        return grey("neck_length", "not assessed: neck length not given", _SRC_LENGTH)
-    own = f"IFU min {dmin:g} mm" if dmin is not None else "IFU min not in catalog"
-    if length < 10.0 or (dmin is not None and length < dmin):
-        return Light("neck_length", "red", f"{length:.0f} mm: < 10 mm or < {own}", _SRC_LENGTH)
-    if length < 15.0:
-        return Light(
-            "neck_length",
-            "amber",
-            f"{length:.0f} mm: >= {own}, < 15 mm; bench pull-out 40-49 % lower at 10 than at "
-            "15 mm seal (Endurant/Excluder)",
-            _SRC_LENGTH,
+def _banded(key: str, value, unit: str, bands, src: str, chk: LimitCheck | None, *, le=False):
+    """A hostile-neck band light, read against the device's own limit when ``chk`` is given."""
+    if value is None:
+        return grey(key, f"not assessed: {key.replace('_', ' ')} not given", src)
+    colour, band = next((c, b) for hi, c, b in bands if (value <= hi if le else value < hi))
+    head = f"{value:.0f} {unit}: {band}"
+    if chk is None:
+        return Light(key, colour, head, src)
+    if chk.status == "failed":
+        return Light(key, "red", f"{head}; outside this device's IFU: {chk.text}", src)
+    if chk.status != "met":
+        return grey(key, f"{head}; device limit not in catalog: check the IFU", src)
+    note = "" if colour == "green" else ", hostile-neck feature"
+    extra = _PULLOUT if colour == "amber" and key == "neck_length" else ""
+    return Light(key, colour, f"{head}{note}{extra}; inside this device's IFU ({chk.text})", src)
+
+
+def neck_length_light(fit: Fit) -> Light:
+    """Neck length: >= 15 mm green, 10-15 mm amber, < 10 mm red; against the device minimum."""
+    v = fit.anat.neck_length_mm
+    return _banded("neck_length", v, "mm", _LENGTH_BANDS, SRC_LENGTH, fit.limit("neck_length"))
+
+
+def angle_light(fit: Fit) -> Light:
+    """Infrarenal angle: <= 45 green, 45-60 amber, > 60 deg red; against the device maximum."""
+    v, chk = fit.anat.infrarenal_angle_deg, fit.limit("infrarenal_angle")
+    return _banded("infrarenal_angle", v, "deg", _ANGLE_BANDS, SRC_ANGLE, chk, le=True)
+
+
+def limit_light(key: str, source: str = ""):
+    """The light of one IFU limit (:class:`~stent_pymunk.sizing.fit.LimitCheck`).
+
+    Met green, failed red, anything else grey (not assessed, not applicable, not in catalog).
+    """
+
+    def light(fit: Fit) -> Light:
+        c = fit.limit(key)
+        colour = {"met": "green", "failed": "red"}.get(c.status, "grey")
+        return Light(key, colour, c.text, source or fit.ref.limits_source or "catalog")
+
+    light.__doc__ = f"The {key.replace('_', ' ')} limit of the device."
+    return light
+
+
+def iliac_light(fit: Fit) -> Light:
+    """Iliac landing against the family's envelope and seal length, with its limb."""
+    base = limit_light("iliac", fit.ref.iliac_source or "no iliac source in the catalog")(fit)
+    if base.colour != "green":
+        return base
+    d = fit.limit("iliac").text.split()[1]  # "iliac 12.0 mm inside ..."
+    limb = [x for x in fit.ref.limbs if x.vessel_min_mm - 0.5 <= float(d) < x.vessel_max_mm + 0.5]
+    tail = (
+        f"; limb {limb[0].limb_diameter_mm:g} mm ({limb[0].vessel_min_mm:g}-"
+        f"{limb[0].vessel_max_mm:g} mm band)"
+        if limb
+        else "; no limb table in the catalog"
+    )
+    seal = "" if fit.anat.iliac_seal_length_mm is not None else "; seal length not assessed"
+    return Light("iliac", "green", base.reason + tail + seal, base.source)
+
+
+def ifu_light(fit: Fit) -> Light:
+    """The IFU gate (ranks through the group, not the colour count).
+
+    Red outside (with reasons), grey cannot size, amber inside the catalogued limits only (a
+    limit the catalog lacks), grey inside on the given inputs, green inside on every limit.
+    """
+    src = f"convention {fit.conv}: {fit.ref.source}"
+    st = fit.status
+    names = {
+        s: [c.key.replace("_", " ") for c in fit.limits if c.status == s]
+        for s in ("uncatalogued", "unmeasured")
+    }
+    if st == "outside":
+        return Light("ifu", "red", "OUTSIDE IFU: " + "; ".join(fit.reasons), src)
+    if st == "cannot size" and fit.anat.neck_diameter_mm is None:
+        return grey("ifu", "cannot size: no neck diameter", src)
+    if st == "cannot size":
+        return grey(
+            "ifu",
+            "cannot size: outer-to-outer IFU bands need wall_thickness_mm or outer_diameter_mm; "
+            "never sized on the lumen",
+            src,
         )
-    return Light("neck_length", "green", f"{length:.0f} mm: >= 15 mm ({own})", _SRC_LENGTH)
+    miss = f"; not assessed: {', '.join(names['unmeasured'])}" if names["unmeasured"] else ""
+    if st == "inside catalogued limits":
+        unc = names["uncatalogued"]
+        why = (
+            f"inside the catalogued limits; {len(unc)} limit(s) not catalogued "
+            f"({', '.join(unc)}): check the IFU"
+        )
+        return Light("ifu", "amber", why + miss, src)
+    if st == "inside (given inputs)":
+        return grey("ifu", "inside IFU on the given inputs" + miss, src)
+    return Light("ifu", "green", "inside IFU on every catalogued limit", src)
 
 
-def max_infrarenal_angle(anat: PatientAnatomy, dev: Device) -> float | None:
-    """The device's infrarenal angle limit, with the angle-conditional long-neck rule."""
-    limit = dev.max_infrarenal_angle_deg
-    if (
-        dev.long_neck_length_mm is not None
-        and anat.neck_length_mm is not None
-        and anat.neck_length_mm >= dev.long_neck_length_mm
-    ):
-        limit = dev.long_neck_max_infrarenal_angle_deg
-    return limit
+def catalog_light(fit: Fit) -> Light:
+    """What the catalog does not know about this family (never ranks).
+
+    Amber on an unverified convention, a recalled (R) row or limits not catalogued; else info.
+    """
+    ref = fit.ref
+    notes = [f"{ref.confidence} row"]
+    if fit.conv == "unknown":
+        notes.append("convention unverified (inner or outer wall?)")
+    if ref.confidence == "R":
+        notes.append("unverified (R) catalog row")
+    if fit.uncatalogued:
+        notes.append("not in catalog: " + ", ".join(fit.uncatalogued))
+    colour = "amber" if len(notes) > 1 else "info"
+    return Light("catalog", colour, "; ".join(notes), ref.limits_source or ref.source)
 
 
-def angle_light(anat: PatientAnatomy, dev: Device | None) -> Light:
-    """Infrarenal angle: <= 45 deg green, 45-60 amber, > 60 deg or > the device maximum red."""
-    a = anat.infrarenal_angle_deg
-    if a is None:
-        return grey("infrarenal_angle", "not assessed: infrarenal angle not given", _SRC_ANGLE)
-    limit = None if dev is None else max_infrarenal_angle(anat, dev)
-    own = f"; IFU max {limit:g} deg" if limit is not None else ""
-    if a > 60.0 or (limit is not None and a > limit):
-        return Light("infrarenal_angle", "red", f"{a:.0f} deg: > 60 deg{own}", _SRC_ANGLE)
-    if a > 45.0:
-        return Light("infrarenal_angle", "amber", f"{a:.0f} deg: 45-60 deg{own}", _SRC_ANGLE)
+def oversizing_light(fit: Fit) -> Light:
+    """Oversizing at D_area in the device's convention, classified over D +/- repeat_mm.
+
+    Green when the centre is in the window; amber "borderline" when the interval straddles a
+    threshold the centre is beyond; the IFU's own size is never amber on oversizing alone. An
+    outer wall from an assumed wall thickness is amber "outer wall estimated".
+    """
+    g, d, a = fit.graft, fit.d, fit.anat
+    if g is None or d is None:
+        return grey("oversizing", "not assessed: no size at D")
+    r = a.repeat_mm
+    o, lo, hi = g / d - 1.0, g / (d + r) - 1.0, g / max(d - r, 1e-9) - 1.0
+    colour, why = oversize_light(o)
+    borderline = len({colour, oversize_colour(lo), oversize_colour(hi)}) > 1
+    notes = []
+    if fit.prescribed and colour == "amber":
+        colour = "green"
+        notes.append("the IFU's own size: not amber on oversizing alone")
+    elif colour == "red" and borderline:
+        colour = "amber"
+    if borderline:
+        notes.append(f"borderline: {hi:+.1%}..{lo:+.1%} over D +/- {r:g} mm")
+    if fit.outer_estimated and colour == "green":
+        colour = "amber"
+        notes.append(
+            f"outer wall estimated (lumen + 2 x {a.wall_thickness_mm:g} mm wall_thickness_mm), "
+            "not measured"
+        )
+    ov = fit.oversize
+    rng = [v for k in ("d_min", "d_max") if (v := ov[k]) is not None]
+    extra = f"; D_min..D_max {max(rng):+.0%}..{min(rng):+.0%}" if len(rng) == 2 else ""
+    tail = "".join(f"; {n}" for n in notes)
     return Light(
-        "infrarenal_angle", "green", f"{a:.0f} deg: <= 45 deg [D, judgement]{own}", _SRC_ANGLE
+        "oversizing",
+        colour,
+        f"{g:g} mm on D_area {d:.1f} mm ({fit.conv}): {why}{extra}{tail}; D +/- "
+        f"{a.sigma_mm:g} mm: {ov['d_plus']:+.0%}..{ov['d_minus']:+.0%}",
+        SRC_OVERSIZE,
+    )
+
+
+def robustness_light(fit: Fit) -> Light:
+    """Size robustness: green when the IFU size is the same at D - sigma, D and D + sigma."""
+    if fit.graft is None:
+        return grey("robustness", "not assessed: no size at D")
+    s, sig = fit.sizes, fit.anat.sigma_mm
+    same = s["d_minus"] == s["d"] == s["d_plus"]
+    txt = "/".join(",".join(f"{x:g}" for x in v) or "none" for v in s.values())
+    head = f"same size across D +/- {sig:g} mm" if same else "band edge: re-measure"
+    return Light(
+        "robustness",
+        "green" if same else "amber",
+        f"{head} (sizes {txt} mm at D-{sig:g}/D/D+{sig:g})",
+        SRC_SIGMA,
+    )
+
+
+def contact_margin_light(fit: Fit) -> Light:
+    """Systolic contact margin oversize - PP/Ep over the Ep range (advisory)."""
+    if fit.graft is None or fit.d is None:
+        return grey("contact_margin", "not assessed: no size at D", advisory=True)
+    a = fit.anat
+    pp = (
+        DEFAULT_PULSE_PRESSURE_PA
+        if a.pulse_pressure_mmhg is None
+        else mmhg_to_pa(a.pulse_pressure_mmhg)
+    )
+    ep = None if a.ep_kpa is None else a.ep_kpa * 1e3
+    m = contact_margin(fit.graft / fit.d - 1.0, pulse_pressure_pa=pp, aorta_ep_pa=ep)
+    lo, hi = m.ep_range_pa
+    return Light(
+        "contact_margin",
+        m.light,
+        f"uncalibrated physics: oversize - PP/Ep = {m.margin_worst:+.1%} (worst, Ep "
+        f"{lo / 1e3:.0f} kPa) to {m.margin_best:+.1%} (Ep {hi / 1e3:.0f} kPa)",
+        "docs/criteria.md, systolic contact margin [D]",
+        advisory=True,
+    )
+
+
+def acute_dilation_light(fit: Fit) -> Light:
+    """Round-tube acute dilation and contact pressure with the report's stent law (info)."""
+    if fit.graft is None or fit.d is None:
+        return grey("acute_dilation", "not assessed: no size at D", advisory=True)
+    ep = None if fit.anat.ep_kpa is None else fit.anat.ep_kpa * 1e3
+    rt = round_tube_criterion(fit.d, default_stent_law(fit.graft), ep or DEFAULT_AORTA_EP_PA)
+    return Light(
+        "acute_dilation",
+        "info",
+        f"uncalibrated physics, report stent law (not this device): neck +"
+        f"{rt.aorta_strain:.1%}, contact {rt.contact_pressure_mmhg:.0f} mmHg",
+        "report section 3.1 (round tubes)",
+        advisory=True,
     )
 
 
@@ -102,14 +285,14 @@ def neck_diameter_light(anat: PatientAnatomy, family_max: float | None) -> Light
     """Neck diameter: <= 28 mm green, > 28 mm amber, above the family's largest band red."""
     d = anat.neck_diameter_mm
     if d is None:
-        return grey("neck_diameter", "not assessed: neck diameter not given", _SRC_DIAM)
-    if family_max is not None and d >= family_max + BAND_HALF_WIDTH_MM:
+        return grey("neck_diameter", "not assessed: neck diameter not given", SRC_DIAM)
+    if family_max is not None and d > family_max:
         return Light(
-            "neck_diameter", "red", f"{d:.1f} mm: above the family's {family_max:g} mm", _SRC_DIAM
+            "neck_diameter", "red", f"{d:.1f} mm: above the family's {family_max:g} mm", SRC_DIAM
         )
     if d > 28.0:
-        return Light("neck_diameter", "amber", f"{d:.1f} mm: > 28 mm (large neck)", _SRC_DIAM)
-    return Light("neck_diameter", "green", f"{d:.1f} mm: <= 28 mm", _SRC_DIAM)
+        return Light("neck_diameter", "amber", f"{d:.1f} mm: > 28 mm (large neck)", SRC_DIAM)
+    return Light("neck_diameter", "green", f"{d:.1f} mm: <= 28 mm", SRC_DIAM)
 
 
 def conicity_light(anat: PatientAnatomy) -> Light:
@@ -179,66 +362,6 @@ def ellipticity_light(anat: PatientAnatomy) -> Light:
     return Light("ellipticity", "green", f"D_min/D_max {r:.2f} >= 0.9", src)
 
 
-def iliac_light(anat: PatientAnatomy, dev: Device) -> tuple[Light, list[str]]:
-    """Iliac landing against the family's envelope and limbs; returns (light, gate reasons)."""
-    d_lumen = anat.iliac_diameter_mm
-    src = dev.iliac_source or "no iliac source in the catalog"
-    if d_lumen is None:
-        return grey("iliac", "not assessed: iliac diameter not given", src), []
-    if dev.iliac_min_mm is None or dev.iliac_max_mm is None:
-        return grey("iliac", "not assessed: no iliac envelope in the catalog", src), []
-    d = in_convention(anat, dev.measurement_convention, d_lumen)
-    if d is None:
-        return grey("iliac", "cannot size: outer-wall iliac envelope, no wall input", src), []
-    reasons = []
-    if not dev.iliac_min_mm <= d <= dev.iliac_max_mm:
-        reasons.append(f"iliac {d:.1f} mm outside {dev.iliac_min_mm:g}-{dev.iliac_max_mm:g} mm")
-    seal = anat.iliac_seal_length_mm
-    if seal is not None and dev.min_iliac_seal_length_mm is not None:
-        if seal < dev.min_iliac_seal_length_mm:
-            reasons.append(f"iliac seal {seal:.0f} mm < {dev.min_iliac_seal_length_mm:g} mm")
-    if reasons:
-        return Light("iliac", "red", "; ".join(reasons), src), reasons
-    limb = [x for x in dev.limbs if x.vessel_min_mm - 0.5 <= d < x.vessel_max_mm + 0.5]
-    limb_txt = (
-        f"; limb {limb[0].limb_diameter_mm:g} mm ({limb[0].vessel_min_mm:g}-"
-        f"{limb[0].vessel_max_mm:g} mm band)"
-        if limb
-        else "; no limb table in the catalog"
-    )
-    seal_txt = "" if seal is not None else "; seal length not assessed"
-    return Light(
-        "iliac", "green", f"iliac {d:.1f} mm inside the envelope{limb_txt}{seal_txt}", src
-    ), []
-
-
-def access_light(anat: PatientAnatomy, dev: Device) -> tuple[Light, list[str]]:
-    """Access vessel against the sheath (French / 3 mm); returns (light, gate reasons)."""
-    a = anat.access_diameter_mm
-    src = "sheath French / 3 = minimum vessel mm ([Kagamin-IFU] byFrenchSize) [V-peer]"
-    if a is None:
-        return grey("access", "not assessed: access-vessel diameter not given", src), []
-    if dev.sheath_fr is None:
-        return grey("access", "not assessed: sheath size not in the catalog", src), []
-    need = dev.sheath_fr / 3.0
-    if a < need:
-        why = f"access {a:.1f} mm < {need:.2f} mm for {dev.sheath_fr:g} Fr"
-        return Light("access", "red", why, src), [why]
-    return Light(
-        "access", "green", f"access {a:.1f} mm >= {need:.2f} mm ({dev.sheath_fr:g} Fr)", src
-    ), []
-
-
-def region_light(anat: PatientAnatomy, dev: Device) -> tuple[Light, list[str]]:
-    """Device region against the section's; returns (light, gate reasons)."""
-    if anat.region is None:
-        return grey("region", f"not assessed: region not stated (device: {dev.region})"), []
-    if anat.region != dev.region:
-        why = f"wrong region: {dev.region} device, {anat.region} section"
-        return Light("region", "red", why, "catalog region"), [why]
-    return Light("region", "green", f"{dev.region}", "catalog region"), []
-
-
 def hostile_neck(anat: PatientAnatomy) -> tuple[Light, ...]:
     """The five patient-level hostile-neck features (device limits not applied).
 
@@ -252,8 +375,9 @@ def hostile_neck(anat: PatientAnatomy) -> tuple[Light, ...]:
     tuple of Light
         Angle, neck diameter, conicity, thrombus, calcification.
     """
+    angle = anat.infrarenal_angle_deg
     return (
-        angle_light(anat, None),
+        _banded("infrarenal_angle", angle, "deg", _ANGLE_BANDS, SRC_ANGLE, None, le=True),
         neck_diameter_light(anat, None),
         conicity_light(anat),
         thrombus_light(anat),

@@ -18,6 +18,7 @@ __all__ = [
     "OVERSIZE_CAUTION_MAX",
     "OVERSIZING_SOURCES",
     "LIGHTS",
+    "oversize_colour",
     "oversize_light",
     "Light",
     "CircumferenceVerdict",
@@ -53,8 +54,36 @@ PWV_PLAUSIBLE_M_S: tuple[float, float] = (4.0, 12.0)
 LIGHTS: tuple[str, ...] = ("green", "amber", "red", "grey", "info")
 
 
+def oversize_colour(oversize: float) -> str:
+    """The colour of an oversizing fraction on the one window, at its printed precision.
+
+    Classified on the percentage as printed with one decimal (``f"{oversize:.1%}"``), so the
+    printed number and the colour always agree: +10.0 % is green even when the float is 9.996 %.
+
+    Examples
+    --------
+    >>> [oversize_colour(x) for x in (0.20, 0.27, -0.01, 0.09996, 0.0994)]
+    ['green', 'amber', 'red', 'green', 'amber']
+    """
+    pct = float(f"{100.0 * oversize:.1f}")
+    lo, hi = (100.0 * x for x in OVERSIZE_GREEN)
+    if pct <= 0.0 or pct > 100.0 * OVERSIZE_CAUTION_MAX:
+        return "red"
+    return "green" if lo <= pct <= hi else "amber"
+
+
+_OVERSIZE_WHY = {
+    ("red", False): "no oversizing, no radial contact margin",
+    ("amber", False): "below 10 %, thin seal margin [vanPrehn2009]",
+    ("green", False): "within 10-25 % [vanPrehn2009]",
+    ("green", True): "within 10-25 % [vanPrehn2009]",
+    ("amber", True): "25-30 %, above the band with evidence of benefit",
+    ("red", True): "above 30 %, migration and infolding [Sternbergh2004]",
+}
+
+
 def oversize_light(oversize: float) -> tuple[str, str]:
-    """Colour and reason of an oversizing fraction on the one window.
+    """Colour and reason of an oversizing fraction on the one window (:func:`oversize_colour`).
 
     Parameters
     ----------
@@ -71,18 +100,9 @@ def oversize_light(oversize: float) -> tuple[str, str]:
     >>> oversize_light(0.20)[0], oversize_light(0.27)[0], oversize_light(-0.01)[0]
     ('green', 'amber', 'red')
     """
-    lo, hi = OVERSIZE_GREEN
-    eps = 1e-12  # 10.0 % and 25.0 % computed in floating point count as inside the band
-    pct = f"{oversize:+.1%}"
-    if oversize <= 0.0:
-        return "red", f"{pct}: no oversizing, no radial contact margin"
-    if oversize < lo - eps:
-        return "amber", f"{pct}: below 10 %, thin seal margin [vanPrehn2009]"
-    if oversize <= hi + eps:
-        return "green", f"{pct}: within 10-25 % [vanPrehn2009]"
-    if oversize <= OVERSIZE_CAUTION_MAX + eps:
-        return "amber", f"{pct}: 25-30 %, above the band with evidence of benefit"
-    return "red", f"{pct}: above 30 %, migration and infolding [Sternbergh2004]"
+    colour = oversize_colour(oversize)
+    high = float(f"{100.0 * oversize:.1f}") > 100.0 * OVERSIZE_GREEN[0]
+    return colour, f"{oversize:+.1%}: {_OVERSIZE_WHY[colour, high]}"
 
 
 def _json(v):
