@@ -35,9 +35,10 @@ def test_round_22_every_ifu_size_green_on_oversizing(family):
         if a.device is None:  # outside this family's bands: listed, not hidden
             assert a.ifu_status in ("outside", "cannot size")
             continue
-        d = a.diameter_mm
-        assert a.device.neck_min_mm - 0.5 <= d < a.device.neck_max_mm + 0.5
-        assert a.light("oversizing").colour == "green", a.light("oversizing").reason
+        assert a.device in sizes_for(CATALOG.family(family), a.diameter_mm)
+        ok = a.light("oversizing")
+        # green, or amber only for an outer wall estimated from the wall thickness
+        assert ok.colour == "green" or "outer wall estimated" in ok.reason, ok.reason
         assert a.ifu_status != "outside"
 
 
@@ -83,12 +84,18 @@ def test_cook_outer_convention_needs_wall_thickness():
     assert [a.device.proximal_diameter_mm for a in cook] == [26.0]
 
 
-def test_unknown_convention_is_amber_with_reason():
+def test_unknown_convention_is_in_the_catalog_column_never_ranks():
+    """Catalog doubts (convention unverified) are the CAT column's, not the IFU light's."""
     res = assess_catalog(CATALOG, _round(22.0, neck_length_mm=20, infrarenal_angle_deg=20))
     for a in _by_family(res, "excluder-c3"):
-        assert a.light("ifu").colour == "amber" and "convention unverified" in a.light("ifu").reason
-    for a in _by_family(res, "endurant-ii"):
-        assert a.light("ifu").colour == "green"
+        cat = a.light("catalog")
+        assert cat.colour == "amber" and "convention unverified" in cat.reason
+        assert "convention" not in a.light("ifu").reason
+    assert "catalog" not in RANKED_LIGHTS
+    # Endurant and C3 differ only in catalog doubts here: they tie
+    end, c3 = (_by_family(res, k)[0] for k in ("endurant-ii", "excluder-c3"))
+    assert end.light("catalog").colour == "amber"  # suprarenal angle not in catalog
+    assert end.sort_key == c3.sort_key == (0, 0, 1)  # the amber one: robustness (band edge)
 
 
 def test_missing_inputs_are_not_assessed_never_a_pass():
@@ -97,7 +104,7 @@ def test_missing_inputs_are_not_assessed_never_a_pass():
         for name in ("neck_length", "infrarenal_angle", "thrombus", "calcification", "access"):
             assert a.light(name).colour == "grey", (a.label, name)
     end = _by_family(res, "endurant-ii")[0]
-    assert end.ifu_status == "not fully assessed" and end.light("ifu").colour == "grey"
+    assert end.ifu_status == "inside (given inputs)" and end.light("ifu").colour == "grey"
     assert "hostile neck: 0 of 5 features (4 not assessed)" == res.hostile_summary
 
 
@@ -107,9 +114,10 @@ def test_hostile_neck_lights_angle_length_conicity():
         CATALOG,
         _round(22.0, infrarenal_angle_deg=70.0, neck_length_mm=8.0, conicity_pct=12.0),
     )
-    for a in res.assessments:
-        assert a.light("infrarenal_angle").colour == "red"
-        assert a.light("neck_length").colour == "red"
+    for a in res.assessments:  # red, or grey where the device limit is not in the catalog
+        unknown = a.family_key in ("zenith-alpha", "treo")
+        assert a.light("infrarenal_angle").colour == ("grey" if unknown else "red")
+        assert a.light("neck_length").colour == ("grey" if unknown else "red")
         assert a.light("conicity").colour == "amber"  # 12 % of 22 mm = 2.6 mm >= 2 mm
     end = _by_family(res, "endurant-ii")[0]
     assert end.ifu_status == "outside" and end.light("ifu").colour == "red"
@@ -125,9 +133,11 @@ def test_endurant_angle_conditional_neck_length_rule():
     """>= 15 mm neck allows <= 75 deg (Endurant IFU rule), 12 mm does not."""
     long_ = assess_catalog(CATALOG, _round(22.0, infrarenal_angle_deg=70.0, neck_length_mm=16.0))
     short = assess_catalog(CATALOG, _round(22.0, infrarenal_angle_deg=70.0, neck_length_mm=12.0))
-    assert _by_family(long_, "endurant-ii")[0].ifu_status == "not fully assessed" or all(
-        "angle" not in r for r in _by_family(long_, "endurant-ii")[0].ifu_reasons
-    )
+    ok = _by_family(long_, "endurant-ii")[0]
+    assert ok.ifu_status == "inside (given inputs)"
+    ang = ok.light("infrarenal_angle")  # red hostile feature, but inside this device's IFU
+    assert ang.colour == "red" and "hostile-neck feature; inside this device's IFU" in ang.reason
+    assert "<= 75 deg with >= 15 mm" in ang.reason
     assert _by_family(short, "endurant-ii")[0].ifu_status == "outside"
     # Gore C3: 60 deg whatever the length
     assert _by_family(long_, "excluder-c3")[0].ifu_status == "outside"
@@ -152,11 +162,13 @@ def test_no_whole_mm_rounding_cliff_is_hidden():
                 assert a.light("robustness").colour == "amber"
 
 
-def test_sizes_for_band_tiling():
+def test_sizes_for_printed_bands_never_widened():
     end = CATALOG.family("endurant-ii")
     assert [x.proximal_diameter_mm for x in sizes_for(end, 22.49)] == [25.0]
     assert [x.proximal_diameter_mm for x in sizes_for(end, 22.5)] == [28.0]
-    assert sizes_for(end, 18.4) == () and sizes_for(end, None) == ()
+    assert sizes_for(end, 18.5) == () and sizes_for(end, 18.99) == ()  # IFU from 19 mm
+    treo = CATALOG.family("treo")
+    assert [x.proximal_diameter_mm for x in sizes_for(treo, 17.5)] == [20.0]  # not 22 mm
 
 
 def test_region_wrong_region_is_red():

@@ -107,7 +107,7 @@ def test_40mm_neck_every_device_outside_ifu_listed_with_reason(tmp_path):
     assert {"endurant-ii", "excluder-c3"} <= listed  # listed, not hidden
     end = [c for c in res.candidates if c.assessment.family_key == "endurant-ii"][0]
     assert end.assessment.ifu_status == "outside"
-    assert "outside the treated range 19-32 mm" in end.assessment.ifu_reasons[0]
+    assert "outside the printed range 19-32 mm" in end.assessment.ifu_reasons[0]
     table = selection.format_selection_table(res)
     assert "OUTSIDE IFU Medtronic Endurant II" in table
     paths = selection.write_selection_outputs(res, tmp_path)

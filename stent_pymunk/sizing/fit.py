@@ -73,12 +73,14 @@ class LimitCheck:
     text: str
 
 
-def _check(key: str, name: str, value, limit, fails, why, rule) -> LimitCheck:
+def _check(key: str, name: str, value, limit, fails, why, rule, what: str = "") -> LimitCheck:
     """A limit check: value vs limit (``fails``, ``why``, ``rule`` called only with both)."""
     if value is None:
         return LimitCheck(key, "unmeasured", f"not assessed: {name} not given")
     if limit is None:
-        return LimitCheck(key, "uncatalogued", f"{name} limit not in catalog: check the IFU")
+        return LimitCheck(
+            key, "uncatalogued", f"{what or name + ' limit'} not in catalog: check the IFU"
+        )
     if fails(value, limit):
         return LimitCheck(key, "failed", why(value, limit))
     return LimitCheck(key, "met", rule(limit))
@@ -139,6 +141,7 @@ def _access(anat: PatientAnatomy, dev: Device) -> LimitCheck:
         lambda v, fr: v < fr / 3.0,
         lambda v, fr: f"access {v:.1f} mm < {fr / 3.0:.2f} mm for {fr:g} Fr",
         lambda fr: f">= {fr / 3.0:.2f} mm for {fr:g} Fr",
+        "sheath size",
     )
 
 

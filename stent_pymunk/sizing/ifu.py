@@ -235,6 +235,7 @@ def _assess(
     index: int,
     *,
     prescribed: bool = True,
+    advisories: bool = True,
 ) -> DeviceAssessment:
     """One assessment of one family (``dev`` the size, or None): the registry's lights."""
     fit = make_fit(anat, fam, dev, prescribed=prescribed)
@@ -249,7 +250,9 @@ def _assess(
         oversize=fit.oversize,
         ifu_status=fit.status,
         ifu_reasons=fit.reasons,
-        lights=tuple(s.fn(fit) for s in REGISTRY if s.fn is not None),
+        lights=tuple(
+            s.fn(fit) for s in REGISTRY if s.fn is not None and (advisories or s.role != "advisory")
+        ),
         catalog_index=index,
     )
 
@@ -287,8 +290,13 @@ def _assess_all(
     *,
     confidence: Sequence[str] = ACCEPTED_CONFIDENCE,
     families: Sequence[str] | None = None,
+    advisories: bool = True,
 ) -> tuple[tuple[DeviceAssessment, ...], tuple[str, ...]]:
-    """The ranked assessments and the excluded families, without the stability check."""
+    """The ranked assessments and the excluded families, without the stability check.
+
+    ``advisories=False`` leaves the advisory lights out (they never rank): the static gate
+    and ranking only, for the stability check and the sweeps of the tests.
+    """
     if not isinstance(anatomy, PatientAnatomy):
         raise InputError(f"anatomy = {type(anatomy).__name__}: must be a PatientAnatomy")
     bad = [c for c in confidence if c not in CONFIDENCE_TAGS]
@@ -315,9 +323,9 @@ def _assess_all(
         d = in_convention(anatomy, conv, anatomy.neck_diameter_mm)
         hits = sizes_for(fam, d)
         if hits:
-            out += [_assess(anatomy, fam, dev, index[id(dev)]) for dev in hits]
+            out += [_assess(anatomy, fam, x, index[id(x)], advisories=advisories) for x in hits]
         else:
-            out.append(_assess(anatomy, fam, None, index[id(fam[0])]))
+            out.append(_assess(anatomy, fam, None, index[id(fam[0])], advisories=advisories))
     return rank(out), tuple(excluded)
 
 
@@ -412,7 +420,11 @@ def assess_catalog(
             alt = (
                 ()
                 if other is None
-                else _top(_assess_all(catalog, other, confidence=confidence, families=families)[0])
+                else _top(
+                    _assess_all(
+                        catalog, other, confidence=confidence, families=families, advisories=False
+                    )[0]
+                )
             )
             if alt != top:
                 moved.append(f"at {tag} mm: {', '.join(alt) or 'none inside IFU'}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import Any, Protocol
 
 from ..laws.stent import default_stent_law
@@ -265,12 +266,18 @@ def contact_margin_light(fit: Fit) -> Light:
     )
 
 
+@lru_cache(maxsize=64)
+def _report_law(graft_mm: float):
+    """The report's stent law scaled to a graft (immutable; built once per diameter)."""
+    return default_stent_law(graft_mm)
+
+
 def acute_dilation_light(fit: Fit) -> Light:
     """Round-tube acute dilation and contact pressure with the report's stent law (info)."""
     if fit.graft is None or fit.d is None:
         return grey("acute_dilation", "not assessed: no size at D", advisory=True)
     ep = None if fit.anat.ep_kpa is None else fit.anat.ep_kpa * 1e3
-    rt = round_tube_criterion(fit.d, default_stent_law(fit.graft), ep or DEFAULT_AORTA_EP_PA)
+    rt = round_tube_criterion(fit.d, _report_law(fit.graft), ep or DEFAULT_AORTA_EP_PA)
     return Light(
         "acute_dilation",
         "info",
