@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from stent_pymunk.catalog import CONFIDENCE_TAGS, CONVENTIONS, load_catalog, sizes_for

@@ -18,7 +18,7 @@ from stent_pymunk.selection import format_selection_table, select_devices
 from stent_pymunk.sizing.fit import STATUSES
 from stent_pymunk.sizing.ifu import _assess_all, assess_catalog
 from stent_pymunk.sizing.inputs import PatientAnatomy
-from stent_pymunk.sizing.registry import COLUMNS, REGISTRY, RANKED_LIGHTS, thresholds_markdown
+from stent_pymunk.sizing.registry import COLUMNS, RANKED_LIGHTS, REGISTRY, thresholds_markdown
 from stent_pymunk.sizing.verdicts import oversize_colour
 
 CATALOG = load_catalog()

@@ -58,8 +58,99 @@ def _os(c: Candidate) -> str:
     return "-" if o is None else f"{o:+.1%}"
 
 
+def _head_lines(result: SelectionResult) -> list[str]:
+    """Headline, sections, neck diameter, hostile neck and stability: before any rank."""
+    m = result.proximal_metrics
+    anat = result.sizing.anatomy
+    lines = [
+        result.sizing.headline,
+        "NOT FOR CLINICAL USE: planning aid; check every size against the current IFU.",
+        f"proximal section: perimeter {m.perimeter_mm:.1f} mm, area {m.area_mm2:.0f} mm^2, "
+        f"D_area {m.diameter_area_eq_mm:.2f} mm, D_perim {m.diameter_perimeter_eq_mm:.2f} mm, "
+        f"caliper {m.caliper_min_mm:.1f}/{m.caliper_max_mm:.1f} mm",
+    ]
+    if result.distal_metrics is not None:
+        what = (
+            "thoracic: the distal landing, never matched against iliac limbs"
+            if anat.region == "thoracic"
+            else "the iliac diameter, matched against limbs, not the main body"
+        )
+        d_area = result.distal_metrics.diameter_area_eq_mm
+        lines.append(f"distal section:   D_area {d_area:.2f} mm ({what})")
+    wall = "" if anat.wall_thickness_mm is None else f", wall {anat.wall_thickness_mm:g} mm"
+    lines.append(
+        f"neck diameter ({result.neck_measure}, lumen): {anat.neck_diameter_mm:.2f} mm, "
+        f"sigma {anat.sigma_mm:g} mm{wall}"
+    )
+    lines.append(result.sizing.hostile_summary)
+    lines += [result.sizing.stability] if result.sizing.stability else []
+    lines += [
+        f"  {x.colour.upper()} {x.criterion}: {x.reason}"
+        for x in result.sizing.hostile
+        if x.colour in ("red", "amber")
+    ]
+    return lines
+
+
+def _rows(result: SelectionResult, colour: bool) -> list[str]:
+    """The column heads, the rule and one line per candidate."""
+    crit = light_columns(result)
+    head = ["rank", "device", "oversize"]
+    rows = []
+    for c in result.candidates:
+        by_crit = {x.criterion: x for x in c.lights}
+        rank = f"{c.rank}{'=' if c.assessment.tied else ''}"
+        rows.append(([rank, _short(c), _os(c)], [by_crit.get(k) for k in crit]))
+    w_text = [max(len(h), *(len(r[0][j]) for r in rows)) for j, h in enumerate(head)]
+    w_l = [max(3, len(COLUMNS[k])) for k in crit]
+
+    def line(text, cells) -> str:
+        return "  ".join(x.ljust(w) for x, w in zip(text, w_text, strict=True)) + "  " + cells
+
+    lines = [line(head, " ".join(COLUMNS[k].center(w) for k, w in zip(crit, w_l, strict=True)))]
+    lines.append("-" * (sum(w_text) + 6 + sum(w_l) + len(w_l) - 1))
+    for text, lights in rows:
+        cells = " ".join(_cell(x, colour, w) for x, w in zip(lights, w_l, strict=True))
+        lines.append(line(text, cells))
+    return lines
+
+
+def _tail_lines(result: SelectionResult) -> list[str]:
+    """Ties, OUTSIDE IFU / CANNOT SIZE reasons, families left out, the simulations."""
+    lines = []
+    for r in sorted({c.rank for c in result.candidates if c.assessment.tied}):
+        names = [_short(c) for c in result.candidates if c.rank == r]
+        lines.append(f"rank {r}: equivalent on the available criteria: {', '.join(names)}")
+    for c in result.candidates:
+        a = c.assessment
+        if a.ifu_status == "outside":
+            lines.append(f"OUTSIDE IFU {_short(c)}: {'; '.join(a.ifu_reasons)}")
+        elif a.ifu_status == "cannot size":
+            ifu = a.light("ifu")  # every assessment has one (LIGHT_ORDER)
+            lines.append(f"CANNOT SIZE {_short(c)}: {'' if ifu is None else ifu.reason}")
+    lines += [f"left out: {e}" for e in result.sizing.excluded]
+    if result.runs:
+        eps = sorted({r.ep_kpa for r in result.runs if r.ep_kpa is not None})
+        per = "one per distinct stent diameter"
+        if eps:  # the calibrated set: per diameter (and device law), one run per Ep
+            ep_text = ", ".join(f"{e:g}" for e in eps)
+            per = f"per distinct stent diameter one at each Ep ({ep_text} kPa)"
+        lines.append(
+            f"{len(result.runs)} simulation(s) ({result.engine}, {result.quality}), {per}, "
+            "shared by the devices of that diameter"
+        )
+    return lines
+
+
+_LEGEND = (
+    "G green, A amber, R red, - not assessed (missing input or limit not in catalog: never a "
+    "pass), i info; CAT = what the catalog does not know, never ranks; * = advisory "
+    "(uncalibrated physics or simulation), never ranks; '=' equivalent on the available criteria"
+)
+
+
 def format_selection_table(result: SelectionResult, *, colour: bool = False) -> str:
-    """The terminal table: sections, hostile neck, one row per candidate, one column per light.
+    """The terminal table: headline, sections, hostile neck, one row per candidate and light.
 
     Parameters
     ----------
@@ -71,88 +162,12 @@ def format_selection_table(result: SelectionResult, *, colour: bool = False) -> 
     Returns
     -------
     str
-        Lines without a trailing newline.
+        Lines without a trailing newline; one line when nothing is ranked (a thoracic section
+        without a thoracic family).
     """
-    m = result.proximal_metrics
-    anat = result.sizing.anatomy
     if result.sizing.note:  # nothing to rank (a thoracic section, no thoracic family)
         return f"{result.sizing.note} (NOT FOR CLINICAL USE)"
-    lines = [
-        result.sizing.headline,
-        "NOT FOR CLINICAL USE: planning aid; check every size against the current IFU.",
-        f"proximal section: perimeter {m.perimeter_mm:.1f} mm, area {m.area_mm2:.0f} mm^2, "
-        f"D_area {m.diameter_area_eq_mm:.2f} mm, D_perim {m.diameter_perimeter_eq_mm:.2f} mm, "
-        f"caliper {m.caliper_min_mm:.1f}/{m.caliper_max_mm:.1f} mm",
-    ]
-    if result.distal_metrics is not None:
-        d = result.distal_metrics
-        what = (
-            "thoracic: the distal landing, never matched against iliac limbs"
-            if anat.region == "thoracic"
-            else "the iliac diameter, matched against limbs, not the main body"
-        )
-        lines.append(f"distal section:   D_area {d.diameter_area_eq_mm:.2f} mm ({what})")
-    lines.append(
-        f"neck diameter ({result.neck_measure}, lumen): {anat.neck_diameter_mm:.2f} mm, "
-        f"sigma {anat.sigma_mm:g} mm"
-        + ("" if anat.wall_thickness_mm is None else f", wall {anat.wall_thickness_mm:g} mm")
-    )
-    lines.append(result.sizing.hostile_summary)
-    if result.sizing.stability:
-        lines.append(result.sizing.stability)
-    for x in result.sizing.hostile:
-        if x.colour in ("red", "amber"):
-            lines.append(f"  {x.colour.upper()} {x.criterion}: {x.reason}")
-    crit = light_columns(result)
-    head = ["rank", "device", "oversize", *(COLUMNS[k] for k in crit)]
-    rows = []
-    for c in result.candidates:
-        by_crit = {x.criterion: x for x in c.lights}
-        rank = f"{c.rank}{'=' if c.assessment.tied else ''}"
-        rows.append(([rank, _short(c), _os(c)], [by_crit.get(k) for k in crit]))
-    w_text = [max(len(h), *(len(r[0][j]) for r in rows)) for j, h in enumerate(head[:3])]
-    w_l = [max(3, len(COLUMNS[k])) for k in crit]
-    lines.append(
-        "  ".join(h.ljust(w) for h, w in zip(head[:3], w_text, strict=True))
-        + "  "
-        + " ".join(COLUMNS[k].center(w) for k, w in zip(crit, w_l, strict=True))
-    )
-    lines.append("-" * (sum(w_text) + 6 + sum(w_l) + len(w_l) - 1))
-    for text, lights in rows:
-        lines.append(
-            "  ".join(t.ljust(w) for t, w in zip(text, w_text, strict=True))
-            + "  "
-            + " ".join(_cell(x, colour, w) for x, w in zip(lights, w_l, strict=True))
-        )
-    lines.append(
-        "G green, A amber, R red, - not assessed (missing input or limit not in catalog: "
-        "never a pass), i info; CAT = what the catalog does not know, never ranks; * = advisory "
-        "(uncalibrated physics or simulation), never ranks; '=' equivalent on the available "
-        "criteria"
-    )
-    ties = {c.rank for c in result.candidates if c.assessment.tied}
-    for r in sorted(ties):
-        names = [_short(c) for c in result.candidates if c.rank == r]
-        lines.append(f"rank {r}: equivalent on the available criteria: {', '.join(names)}")
-    for c in result.candidates:
-        a = c.assessment
-        if a.ifu_status == "outside":
-            lines.append(f"OUTSIDE IFU {_short(c)}: {'; '.join(a.ifu_reasons)}")
-        elif a.ifu_status == "cannot size":
-            ifu = a.light("ifu")  # every assessment has one (LIGHT_ORDER)
-            lines.append(f"CANNOT SIZE {_short(c)}: {'' if ifu is None else ifu.reason}")
-    for e in result.sizing.excluded:
-        lines.append(f"left out: {e}")
-    if result.runs:
-        eps = sorted({r.ep_kpa for r in result.runs if r.ep_kpa is not None})
-        per = "one per distinct stent diameter"
-        if eps:  # the calibrated set: per diameter (and device law), one run per Ep
-            ep_text = ", ".join(f"{e:g}" for e in eps)
-            per = f"per distinct stent diameter one at each Ep ({ep_text} kPa)"
-        lines.append(
-            f"{len(result.runs)} simulation(s) ({result.engine}, {result.quality}), {per}, "
-            "shared by the devices of that diameter"
-        )
+    lines = [*_head_lines(result), *_rows(result, colour), _LEGEND, *_tail_lines(result)]
     return "\n".join(lines)
 
 
