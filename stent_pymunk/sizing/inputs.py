@@ -9,7 +9,9 @@ pass. The first eight field names are those of ``NeckMorphology.as_anatomy_field
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
+from typing import Any
 
 from ..errors import InputError
 from ..limits import MAX_CONSTANT, MAX_COORD_MM
@@ -21,6 +23,64 @@ __all__ = ["CALCIFICATION_GRADES", "REGIONS", "PatientAnatomy"]
 CALCIFICATION_GRADES: tuple[str, ...] = ("none", "minimal", "partial", "circumferential")
 #: Anatomical regions of a section.
 REGIONS: tuple[str, ...] = ("abdominal", "thoracic")
+
+
+_POSITIVE = (lambda v: v > 0, "must be > 0")
+_NONNEG = (lambda v: v >= 0, "must be >= 0")
+_ANGLE = (lambda v: 0 <= v <= 180, "must be in [0, 180] degrees")
+#: field -> (check, what is allowed) of the numeric fields (every number is also finite and
+#: within the bounds of ``docs/limits.md``).
+_RULES: dict[str, tuple[Callable[[float], bool], str]] = {
+    **dict.fromkeys(
+        (
+            "neck_diameter_mm",
+            "neck_d_min_mm",
+            "neck_d_max_mm",
+            "outer_diameter_mm",
+            "iliac_diameter_mm",
+            "access_diameter_mm",
+            "sigma_mm",
+            "repeat_mm",
+            "pulse_pressure_mmhg",
+            "ep_kpa",
+        ),
+        _POSITIVE,
+    ),
+    **dict.fromkeys(
+        ("neck_length_mm", "wall_thickness_mm", "iliac_seal_length_mm", "focal_bulge_mm"), _NONNEG
+    ),
+    "infrarenal_angle_deg": _ANGLE,
+    "suprarenal_angle_deg": _ANGLE,
+    "thrombus_pct": (lambda v: 0 <= v <= 100, "must be in [0, 100] (% circumference)"),
+    "conicity_pct": (lambda v: -100 < v < 1000, "must be in (-100, 1000) percent"),
+}
+#: field -> allowed values of the text fields.
+_CHOICES: dict[str, tuple[str, ...]] = {"calcification": CALCIFICATION_GRADES, "region": REGIONS}
+#: (is bad, message) of the relations between fields.
+_RELATIONS: tuple[tuple[Callable[[Any], bool], Callable[[Any], str]], ...] = (
+    (
+        lambda a: (
+            None not in (a.neck_d_min_mm, a.neck_d_max_mm) and a.neck_d_min_mm > a.neck_d_max_mm
+        ),
+        lambda a: (
+            f"neck_d_min_mm = {a.neck_d_min_mm!r}: must be <= neck_d_max_mm = {a.neck_d_max_mm!r}"
+        ),
+    ),
+    (
+        lambda a: a.repeat_mm > a.sigma_mm,
+        lambda a: f"repeat_mm = {a.repeat_mm!r}: must be > 0 and <= sigma_mm = {a.sigma_mm!r}",
+    ),
+    (
+        lambda a: (
+            None not in (a.outer_diameter_mm, a.neck_diameter_mm)
+            and a.outer_diameter_mm < a.neck_diameter_mm
+        ),
+        lambda a: (
+            f"outer_diameter_mm = {a.outer_diameter_mm!r}: must be >= the lumen neck "
+            f"diameter {a.neck_diameter_mm!r}"
+        ),
+    ),
+)
 
 
 @dataclass(frozen=True)
@@ -94,62 +154,26 @@ class PatientAnatomy:
 
     def __post_init__(self) -> None:
         errors: list[str] = []
-        positive = (
-            "neck_diameter_mm",
-            "neck_d_min_mm",
-            "neck_d_max_mm",
-            "outer_diameter_mm",
-            "iliac_diameter_mm",
-            "access_diameter_mm",
-            "sigma_mm",
-            "repeat_mm",
-            "pulse_pressure_mmhg",
-            "ep_kpa",
-        )
-        nonneg = (
-            "neck_length_mm",
-            "wall_thickness_mm",
-            "iliac_seal_length_mm",
-            "focal_bulge_mm",
-        )
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name in ("calcification", "region") or v is None:
+            if v is None:
+                continue
+            if f.name in _CHOICES:
+                if v not in _CHOICES[f.name]:
+                    errors.append(f"{f.name} = {v!r}: must be one of {', '.join(_CHOICES[f.name])}")
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 errors.append(f"{f.name} = {v!r}: must be a finite number")
                 continue
             object.__setattr__(self, f.name, float(v))
-            if f.name in positive and v <= 0:
-                errors.append(f"{f.name} = {v!r}: must be > 0")
-            elif f.name in nonneg and v < 0:
-                errors.append(f"{f.name} = {v!r}: must be >= 0")
-            elif abs(v) > MAX_CONSTANT or (f.name.endswith("_mm") and abs(v) > MAX_COORD_MM):
-                bound = MAX_COORD_MM if f.name.endswith("_mm") else MAX_CONSTANT
+            ok, why = _RULES.get(f.name, (lambda x: True, ""))
+            bound = MAX_COORD_MM if f.name.endswith("_mm") else MAX_CONSTANT
+            if not ok(v):
+                errors.append(f"{f.name} = {v!r}: {why}")
+            elif abs(v) > bound:
                 errors.append(f"{f.name} = {v!r}: must be <= {bound:g} (docs/limits.md)")
-            elif f.name in ("infrarenal_angle_deg", "suprarenal_angle_deg") and not 0 <= v <= 180:
-                errors.append(f"{f.name} = {v!r}: must be in [0, 180] degrees")
-            elif f.name == "thrombus_pct" and not 0 <= v <= 100:
-                errors.append(f"thrombus_pct = {v!r}: must be in [0, 100] (% circumference)")
-            elif f.name == "conicity_pct" and not -100 < v < 1000:
-                errors.append(f"conicity_pct = {v!r}: must be in (-100, 1000) percent")
-        if self.calcification is not None and self.calcification not in CALCIFICATION_GRADES:
-            errors.append(
-                f"calcification = {self.calcification!r}: must be one of "
-                + ", ".join(CALCIFICATION_GRADES)
-            )
-        if self.region is not None and self.region not in REGIONS:
-            errors.append(f"region = {self.region!r}: must be one of {', '.join(REGIONS)}")
-        lo, hi = self.neck_d_min_mm, self.neck_d_max_mm
-        if lo is not None and hi is not None and lo > hi and not errors:
-            errors.append(f"neck_d_min_mm = {lo!r}: must be <= neck_d_max_mm = {hi!r}")
-        if not errors and self.repeat_mm > self.sigma_mm:
-            errors.append(
-                f"repeat_mm = {self.repeat_mm!r}: must be > 0 and <= sigma_mm = {self.sigma_mm!r}"
-            )
-        od, nd = self.outer_diameter_mm, self.neck_diameter_mm
-        if od is not None and nd is not None and od < nd and not errors:
-            errors.append(f"outer_diameter_mm = {od!r}: must be >= the lumen neck diameter {nd!r}")
+        if not errors:  # relations between fields, once each field is valid
+            errors += [msg(self) for bad, msg in _RELATIONS if bad(self)]
         if errors:
             raise InputError("patient anatomy: " + "; ".join(errors))
 
