@@ -10,6 +10,7 @@ The IFU status and its reasons follow from these (:attr:`Fit.status`); the light
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -86,16 +87,50 @@ def _check(key: str, name: str, value, limit, fails, why, rule, what: str = "") 
     return LimitCheck(key, "met", rule(limit))
 
 
-def _neck_length(anat: PatientAnatomy, dev: Device) -> LimitCheck:
-    return _check(
-        "neck_length",
-        "neck length",
-        anat.neck_length_mm,
-        dev.min_neck_length_mm,
-        lambda v, lim: v < lim,
-        lambda v, lim: f"neck length {v:.0f} mm < IFU {lim:g} mm",
-        lambda lim: f"IFU >= {lim:g} mm",
-    )
+def _simple(key: str, name: str, value: str, limit: str, fails, why: str, rule: str):
+    """The check of a patient field against a device field (``why``, ``rule``: str.format)."""
+
+    def check(anat: PatientAnatomy, dev: Device) -> LimitCheck:
+        return _check(
+            key,
+            name,
+            getattr(anat, value),
+            getattr(dev, limit),
+            fails,
+            lambda v, lim: why.format(v=v, lim=lim),
+            lambda lim: rule.format(lim=lim),
+        )
+
+    return check
+
+
+_neck_length = _simple(
+    "neck_length",
+    "neck length",
+    "neck_length_mm",
+    "min_neck_length_mm",
+    operator.lt,
+    "neck length {v:.0f} mm < IFU {lim:g} mm",
+    "IFU >= {lim:g} mm",
+)
+_suprarenal = _simple(
+    "suprarenal_angle",
+    "suprarenal angle",
+    "suprarenal_angle_deg",
+    "max_suprarenal_angle_deg",
+    operator.gt,
+    "suprarenal angle {v:.0f} deg > IFU {lim:g} deg",
+    "IFU <= {lim:g} deg",
+)
+_region = _simple(
+    "region",
+    "region",
+    "region",
+    "region",
+    operator.ne,
+    "wrong region: {lim} device, {v} section",
+    "{lim}",
+)
 
 
 def _angle_rule(dev: Device, limit: float) -> str:
@@ -120,18 +155,6 @@ def _infrarenal(anat: PatientAnatomy, dev: Device) -> LimitCheck:
     )
 
 
-def _suprarenal(anat: PatientAnatomy, dev: Device) -> LimitCheck:
-    return _check(
-        "suprarenal_angle",
-        "suprarenal angle",
-        anat.suprarenal_angle_deg,
-        dev.max_suprarenal_angle_deg,
-        lambda v, lim: v > lim,
-        lambda v, lim: f"suprarenal angle {v:.0f} deg > IFU {lim:g} deg",
-        lambda lim: f"IFU <= {lim:g} deg",
-    )
-
-
 def _access(anat: PatientAnatomy, dev: Device) -> LimitCheck:
     return _check(
         "access",
@@ -142,18 +165,6 @@ def _access(anat: PatientAnatomy, dev: Device) -> LimitCheck:
         lambda v, fr: f"access {v:.1f} mm < {fr / 3.0:.2f} mm for {fr:g} Fr",
         lambda fr: f">= {fr / 3.0:.2f} mm for {fr:g} Fr",
         "sheath size",
-    )
-
-
-def _region(anat: PatientAnatomy, dev: Device) -> LimitCheck:
-    return _check(
-        "region",
-        "region",
-        anat.region,
-        dev.region,
-        lambda v, lim: v != lim,
-        lambda v, lim: f"wrong region: {lim} device, {v} section",
-        lambda lim: lim,
     )
 
 
