@@ -564,33 +564,10 @@ def run_devices_command(args: argparse.Namespace) -> int:
         print(rows_as_csv(rows), end="")
     else:
         print("NOT FOR CLINICAL USE: catalog rows are planning aids; check the current IFU.")
-        for r in rows:
-            print(
-                f"{r['family']}: {r['device']} [{r['region']}, {r['convention']} wall, "
-                f"confidence {r['confidence']}]"
-            )
-            print(f"  bands (neck mm -> graft mm): {r['bands_mm']}")
-            lim = [
-                f"neck >= {r['min_neck_length_mm']:g} mm"
-                if r["min_neck_length_mm"] is not None
-                else "neck length: not in catalog",
-                f"infrarenal <= {r['max_infrarenal_angle_deg']:g} deg"
-                if r["max_infrarenal_angle_deg"] is not None
-                else "angle: not in catalog",
-            ]
-            if r["long_neck_rule"]:
-                lim.append(r["long_neck_rule"])
-            if r["max_suprarenal_angle_deg"] is not None:
-                lim.append(f"suprarenal <= {r['max_suprarenal_angle_deg']:g} deg")
-            lim.append(f"iliac {r['iliac_mm']} mm" if r["iliac_mm"] else "iliac: not in catalog")
-            print(f"  limits: {'; '.join(lim)}")
-            if r["limbs_mm"]:
-                print(f"  limbs (iliac mm -> limb mm): {r['limbs_mm']}")
-            print(f"  source: {r['source']}")
-            if r["limits_source"]:
-                print(f"  limits source: {r['limits_source']}")
-            if r["iliac_source"]:
-                print(f"  iliac source: {r['iliac_source']}")
+        for r in rows:  # every field; a limit the catalog lacks says so (never a pass)
+            print(f"{r['family']}: {r['device']}")
+            for k, v in list(r.items())[2:]:
+                print(f"  {k}: {'not in catalog: check the IFU' if v is None else v}")
     return 0
 
 

@@ -58,15 +58,9 @@ def max_infrarenal_angle(anat: PatientAnatomy, dev: Device) -> float | None:
 class LimitCheck:
     """One IFU limit of a device against the patient.
 
-    Attributes
-    ----------
-    key : str
-        The light that shows it (``"neck_length"``, ...).
-    status : str
-        ``"met"``, ``"failed"``, ``"uncatalogued"`` (the patient value is there, the catalog
-        has no limit: check the IFU), ``"unmeasured"`` (no patient value) or ``"n/a"``.
-    text : str
-        The limit ("IFU >= 10 mm") or why it failed / was not assessed.
+    ``key`` is the light that shows it; ``status`` ``"met"``, ``"failed"``, ``"uncatalogued"``
+    (the patient value is there, the catalog has no limit), ``"unmeasured"`` or ``"n/a"``;
+    ``text`` the limit, or why it failed or was not assessed.
     """
 
     key: str
@@ -83,7 +77,7 @@ def _check(key: str, name: str, value, limit, fails, why, rule, what: str = "") 
             key, "uncatalogued", f"{what or name + ' limit'} not in catalog: check the IFU"
         )
     if fails(value, limit):
-        return LimitCheck(key, "failed", why(value, limit))
+        return LimitCheck(key, "failed", why(v=value, lim=limit))
     return LimitCheck(key, "met", rule(limit))
 
 
@@ -91,46 +85,21 @@ def _simple(key: str, name: str, value: str, limit: str, fails, why: str, rule: 
     """The check of a patient field against a device field (``why``, ``rule``: str.format)."""
 
     def check(anat: PatientAnatomy, dev: Device) -> LimitCheck:
-        return _check(
-            key,
-            name,
-            getattr(anat, value),
-            getattr(dev, limit),
-            fails,
-            lambda v, lim: why.format(v=v, lim=lim),
-            lambda lim: rule.format(lim=lim),
-        )
+        v, lim = getattr(anat, value), getattr(dev, limit)
+        return _check(key, name, v, lim, fails, why.format, lambda lim: rule.format(lim=lim))
 
     return check
 
 
-_neck_length = _simple(
-    "neck_length",
-    "neck length",
-    "neck_length_mm",
-    "min_neck_length_mm",
-    operator.lt,
-    "neck length {v:.0f} mm < IFU {lim:g} mm",
-    "IFU >= {lim:g} mm",
-)
-_suprarenal = _simple(
-    "suprarenal_angle",
-    "suprarenal angle",
-    "suprarenal_angle_deg",
-    "max_suprarenal_angle_deg",
-    operator.gt,
-    "suprarenal angle {v:.0f} deg > IFU {lim:g} deg",
-    "IFU <= {lim:g} deg",
-)
-_region = _simple(
-    "region",
-    "region",
-    "region",
-    "region",
-    operator.ne,
-    "wrong region: {lim} device, {v} section",
-    "{lim}",
-)
+# fmt: off
+_neck_length = _simple("neck_length", "neck length", "neck_length_mm", "min_neck_length_mm",
+                       operator.lt, "neck length {v:.0f} mm < IFU {lim:g} mm", "IFU >= {lim:g} mm")
+_suprarenal = _simple("suprarenal_angle", "suprarenal angle", "suprarenal_angle_deg",
+                      "max_suprarenal_angle_deg", operator.gt,
+                      "suprarenal angle {v:.0f} deg > IFU {lim:g} deg", "IFU <= {lim:g} deg")
+_region = _simple("region", "region", "region", "region", operator.ne,
+                  "wrong region: {lim} device, {v} section", "{lim}")
+# fmt: on
 
 
 def _angle_rule(dev: Device, limit: float) -> str:
@@ -162,7 +131,7 @@ def _access(anat: PatientAnatomy, dev: Device) -> LimitCheck:
         anat.access_diameter_mm,
         dev.sheath_fr,
         lambda v, fr: v < fr / 3.0,
-        lambda v, fr: f"access {v:.1f} mm < {fr / 3.0:.2f} mm for {fr:g} Fr",
+        lambda v, lim: f"access {v:.1f} mm < {lim / 3.0:.2f} mm for {lim:g} Fr",
         lambda fr: f">= {fr / 3.0:.2f} mm for {fr:g} Fr",
         "sheath size",
     )
@@ -184,7 +153,7 @@ def _iliac(anat: PatientAnatomy, dev: Device) -> LimitCheck:
         d,
         env,
         lambda v, e: not e[0] <= v <= e[1],
-        lambda v, e: f"iliac {v:.1f} mm outside {e[0]:g}-{e[1]:g} mm",
+        lambda v, lim: f"iliac {v:.1f} mm outside {lim[0]:g}-{lim[1]:g} mm",
         lambda e: f"iliac {d:.1f} mm inside {e[0]:g}-{e[1]:g} mm",
     )
     if out.status == "met" and seal is not None and need is not None and seal < need:

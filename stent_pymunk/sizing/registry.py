@@ -42,22 +42,10 @@ ROLES: tuple[str, ...] = ("gate", "ranked", "patient", "catalog", "advisory")
 class LightSpec:
     """One traffic light.
 
-    Attributes
-    ----------
-    key : str
-        The ``Light.criterion`` it produces.
-    heading : str
-        Column heading (``*`` marks an advisory).
-    role : str
-        One of :data:`ROLES`.
-    inputs : tuple of str
-        ``PatientAnatomy`` fields (and ``catalog.<field>`` device fields) it reads.
-    fn : callable or None
-        ``fn(fit) -> Light``; None when the selection adds it (simulation, probes, seal zone).
-    source : str
-        Reference keys of ``docs/references.md`` (or where the rule is derived).
-    green, amber, red : str
-        The rule of each colour, for the thresholds table.
+    Its ``key`` (the ``Light.criterion``), column ``heading`` (``*``: advisory), ``role``
+    (:data:`ROLES`), the ``inputs`` it reads (``PatientAnatomy`` fields, ``catalog.<field>``
+    device fields), ``fn(fit) -> Light`` (None: added by the selection after its runs), its
+    ``source`` and the ``green`` / ``amber`` / ``red`` rule of the thresholds table.
     """
 
     key: str
