@@ -217,7 +217,7 @@ def _mkdir(out_dir: str | Path) -> Path:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"--out {str(out_dir)!r}: cannot create the folder ({exc})") from None
+        raise InputError(f"out_dir = {str(out_dir)!r}: cannot create the folder ({exc})") from None
     return out
 
 

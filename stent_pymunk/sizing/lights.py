@@ -18,7 +18,7 @@ from typing import Any, Protocol
 from ..laws.stent import default_stent_law
 from ..units import mmhg_to_pa
 from .criteria import DEFAULT_PULSE_PRESSURE_PA, contact_margin, round_tube_criterion
-from .fit import Fit, LimitCheck
+from .fit import Fit, LimitCheck, in_convention
 from .formulas import DEFAULT_AORTA_EP_PA
 from .inputs import PatientAnatomy
 from .verdicts import Light, oversize_colour, oversize_light
@@ -121,8 +121,8 @@ def iliac_light(fit: Fit) -> Light:
     base = limit_light("iliac", fit.ref.iliac_source or "no iliac source in the catalog")(fit)
     if base.colour != "green":
         return base
-    d = fit.limit("iliac").text.split()[1]  # "iliac 12.0 mm inside ..."
-    limb = [x for x in fit.ref.limbs if x.vessel_min_mm - 0.5 <= float(d) < x.vessel_max_mm + 0.5]
+    d = in_convention(fit.anat, fit.conv, fit.anat.iliac_diameter_mm) or 0.0  # met: not None
+    limb = [x for x in fit.ref.limbs if x.vessel_min_mm - 0.5 <= d < x.vessel_max_mm + 0.5]
     tail = (
         f"; limb {limb[0].limb_diameter_mm:g} mm ({limb[0].vessel_min_mm:g}-"
         f"{limb[0].vessel_max_mm:g} mm band)"
