@@ -40,6 +40,17 @@ def _select(tmp_path, neck, *extra):
     return json.loads((out / "selection.json").read_text())
 
 
+#: Families whose neck-length and angle limits are not in the catalog: grey, "check the IFU".
+_UNCATALOGUED = {"zenith-alpha", "treo"}
+
+
+def _red_or_uncatalogued(colours: dict) -> bool:
+    """Red where the catalog holds the device's limit, grey where it does not (issue 23)."""
+    return bool(colours) and all(
+        c == ("grey" if k in _UNCATALOGUED else "red") for k, c in colours.items()
+    )
+
+
 def _lights(doc, criterion):
     return {
         c["family_key"]: next(x["colour"] for x in c["lights"] if x["criterion"] == criterion)
@@ -52,7 +63,7 @@ def test_generated_70_degree_neck_is_red_on_angle(tmp_path, capsys):
     doc = _select(tmp_path, aaa_neck(11.0, 25.0, infrarenal_angle_deg=70.0))
     assert doc["neck_morphology"]["infrarenal_angle_deg"] == pytest.approx(70.0, abs=2.0)
     colours = _lights(doc, "infrarenal_angle")
-    assert colours and set(colours.values()) == {"red"}, colours
+    assert _red_or_uncatalogued(colours), colours
 
 
 @pytest.mark.slow
@@ -60,7 +71,7 @@ def test_generated_8_mm_neck_is_red_on_length(tmp_path, capsys):
     doc = _select(tmp_path, aaa_neck(11.0, 8.0))
     assert doc["neck_morphology"]["neck_length_mm"] == pytest.approx(8.0, abs=1.0)
     colours = _lights(doc, "neck_length")
-    assert colours and set(colours.values()) == {"red"}, colours
+    assert _red_or_uncatalogued(colours), colours
 
 
 @pytest.mark.slow

@@ -288,12 +288,14 @@ def test_real_thoracic_aorta_end_to_end(tmp_path, capsys):
     assert selection.run_select_command(_parser().parse_args(argv)) == 0
     d = json.loads((out / "selection.json").read_text())
     assert d["anatomy"]["neck_diameter_mm"] == pytest.approx(26.3, abs=0.2)  # docs/anatomy.md
-    for c in d["candidates"]:  # no thoracic family in the catalog: every one is wrong region
-        region = [x for x in c["lights"] if x["criterion"] == "region"][0]
-        assert region["colour"] == "red" and c["ifu_status"] in ("outside", "cannot size")
-    for name in ("candidates.png", "anatomy.png", "section_proximal.png", "section_distal.png"):
+    # no thoracic family in the catalog: one line, no ranking, no run (issue 23)
+    assert d["candidates"] == [] and d["simulations"] == 0 and d["indicated"] is False
+    assert d["headline"] == "no thoracic device in the catalog: no ranking"
+    assert d["anatomy"]["iliac_diameter_mm"] is None  # the distal section is no iliac
+    for name in ("anatomy.png", "section_proximal.png", "section_distal.png"):
         assert (out / name).is_file()
-    assert "wrong region" in capsys.readouterr().out
+    assert not (out / "candidates.png").exists()
+    assert "no thoracic device in the catalog: no ranking" in capsys.readouterr().out
 
 
 def test_devices_and_criteria_commands_formats(capsys):
