@@ -97,6 +97,14 @@ BAND_EDGES = {
 }
 
 
+BAND_EDGES["endurant-iis"] = BAND_EDGES["endurant-ii"]  # the same printed table
+BAND_EDGES["zenith-flex"] = BAND_EDGES["zenith-alpha"]  # recalled (R) rows, as Alpha's
+
+
+def test_band_edges_cover_every_family(catalog):
+    assert set(BAND_EDGES) == set(catalog.families)
+
+
 @pytest.mark.parametrize("family", sorted(BAND_EDGES))
 def test_sizes_from_the_printed_bands_at_every_edge(catalog, family):
     fam = catalog.family(family)

@@ -116,9 +116,8 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     a.add_argument(
         "--repeat-mm",
         type=float,
-        default=1.0,
         help="repeat-measurement interval D +/- this of the oversizing light, mm, in "
-        "(0, --sigma-mm] (default: %(default)s)",
+        "(0, --sigma-mm] (default: 1, or --sigma-mm when smaller)",
     )
     a.add_argument("--pulse-pressure", type=float, help="pulse pressure, mmHg (default 40)")
     a.add_argument("--ep", type=float, help="the patient's aortic Ep, kPa (default: a range)")

@@ -67,7 +67,7 @@ _RELATIONS: tuple[tuple[Callable[[Any], bool], Callable[[Any], str]], ...] = (
         ),
     ),
     (
-        lambda a: a.repeat_mm > a.sigma_mm,
+        lambda a: a.repeat_mm is not None and a.repeat_mm > a.sigma_mm,
         lambda a: f"repeat_mm = {a.repeat_mm!r}: must be > 0 and <= sigma_mm = {a.sigma_mm!r}",
     ),
     (
@@ -121,10 +121,10 @@ class PatientAnatomy:
     sigma_mm : float
         Measurement uncertainty of the diameters, mm (default 2: observers "regularly"
         differ by more than 2 mm [PMID10637142]).
-    repeat_mm : float
+    repeat_mm : float or None
         Half-width of the repeat-measurement interval the oversizing light is classified over,
-        mm (default 1: within 1.18 mm SD of paired neck measurements [PMID10637142]); in
-        ``(0, sigma_mm]``.
+        mm, in ``(0, sigma_mm]`` (None: 1 mm, within the 1.18 mm SD of paired neck measurements
+        [PMID10637142], or ``sigma_mm`` when smaller; :attr:`repeat`).
     pulse_pressure_mmhg : float or None
         Pulse pressure for the contact-margin advisory (None: 40 mmHg assumed).
     ep_kpa : float or None
@@ -148,7 +148,7 @@ class PatientAnatomy:
     access_diameter_mm: float | None = None
     region: str | None = None
     sigma_mm: float = 2.0
-    repeat_mm: float = 1.0
+    repeat_mm: float | None = None
     pulse_pressure_mmhg: float | None = None
     ep_kpa: float | None = None
 
@@ -176,6 +176,11 @@ class PatientAnatomy:
             errors += [msg(self) for bad, msg in _RELATIONS if bad(self)]
         if errors:
             raise InputError("patient anatomy: " + "; ".join(errors))
+
+    @property
+    def repeat(self) -> float:
+        """The repeat-measurement half-width in use, mm (``repeat_mm`` or its default)."""
+        return min(1.0, self.sigma_mm) if self.repeat_mm is None else self.repeat_mm
 
     def outer(self, lumen_mm: float | None) -> float | None:
         """Outer-wall diameter for a lumen diameter: lumen + 2 x wall thickness.

@@ -196,7 +196,7 @@ def oversizing_light(fit: Fit) -> Light:
     g, d, a = fit.graft, fit.d, fit.anat
     if g is None or d is None:
         return grey("oversizing", "not assessed: no size at D")
-    r = a.repeat_mm
+    r = a.repeat
     o, lo, hi = g / d - 1.0, g / (d + r) - 1.0, g / max(d - r, 1e-9) - 1.0
     colour, why = oversize_light(o)
     borderline = len({colour, oversize_colour(lo), oversize_colour(hi)}) > 1
