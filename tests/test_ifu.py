@@ -215,6 +215,10 @@ def test_advisories_never_rank():
         ({"calcification": "lots"}, "calcification = 'lots': must be one of"),
         ({"region": "cerebral"}, "region = 'cerebral'"),
         ({"thrombus_pct": 120.0}, "thrombus_pct = 120.0: must be in"),
+        ({"repeat_mm": 0.0}, "repeat_mm = 0.0: must be > 0"),
+        ({"repeat_mm": 2.5}, "repeat_mm = 2.5: must be > 0 and <= sigma_mm = 2.0"),
+        ({"neck_d_min_mm": 25.0, "neck_d_max_mm": 21.0}, "neck_d_min_mm = 25.0: must be <="),
+        ({"outer_diameter_mm": 20.0}, "outer_diameter_mm = 20.0: must be >= the lumen"),
     ],
 )
 def test_bad_inputs(kwargs, match):

@@ -30,30 +30,19 @@ _NONNEG = (lambda v: v >= 0, "must be >= 0")
 _ANGLE = (lambda v: 0 <= v <= 180, "must be in [0, 180] degrees")
 #: field -> (check, what is allowed) of the numeric fields (every number is also finite and
 #: within the bounds of ``docs/limits.md``).
+# fmt: off
 _RULES: dict[str, tuple[Callable[[float], bool], str]] = {
-    **dict.fromkeys(
-        (
-            "neck_diameter_mm",
-            "neck_d_min_mm",
-            "neck_d_max_mm",
-            "outer_diameter_mm",
-            "iliac_diameter_mm",
-            "access_diameter_mm",
-            "sigma_mm",
-            "repeat_mm",
-            "pulse_pressure_mmhg",
-            "ep_kpa",
-        ),
-        _POSITIVE,
-    ),
-    **dict.fromkeys(
-        ("neck_length_mm", "wall_thickness_mm", "iliac_seal_length_mm", "focal_bulge_mm"), _NONNEG
-    ),
+    **dict.fromkeys(("neck_diameter_mm", "neck_d_min_mm", "neck_d_max_mm", "outer_diameter_mm",
+                     "iliac_diameter_mm", "access_diameter_mm", "sigma_mm", "repeat_mm",
+                     "pulse_pressure_mmhg", "ep_kpa"), _POSITIVE),
+    **dict.fromkeys(("neck_length_mm", "wall_thickness_mm", "iliac_seal_length_mm",
+                     "focal_bulge_mm"), _NONNEG),
     "infrarenal_angle_deg": _ANGLE,
     "suprarenal_angle_deg": _ANGLE,
     "thrombus_pct": (lambda v: 0 <= v <= 100, "must be in [0, 100] (% circumference)"),
     "conicity_pct": (lambda v: -100 < v < 1000, "must be in (-100, 1000) percent"),
 }
+# fmt: on
 #: field -> allowed values of the text fields.
 _CHOICES: dict[str, tuple[str, ...]] = {"calcification": CALCIFICATION_GRADES, "region": REGIONS}
 #: (is bad, message) of the relations between fields.
