@@ -102,10 +102,7 @@ def test_43mm_sac_says_no_device_inside_ifu_first(tmp_path):
 
     doc = json.loads(write_selection_json(res, tmp_path).read_text())
     assert doc["indicated"] is False and doc["headline"].startswith("no device inside IFU")
-    from stent_pymunk.selection.html import render_report_html
-
-    page = render_report_html(res)
-    assert page.index("no device inside IFU") < page.index("<h2>Devices</h2>")
+    # report.html puts the headline first too (tests/test_report_html.py)
 
 
 def test_lumen_far_below_an_outer_minimum_is_outside_not_cannot_size():

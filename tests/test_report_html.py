@@ -71,6 +71,9 @@ def test_report_is_self_contained_and_lists_every_device(tmp_path, capsys):
     m = section_metrics(np.loadtxt(ROUND22, delimiter=",", skiprows=1))
     assert f"{m.diameter_area_eq_mm:.2f} mm" in body
     assert "No sizing chart" in body  # engine none: said, not drawn
+    # the headline before any ranking (issue 23), and the catalog column
+    assert text.index(sel["headline"]) < text.index("<h2>Devices</h2>")
+    assert "CAT" in body
 
 
 def test_caliper_segments_have_the_caliper_lengths():
