@@ -1,7 +1,8 @@
-"""IFU-first sizing: IFU gate, size under uncertainty, traffic lights and ranking.
+"""IFU-first sizing: the assessment loop over the light registry, the ranking, the headline.
 
-The IFU gate per family, the size at D - sigma, D, D + sigma, one traffic light per
-criterion and the lexicographic ranking (``docs/criteria.md``, "Traffic lights").
+Each family (or each IFU size of it) is one :class:`~stent_pymunk.sizing.fit.Fit` rendered by
+every entry of :data:`~stent_pymunk.sizing.registry.REGISTRY`; the ranking is lexicographic
+(group, then red, then amber ranked lights; ``docs/criteria.md``, "Traffic lights").
 
 Pure functions of a :class:`~stent_pymunk.catalog.Catalog` and a
 :class:`~stent_pymunk.sizing.inputs.PatientAnatomy`; no simulation here. Thresholds marked
