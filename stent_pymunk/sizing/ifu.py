@@ -25,7 +25,6 @@ from .verdicts import Light
 __all__ = [
     "LIGHT_ORDER",
     "RANKED_LIGHTS",
-    "HOSTILE_FEATURES",
     "DeviceAssessment",
     "SizingResult",
     "sizes_for",
@@ -36,14 +35,6 @@ __all__ = [
 
 #: The one line of a thoracic section when the catalog has no thoracic family.
 NO_THORACIC = "no thoracic device in the catalog: no ranking"
-#: The five patient-level hostile-neck features shown once above the list.
-HOSTILE_FEATURES: tuple[str, ...] = (
-    "infrarenal_angle",
-    "neck_diameter",
-    "conicity",
-    "thrombus",
-    "calcification",
-)
 
 
 @dataclass(frozen=True)
@@ -159,7 +150,7 @@ class SizingResult:
     assessments : tuple of DeviceAssessment
         Ranked (ties share a rank, in catalog order).
     hostile : tuple of Light
-        The five patient-level features (:data:`HOSTILE_FEATURES`).
+        The five patient-level features (:func:`~stent_pymunk.sizing.lights.hostile_neck`).
     excluded : tuple of str
         Families left out (confidence filter), with why.
     stability : str
