@@ -47,6 +47,7 @@ _ANATOMY_FLAGS: dict[str, str] = {
     "access_diameter": "access_diameter_mm",
     "region": "region",
     "sigma_mm": "sigma_mm",
+    "repeat_mm": "repeat_mm",
     "pulse_pressure": "pulse_pressure_mmhg",
     "ep": "ep_kpa",
 }
@@ -111,6 +112,12 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         type=float,
         default=2.0,
         help="diameter measurement uncertainty, mm (default: %(default)s)",
+    )
+    a.add_argument(
+        "--repeat-mm",
+        type=float,
+        help="repeat-measurement interval D +/- this of the oversizing light, mm, in "
+        "(0, --sigma-mm] (default: 1, or --sigma-mm when smaller)",
     )
     a.add_argument("--pulse-pressure", type=float, help="pulse pressure, mmHg (default 40)")
     a.add_argument("--ep", type=float, help="the patient's aortic Ep, kPa (default: a range)")
@@ -205,8 +212,9 @@ def _require_file(flag: str, value: str) -> Path:
 
 def _anatomy(args: argparse.Namespace) -> PatientAnatomy:
     kw = {field: getattr(args, flag) for flag, field in _ANATOMY_FLAGS.items()}
-    if kw["sigma_mm"] is None:
-        kw.pop("sigma_mm")
+    for k in ("sigma_mm", "repeat_mm"):
+        if kw[k] is None:
+            kw.pop(k)
     try:
         return PatientAnatomy(**kw)
     except InputError as exc:
@@ -555,33 +563,10 @@ def run_devices_command(args: argparse.Namespace) -> int:
         print(rows_as_csv(rows), end="")
     else:
         print("NOT FOR CLINICAL USE: catalog rows are planning aids; check the current IFU.")
-        for r in rows:
-            print(
-                f"{r['family']}: {r['device']} [{r['region']}, {r['convention']} wall, "
-                f"confidence {r['confidence']}]"
-            )
-            print(f"  bands (neck mm -> graft mm): {r['bands_mm']}")
-            lim = [
-                f"neck >= {r['min_neck_length_mm']:g} mm"
-                if r["min_neck_length_mm"] is not None
-                else "neck length: not in catalog",
-                f"infrarenal <= {r['max_infrarenal_angle_deg']:g} deg"
-                if r["max_infrarenal_angle_deg"] is not None
-                else "angle: not in catalog",
-            ]
-            if r["long_neck_rule"]:
-                lim.append(r["long_neck_rule"])
-            if r["max_suprarenal_angle_deg"] is not None:
-                lim.append(f"suprarenal <= {r['max_suprarenal_angle_deg']:g} deg")
-            lim.append(f"iliac {r['iliac_mm']} mm" if r["iliac_mm"] else "iliac: not in catalog")
-            print(f"  limits: {'; '.join(lim)}")
-            if r["limbs_mm"]:
-                print(f"  limbs (iliac mm -> limb mm): {r['limbs_mm']}")
-            print(f"  source: {r['source']}")
-            if r["limits_source"]:
-                print(f"  limits source: {r['limits_source']}")
-            if r["iliac_source"]:
-                print(f"  iliac source: {r['iliac_source']}")
+        for r in rows:  # every field; a limit the catalog lacks says so (never a pass)
+            print(f"{r['family']}: {r['device']}")
+            for k, v in list(r.items())[2:]:
+                print(f"  {k}: {'not in catalog: check the IFU' if v is None else v}")
     return 0
 
 
