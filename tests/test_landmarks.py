@@ -126,6 +126,7 @@ def test_endurant_plan_with_the_numbers():
     contra = plan["limbs"]["contralateral"]
     # 93 + l - 30 <= 166: l <= 103 -> the 95 mm limb ends at 158, 8 mm above the origin
     assert contra["length_mm"] == 95.0 and contra["end_mm"] == pytest.approx(158.0)
+    assert contra["iliac_seal_mm"] == pytest.approx(48.0) and contra["seal_ok"] is True  # >= 15
     assert contra["diameter_mm"] == 16.0  # 14 mm common iliac: the 12-14 mm band
     assert plan["limbs"]["main side"]["diameter_mm"] == 13.0  # 10.4 mm: the 10-11 mm band
     # the main side: 145 + l - 30 <= 170 fits no limb (82 is the shortest): the leg is the end
