@@ -118,7 +118,7 @@ def test_top_level_lengths_table_is_accepted(tmp_path):
     text = load_catalog().path
     f = tmp_path / "c.toml"
     body = open(text, encoding="utf-8").read()
-    f.write_text(body + "\n[lengths.endurant-ii]\nmain_body_mm = [124.0]\n", encoding="utf-8")
+    f.write_text(body + "\n[lengths.example-family]\nmain_body_mm = [124.0]\n", encoding="utf-8")
     assert len(load_catalog(f).devices) == len(load_catalog().devices)
     f.write_text(body + "\n[widths]\nx = 1\n", encoding="utf-8")
     with pytest.raises(InputError, match="widths: unknown top-level key"):

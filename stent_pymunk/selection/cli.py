@@ -65,8 +65,8 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     g.add_argument(
         "--neck-end",
         type=float,
-        help="arc length of the distal end of the neck, mm (default: where D_area first "
-        "exceeds the neck diameter by 10 %%)",
+        help="arc length of the distal end of the neck, mm (default: the 10 %% rule on sections "
+        "normal to the smoothed centerline, or the bend the sac starts at; docs/anatomy.md)",
     )
     g.add_argument(
         "--section-step",
@@ -74,7 +74,12 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         default=5.0,
         help="spacing of the neck sections, mm (default 5)",
     )
-    g.add_argument("--proximal", type=float, help="arc length of the proximal (neck) plane, mm")
+    g.add_argument(
+        "--proximal",
+        type=float,
+        help="arc length of the proximal (neck) plane, mm (default: the lowest renal artery's "
+        "inferior edge, found on the centerline network; required without renal branches)",
+    )
     g.add_argument("--distal", type=float, help="arc length of the distal (iliac) plane, mm")
     g.add_argument(
         "--reverse-centerline", action="store_true", help="arc length 0 at the other end"
@@ -254,6 +259,11 @@ def _with_morphology(anatomy: PatientAnatomy, morphology) -> PatientAnatomy:
     return dataclasses.replace(anatomy, **fill)
 
 
+def _stream(args: argparse.Namespace):
+    """The stream of the planning lines: stdout for the table format, else stderr."""
+    return sys.stdout if args.format == "table" else sys.stderr
+
+
 def _progress_printer(bar):
     """``progress(done, total, run)``: a line per finished run, printed through ``bar``."""
 
@@ -316,27 +326,27 @@ def run_select_command(args: argparse.Namespace) -> int:
     anatomy = _anatomy(args)
     extra: dict[str, Any] = {}
     sections = {}
-    mesh = cl = morphology = None
+    mesh = cl = morphology = lengths = None
     warned: str | None = None
     if mesh_mode:
-        missing = [k for k in ("mesh", "proximal") if getattr(args, k) is None]
-        if missing:
-            raise InputError(
-                "select: mesh input needs " + ", ".join(f"--{k}" for k in missing) + " as well"
-            )
+        if args.mesh is None:
+            raise InputError("select: mesh input needs --mesh as well")
         from ..anatomy import read_surface, section_at
-        from ..centerline import resolve_centerline
+        from ..anatomy.landmarks import resolve_landmarks
+        from ..centerline import resolve_network
 
         mesh = read_surface(_require_file("--mesh", args.mesh))
         narrow = float(min(mesh.points.max(axis=0) - mesh.points.min(axis=0)))
         if narrow < PLAUSIBLE_NECK_MM[0]:  # a mesh in metres: warn now, sections may fail
             warned = warn_diameter(narrow, "mesh width")
-        cl = resolve_centerline(  # computed with VMTK when --centerline is not given
+        cl, network = resolve_network(  # computed with VMTK when --centerline is not given
             mesh,
             args.centerline and _require_file("--centerline", args.centerline),
             branch=args.centerline_branch,
             reverse=args.reverse_centerline,
         )
+        network = network if args.centerline_branch == 0 else [cl]  # landmarks: on branch 0
+        args.proximal, extra["landmarks"], lengths = resolve_landmarks(mesh, network, args.proximal)
         marks = {"proximal": args.proximal}
         if args.distal is not None:
             marks["distal"] = args.distal
@@ -410,6 +420,10 @@ def run_select_command(args: argparse.Namespace) -> int:
             parameter_set=args.parameter_set,
             probes=args.probes,
         )
+    if lengths:  # the order list (docs/anatomy.md "Lengths and the order list")
+        from .planning import planning_sheet
+
+        result.extra["planning"] = planning_sheet(result.sizing, lengths)
     seal_runs: tuple = ()
     if getattr(args, "seal_zone", None) is not None and mesh is not None and cl is not None:
         from .seal_select import attach_seal_zone
@@ -424,6 +438,10 @@ def run_select_command(args: argparse.Namespace) -> int:
         print(rows_as_csv(selection_rows(result)), end="")
     else:
         print(format_selection_table(result, colour=sys.stdout.isatty()))
+    if lengths:
+        from .planning import planning_text
+
+        print(planning_text(result.extra["planning"]), file=_stream(args))
     sys.stdout.flush()
     paths = {"selection": write_selection_json(result, out)}
     if not args.no_picture:
@@ -432,9 +450,15 @@ def run_select_command(args: argparse.Namespace) -> int:
             paths["candidates"] = png
         if cl is not None:  # mesh mode (the centerline is resolved there)
             from ..anatomy import plots
+            from ..anatomy.landmarks import landmark_marks
 
             paths["anatomy"] = plots.save_centerline_png(
-                out / "anatomy.png", cl, list(sections.values()), mesh=mesh, morphology=morphology
+                out / "anatomy.png",
+                cl,
+                list(sections.values()),
+                mesh=mesh,
+                morphology=morphology,
+                landmarks=landmark_marks(extra.get("landmarks")),
             )
             for name, sec in sections.items():
                 paths[f"section_{name}"] = plots.save_section_png(out / f"section_{name}.png", sec)
