@@ -105,13 +105,17 @@ def test_edge_law_tangent_enters_the_stability_bound():
     assert adapter.omega_max(st) ** 2 - base == pytest.approx(4 * 99 * st.k_edge / st.mass)
 
 
-def test_edge_law_errors_are_not_swallowed():
-    # cffi would swallow an exception inside force_func and use 0; the engine re-raises it.
+@pytest.mark.parametrize("fault", ["raise", "nan"])
+def test_edge_law_errors_are_not_swallowed(fault):
+    # A law that fails during the run (here: on the per-step vector of edge lengths, after
+    # the build's checks passed) is one InputError naming the law, never a silent 0 push.
     m = _free_model()
 
     def bad(L):
-        if np.ndim(L) == 0:
-            raise ZeroDivisionError("boom")
+        if np.ndim(L) == 1:  # the run's evaluation of all edges at once
+            if fault == "raise":
+                raise ZeroDivisionError("boom")
+            return np.full(np.shape(L), np.nan)
         return np.zeros(np.shape(L))
 
     m = dataclasses.replace(m, stent=dataclasses.replace(m.stent, edge_law=bad))

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -287,16 +288,29 @@ def edge_tangent_max(ring: Ring) -> np.ndarray:
     if law is None:
         return np.asarray(ring.k_edge, dtype=float)
     L = _law_range(ring)
-    tan = getattr(law, "tangent", None)
-    if callable(tan):
-        k = np.asarray(tan(L), dtype=float)
-    else:
-        h = 1e-4 * L
-        k = -(np.asarray(law(L + h), dtype=float) - np.asarray(law(L - h), dtype=float)) / (2 * h)
-    k = np.broadcast_to(k, L.shape)
+    k = np.broadcast_to(law_linear(law, L)[1], L.shape)
     if not np.all(np.isfinite(k)):
         raise InputError(f"{ring.name}: edge_law tangent is not finite on the lengths a run visits")
     return np.maximum(k.max(axis=0), 0.0)
+
+
+def law_linear(law: Any, L: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(T(L), -dT/dL)`` of an edge law at lengths ``L`` (mN, mN/mm), vectorised.
+
+    The law's ``linear(L)`` if it has one (:class:`.model.EdgeLaw`: one evaluation), else
+    ``law(L)`` and its ``tangent(L)``, else central differences.
+    """
+    lin = getattr(law, "linear", None)
+    if callable(lin):
+        t, k = lin(L)
+        return np.asarray(t, dtype=float), np.asarray(k, dtype=float)
+    tan = getattr(law, "tangent", None)
+    if callable(tan):
+        k = tan(L)
+    else:
+        h = 1e-4 * L
+        k = -(np.asarray(law(L + h), dtype=float) - np.asarray(law(L - h), dtype=float)) / (2 * h)
+    return np.asarray(law(L), dtype=float), np.asarray(k, dtype=float)
 
 
 def edge_energy(ring: Ring, L: np.ndarray) -> np.ndarray:

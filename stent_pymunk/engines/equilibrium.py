@@ -110,10 +110,9 @@ def _reactions(f, mobile, node, ia, ib, R, n) -> np.ndarray:
     ``-(1 - R_c, R_c) lambda_c n_c`` (Newton's third law, report 4.4.3). The reactions of
     all contacts are found together, ``min |f_mobile + J^T lambda|`` over ``lambda >= 0``
     (rows of the nodes that can move), so contacts that share nodes (a flat face resting
-    on a flat face, a corner) split their load as the balance needs:
-    ``scipy.optimize.nnls`` (Lawson-Hanson active set, [LawsonHanson1974]) for up to
-    :data:`DENSE_MAX` contacts, ``scipy.optimize.lsq_linear`` (bounded trust region on a
-    sparse matrix) above.
+    on a flat face, a corner) split their load as the balance needs: :func:`nnls`
+    (Lawson-Hanson active set, [LawsonHanson1974]) for up to :data:`DENSE_MAX` contacts,
+    ``scipy.optimize.lsq_linear`` (bounded trust region on a sparse matrix) above.
     """
     m = len(node)
     if not m:
@@ -136,15 +135,57 @@ def _reactions(f, mobile, node, ia, ib, R, n) -> np.ndarray:
     rr, cc, vv = (np.concatenate(v) for v in (r_list, c_list, v_list))
     b = -f[involved].ravel()
     shape = (2 * len(involved), m)
-    from scipy.optimize import lsq_linear, nnls
+    if m <= DENSE_MAX:
+        A = np.zeros(shape)
+        np.add.at(A, (rr, cc), vv)
+        return nnls(A, b, maxiter=50 * m)
+    from scipy.optimize import lsq_linear  # only for the large contact sets
     from scipy.sparse import coo_matrix
 
     A = coo_matrix((vv, (rr, cc)), shape=shape)
-    if m <= DENSE_MAX:
-        lam, _ = nnls(A.toarray(), b, maxiter=50 * m)
-        return lam
     sol = lsq_linear(A.tocsr(), b, bounds=(0.0, np.inf), tol=1e-12, lsmr_tol="auto")
     return np.maximum(sol.x, 0.0)
+
+
+def nnls(A: np.ndarray, b: np.ndarray, maxiter: int) -> np.ndarray:
+    """``argmin |A x - b|`` over ``x >= 0``: the Lawson-Hanson active-set method.
+
+    [LawsonHanson1974] ch. 23 (the algorithm of ``scipy.optimize.nnls``), in numpy: move
+    the variable of largest gradient ``w = A^T (b - A x)`` into the passive set, solve the
+    unconstrained least squares on the passive set, and step back towards the previous
+    point while a passive variable would turn negative. A variable whose own solve comes
+    out ``<= 0`` (rounding on a dependent column) is not tried again before ``x`` changes
+    (the book's step 6 test). Raises ``RuntimeError`` after ``maxiter`` inner solves.
+    """
+    n = A.shape[1]
+    x, passive, tried = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    tol = 10.0 * np.finfo(float).eps * float(np.abs(A).sum(axis=0).max(initial=0.0)) * max(A.shape)
+    w = A.T @ b
+    for _ in range(maxiter):
+        free = ~(passive | tried)
+        if not free.any() or float(np.max(w, where=free, initial=-np.inf)) <= tol:
+            return x
+        j = int(np.argmax(np.where(free, w, -np.inf)))
+        passive[j] = True
+        z = _passive_solve(A, b, passive)
+        if z[j] <= 0.0:
+            passive[j], tried[j] = False, True
+            continue
+        while (neg := passive & (z <= 0.0)).any():
+            alpha = float(np.min(x[neg] / (x[neg] - z[neg])))
+            x += alpha * (z - x)
+            passive &= x > tol
+            x[~passive] = 0.0
+            z = _passive_solve(A, b, passive)
+        x, tried[:] = z, False
+        w = A.T @ (b - A @ x)
+    raise RuntimeError("nnls: maximum number of iterations reached")
+
+
+def _passive_solve(A: np.ndarray, b: np.ndarray, passive: np.ndarray) -> np.ndarray:
+    z = np.zeros(A.shape[1])
+    z[passive] = np.linalg.lstsq(A[:, passive], b, rcond=None)[0]
+    return z
 
 
 #: Largest number of contacts solved by the dense NNLS (:func:`_reactions`).

@@ -268,12 +268,22 @@ class EdgeLaw:
 
     def tangent(self, L):
         """``-dT/dL``, mN/mm: the edge's tangent stiffness (vectorised)."""
-        L = np.asarray(L, dtype=float)
-        d = L / self._s
-        p = np.asarray(self.law.pressure_pa(d), dtype=float)
-        dp = np.asarray(self.law.tangent_stiffness(d), dtype=float)  # Pa/mm
-        # T[mN] = P[Pa] * D[mm] * h[mm] / 2 * 1e-6 * 1e3; dD/dL = 1/sin(pi/N)
-        return -(dp * d + p) * self.h / 2 * 1e-3 / self._s
+        return self.linear(L)[1]
+
+    def linear(self, L) -> tuple[np.ndarray, np.ndarray]:
+        """``(T(L), -dT/dL)``, mN and mN/mm, from one evaluation of the law (vectorised).
+
+        ``T[mN] = P[Pa] D[mm] h[mm] / 2 * 1e-3`` and ``dD/dL = 1 / sin(pi/N)``.
+        """
+        d = np.asarray(L, dtype=float) / self._s
+        both = getattr(self.law, "_hermite", None)  # StentPressureLaw: one segment search
+        if both is not None:
+            p, dp = both(d)
+        else:
+            p = np.asarray(self.law.pressure_pa(d), dtype=float)
+            dp = np.asarray(self.law.tangent_stiffness(d), dtype=float)  # Pa/mm
+        c = self.h / 2 * 1e-3
+        return p * d * c, -(dp * d + p) * c / self._s
 
     def energy(self, L):
         """Elastic energy of edges of length ``L`` relative to the rest length, mN mm."""

@@ -59,6 +59,8 @@ __all__ = ["PymunkEngine", "PymunkRun"]
 
 STENT_TYPE = 1
 WALL_TYPE = 2
+#: Smallest edge-law tangent given to a linearised edge spring, mN/mm (a flat law's spring).
+_K_MIN = 1e-9
 _BODY_FIELDS = (
     BodyFields.POSITION | BodyFields.VELOCITY | BodyFields.ANGLE | BodyFields.ANGULAR_VELOCITY
 )
@@ -97,7 +99,7 @@ class _RingBodies:
         self.edge_springs: list[pymunk.DampedSpring | None] = []
         #: Length scale of the edge law during a sheath-release ramp (see ``set_ramp``).
         self.law_scale = np.ones(n)
-        self.law_errors: list[str] = []
+        self.law, self.name = ring.edge_law, ring.name
         for i in range(n):
             a, b = self.bodies[i], self.bodies[(i + 1) % n]
             L0 = float(ring.rest_length[i])
@@ -114,8 +116,6 @@ class _RingBodies:
             spring = None
             if k > 0 or c > 0 or ring.edge_law is not None:
                 spring = pymunk.DampedSpring(a, b, (0.0, 0.0), (0.0, 0.0), L0, k, c)
-                if ring.edge_law is not None:
-                    spring.force_func = self._law_func(ring, i)
                 cons.append(spring)
             self.edge_springs.append(spring)
             k, c = float(ring.k_ang[i]), float(ring.b_ang[i])
@@ -148,32 +148,44 @@ class _RingBodies:
             shapes += [seg, circ]
         space.add(*shapes)
         self._cshapes = [s._shape for s in self.segments]
+        self._law_c = [sp._constraint for sp in self.edge_springs if sp is not None]
         self._next = np.roll(np.arange(n), -1)
         self._set_len = np.full(n, -1.0)
 
-    def _law_func(self, ring: Ring, i: int):
-        """A guarded ``force_func`` for edge ``i``: the ring's ``edge_law`` at its length.
+    def set_law(self, p: np.ndarray, v: np.ndarray, dt: float) -> None:
+        """Linearise the ring's ``edge_law`` for the next step: one vectorised evaluation.
 
-        cffi swallows exceptions raised in a ``force_func`` and uses 0
-        (docs/pymunk_behaviour.md §1.4), so any exception or non-finite value is caught
-        here, recorded in ``law_errors`` (the run loop raises it after the step) and
-        replaced by 0.
+        pymunk evaluates a spring's force after moving the bodies by ``(v + v_bias) dt``
+        (``cpSpaceStep``: positions first, then the constraints' ``preStep``;
+        docs/pymunk_behaviour.md §1.1). Each edge spring gets the law's tangent at the
+        predicted length ``L^ = |x_j + v_j dt - x_i - v_i dt|`` as its stiffness ``k =
+        -T'(L^)`` and the rest length ``L^ + T(L^) / k``, so pymunk's own linear force
+        ``k (rest - L)`` is ``T(L^) + T'(L^) (L - L^)``: the law at the length the step
+        sees, to second order in the bias displacement ``v_bias dt`` (no Python callback
+        inside ``Space.step``). A law that raises or gives a non-finite push is an
+        :class:`InputError` naming the edge.
         """
-        law, scale, errors, name = ring.edge_law, self.law_scale, self.law_errors, ring.name
+        law, s = self.law, self.law_scale
         assert law is not None  # only called for rings with an edge law
-
-        def force(_spring, dist: float) -> float:
-            try:
-                f = float(law(dist * scale[i]))
-                if not math.isfinite(f):
-                    raise ValueError(f"non-finite push {f!r}")
-                return f
-            except Exception as exc:  # noqa: BLE001 - re-raised by the run loop
-                if not errors:
-                    errors.append(f"{name} edge {i}: edge_law({dist:.6g} mm) failed: {exc!r}")
-                return 0.0
-
-        return force
+        q = p + v * dt
+        d = q[self._next] - q
+        L = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+        try:
+            t, k = adapter.law_linear(law, L * s)
+        except Exception as exc:  # noqa: BLE001 - a user law: one clear error
+            raise InputError(f"pymunk engine: {self.name}: edge_law failed: {exc!r}") from exc
+        bad = np.flatnonzero(~(np.isfinite(t) & np.isfinite(k)))
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(
+                f"pymunk engine: {self.name} edge {i}: edge_law({L[i]:.6g} mm) gave push "
+                f"{t[i]!r}, tangent {k[i]!r}: must be finite"
+            )
+        k = np.where(np.abs(s * k) > _K_MIN, s * k, _K_MIN)
+        fr, fk = lib.cpDampedSpringSetRestLength, lib.cpDampedSpringSetStiffness
+        for c, r, kk in zip(self._law_c, (L + t / k).tolist(), k.tolist(), strict=True):
+            fr(c, r)
+            fk(c, kk)
 
     def set_ramp(self, ring: Ring, frac: float, start: np.ndarray) -> None:
         """Sheath release: edge rest lengths at ``start + frac (L0 - start)``, ``frac <= 1``.
@@ -392,11 +404,19 @@ class PymunkRun(Stepper):
         self.error: SimulationUnstable | None = None
         self.stent_id_set = ids[:ns]
         self.t_space = 0.0
-        self.law_errors = [stent.law_errors] + ([wall.law_errors] if wall else [])
+        parts = ((stent, slice(0, ns)), (wall, slice(ns, ns + na)))
+        self._law_rings = [(rb, sl) for rb, sl in parts if rb is not None and rb.law is not None]
         self.wall_time_s = time.perf_counter() - t_start
 
     def _configure_space(self) -> None:
         """Change the space before its batch rows are mapped (a hook: nothing here)."""
+
+    def _loads(self, p: np.ndarray, dt: float) -> None:
+        """The edge laws and pressures of the next step, each in one vectorised pass."""
+        for rb, sl in self._law_rings:
+            rb.set_law(p[sl], self.v[sl], dt)
+        if self.pressure:
+            self.pressure.apply(self.space, p)
 
     def _read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         buf = self.buf
@@ -426,15 +446,11 @@ class PymunkRun(Stepper):
         stent.update_segments(p[:ns], self.seg_tol[0])
         if wall is not None:
             wall.update_segments(p[ns:], self.seg_tol[1])
-        if self.pressure:
-            self.pressure.apply(self.space, p)
+        self._loads(p, dt)
         t_s0 = time.perf_counter()
         self.space.step(dt)
         self.t_space += time.perf_counter() - t_s0
         self.steps = step
-        for errs in self.law_errors:
-            if errs:
-                raise InputError(f"pymunk engine: {errs[0]}")
         self.p, self.v, self.ang, self.w = p, v, _, _ = self._read()
         t = step * dt
         self.guard.finite(step, p, v)
@@ -844,14 +860,11 @@ class PymunkRelaxRun(PymunkRun):
         step = self.steps + 1
         dt = self.dt
         self._segs.update(self.p)
-        if self.pressure:
-            self.pressure.apply(self.space, self.p)
+        self._loads(self.p, dt)
         t_s0 = time.perf_counter()
         self.space.step(dt)
         self.t_space += time.perf_counter() - t_s0
         self.steps = step
-        if self.stent.law_errors or (self.wall is not None and self.wall.law_errors):
-            raise InputError(f"pymunk engine: {(self.stent.law_errors or self.wall.law_errors)[0]}")  # type: ignore[union-attr]
         p, v, ang, w = self._read()
         vf = v.ravel()
         v2 = vf * vf

@@ -101,6 +101,25 @@ def _pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return d
 
 
+def _pieces(x: np.ndarray, y: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Coefficients ``(c0, c1, c2, c3)`` in ``u = D - D_j`` of the law's ``n + 1`` pieces.
+
+    Piece 0 and piece ``n`` are the linear extensions with the end intervals' secants (from
+    the first and from the last point); piece ``j`` between is the Hermite cubic of
+    interval ``j - 1`` with node slopes ``m``: ``c2 = (3 s - 2 m_0 - m_1) / h``,
+    ``c3 = (m_0 + m_1 - 2 s) / h^2`` (``s`` the interval's secant).
+    """
+    h = np.diff(x)
+    s = np.diff(y) / h
+    cub = np.stack(
+        [y[:-1], m[:-1], (3 * s - 2 * m[:-1] - m[1:]) / h, (m[:-1] + m[1:] - 2 * s) / h**2],
+        axis=1,
+    )
+    lo = [y[0], s[0], 0.0, 0.0]
+    hi = [y[-1], s[-1], 0.0, 0.0]
+    return np.vstack([lo, cub, hi])
+
+
 @dataclass(frozen=True)
 class StentPressureLaw:
     """Pressure-diameter law of a self-expanding stent (graft), monotone.
@@ -138,7 +157,8 @@ class StentPressureLaw:
     source: str = ""
     _d: np.ndarray = field(init=False, repr=False, compare=False)
     _p: np.ndarray = field(init=False, repr=False, compare=False)
-    _m: np.ndarray = field(init=False, repr=False, compare=False)
+    _x0: np.ndarray = field(init=False, repr=False, compare=False)
+    _c: np.ndarray = field(init=False, repr=False, compare=False)
     _nominal: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -187,47 +207,27 @@ class StentPressureLaw:
         object.__setattr__(self, "pressures_pa", tuple(p.tolist()))
         object.__setattr__(self, "_d", d)
         object.__setattr__(self, "_p", p)
-        object.__setattr__(self, "_m", _pchip_slopes(d, p))
+        object.__setattr__(self, "_x0", np.concatenate([d[:1], d]))
+        object.__setattr__(self, "_c", _pieces(d, p, _pchip_slopes(d, p)))
         object.__setattr__(self, "_nominal", float(self._inverse(np.array(0.0))))
 
     # -- evaluation ------------------------------------------------------------------
 
-    def _segments(self, x: np.ndarray):
-        d = self._d
-        i = np.clip(np.searchsorted(d, x, side="right") - 1, 0, d.size - 2)
-        h = d[i + 1] - d[i]
-        t = (x - d[i]) / h
-        return i, h, t
+    def _hermite(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``P(x)`` and ``dP/dD(x)``: one segment search, the cubic in Horner form.
+
+        Piece ``j`` of :attr:`_c` (``j = searchsorted(d, x, 'right')``) is
+        ``c0 + c1 u + c2 u^2 + c3 u^3``, ``u = x - d_j``: the linear extensions below and
+        above the points (pieces 0 and ``n``) and the Hermite cubics between them.
+        """
+        j = np.searchsorted(self._d, x, side="right")
+        c, u = self._c[j], x - self._x0[j]
+        c1, c2, c3 = c[..., 1], c[..., 2], c[..., 3]
+        y = ((c3 * u + c2) * u + c1) * u + c[..., 0]
+        return y, (3.0 * c3 * u + 2.0 * c2) * u + c1
 
     def _eval(self, x: np.ndarray) -> np.ndarray:
-        d, p, m = self._d, self._p, self._m
-        i, h, t = self._segments(x)
-        t2, t3 = t * t, t * t * t
-        y = (
-            (2 * t3 - 3 * t2 + 1) * p[i]
-            + (t3 - 2 * t2 + t) * h * m[i]
-            + (-2 * t3 + 3 * t2) * p[i + 1]
-            + (t3 - t2) * h * m[i + 1]
-        )
-        s_lo = (p[1] - p[0]) / (d[1] - d[0])
-        s_hi = (p[-1] - p[-2]) / (d[-1] - d[-2])
-        y = np.where(x < d[0], p[0] + s_lo * (x - d[0]), y)
-        return np.where(x > d[-1], p[-1] + s_hi * (x - d[-1]), y)
-
-    def _deriv(self, x: np.ndarray) -> np.ndarray:
-        d, p, m = self._d, self._p, self._m
-        i, h, t = self._segments(x)
-        t2 = t * t
-        dy = (
-            (6 * t2 - 6 * t) * p[i] / h
-            + (3 * t2 - 4 * t + 1) * m[i]
-            + (-6 * t2 + 6 * t) * p[i + 1] / h
-            + (3 * t2 - 2 * t) * m[i + 1]
-        )
-        s_lo = (p[1] - p[0]) / (d[1] - d[0])
-        s_hi = (p[-1] - p[-2]) / (d[-1] - d[-2])
-        dy = np.where(x < d[0], s_lo, dy)
-        return np.where(x > d[-1], s_hi, dy)
+        return self._hermite(x)[0]
 
     def _inverse(self, q: np.ndarray) -> np.ndarray:
         d, p = self._d, self._p
@@ -273,7 +273,7 @@ class StentPressureLaw:
         float or ndarray
             ``dP/dD`` in Pa/mm; its stent "Ep" at ``D`` is ``-D dP/dD``.
         """
-        return _out(self._deriv(_arr("d_mm", d_mm)))
+        return _out(self._hermite(_arr("d_mm", d_mm))[1])
 
     def diameter_at_pressure(self, p_pa):
         """Diameter at which the stent exerts pressure ``p_pa`` (inverse of the law).
