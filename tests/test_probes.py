@@ -112,7 +112,8 @@ def test_select_stores_the_start_spread_and_shows_the_column(probed):
     assert res.runs
     for r in res.runs:
         p = r.probe
-        assert p is not None and p.extra_runs == 2 and len(p.starts) == 3
+        assert p is not None and p.extra_runs == len(p.starts) - 1
+        assert len(p.starts) == 3 or not p.agree  # all starts, or up to the first disagreement
         assert p.starts[0]["status"] == r.status
         assert p.agree == (len(set(p.verdicts)) == 1)
         assert p.spread_pct is not None and 0.0 <= p.spread_pct < 50.0
@@ -121,7 +122,7 @@ def test_select_stores_the_start_spread_and_shows_the_column(probed):
     assert "ST*" in format_selection_table(res)
     d = res.to_dict()
     sim = next(c["simulation"] for c in d["candidates"] if c["simulation"])
-    assert sim["start_spread"]["extra_runs"] == 2
+    assert sim["start_spread"]["extra_runs"] in (1, 2)
     assert any(x["criterion"] == "start" for c in d["candidates"] for x in c["lights"])
     json.dumps(d, allow_nan=False)
     # off: no probe, no column
@@ -165,3 +166,29 @@ def test_a_neck_whose_verdict_depends_on_the_start_gets_the_amber_light():
     light = p.light()
     assert light.colour == "amber" and "verdict depends on the start" in light.reason
     assert p.spread_pct is not None and p.spread_pct > 1.0
+
+
+def test_probes_stop_at_the_first_disagreeing_start():
+    # Stub runner: the probes of the 26 mm run disagree at the first start, the 28 mm run's
+    # never. The 26 mm run is amber after one extra run; the 28 mm one runs every start;
+    # each round is one batch.
+    from stent_pymunk.selection.records import SimRun
+
+    runs = [SimRun("proximal", 26.0, "sealed"), SimRun("proximal", 28.0, "sealed")]
+    batches = []
+
+    def run_tasks(tasks):
+        batches.append([t["diameter"] for t in tasks])
+        return [
+            {"status": "not sealed" if t["diameter"] == 26.0 else "sealed", "wall_time_s": 0.1}
+            for t in tasks
+        ]
+
+    kw = {"engine": "pymunk", "quality": "fast", "n_stent_nodes": 10, "n_wall_nodes": 40}
+    out = probes.probe_runs(_ellipse(12.0, 10.5), runs, run_tasks=run_tasks, **kw)
+    assert batches == [[26.0, 28.0], [28.0], [28.0]]
+    a, b = (r.probe for r in out)
+    assert (a.extra_runs, a.agree, a.verdicts) == (1, False, ("sealed", "not sealed"))
+    assert a.light().colour == "amber"
+    assert (b.extra_runs, b.agree, len(b.starts)) == (3, True, 4)
+    assert b.light().colour == "grey"

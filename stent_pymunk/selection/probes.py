@@ -322,6 +322,11 @@ def probe_runs(
     -------
     tuple of SimRun
         The same runs (same order), each with ``probe`` set.
+
+    The starts are run one round at a time, each round batched over the runs (one
+    ``run_tasks`` call); a run whose verdict already differs from a start's is not probed
+    further: the light is amber whatever the other starts give, so its ``starts`` list the
+    ones run up to the first disagreement.
     """
     starts = probe_starts(polygon_mm, n_stent_nodes, n_starts)
     if not starts or not runs:
@@ -330,40 +335,48 @@ def probe_runs(
     if task_extra is not None and len(task_extra) != len(runs):
         raise ValueError(f"task_extra: {len(task_extra)} entries for {len(runs)} runs")
     extra = list(task_extra) if task_extra is not None else [{}] * len(runs)
-    tasks = [
-        {
-            **extra[i],
-            "section": r.section,
-            "polygon": poly,
-            "diameter": float(r.stent_diameter_mm),
-            "n_stent_nodes": n_stent_nodes,
-            "n_wall_nodes": n_wall_nodes,
-            "engine": engine,
-            "quality": quality,
-            "solver": solver,
-            "start": (s.angle_deg, *s.shift_mm),
-        }
-        for i, r in enumerate(runs)
-        for s in starts
-    ]
-    done = run_tasks(tasks)
-    out = []
-    for i, r in enumerate(runs):
-        mine = done[i * len(starts) : (i + 1) * len(starts)]
-        rows = [_start_row(Start("default (centred)"), r.status, r.run_status)]
-        poses = [] if r.stent_xy is None else [(r.stent_xy, r.aorta_xy)]
-        for s, d in zip(starts, mine, strict=True):
-            rows.append(_start_row(s, d["status"], d.get("run_status"), d.get("message", "")))
-            if "stent_xy" in d:
-                poses.append((d["stent_xy"], d["aorta_xy"]))
-        probe = ProbeResult(
-            stent_diameter_mm=float(r.stent_diameter_mm),
-            starts=tuple(rows),
-            spread_pct=pose_spread_pct(poses, r.stent_diameter_mm),
-            agree=len({row["status"] for row in rows}) == 1,
-            shape_spread_pct=pose_spread_pct(poses, r.stent_diameter_mm, turn_free=True),
-            extra_runs=len(mine),
-            wall_time_s=float(sum(d["wall_time_s"] for d in mine)),
-        )
-        out.append(replace(r, probe=probe))
-    return tuple(out)
+    base = {
+        "polygon": poly,
+        "n_stent_nodes": n_stent_nodes,
+        "n_wall_nodes": n_wall_nodes,
+        "engine": engine,
+        "quality": quality,
+        "solver": solver,
+    }
+    done: list[list[dict]] = [[] for _ in runs]
+    for s in starts:  # one round per start, batched over the runs still agreeing
+        live = [i for i, r in enumerate(runs) if all(d["status"] == r.status for d in done[i])]
+        tasks = [
+            {
+                **extra[i],
+                **base,
+                "section": runs[i].section,
+                "diameter": float(runs[i].stent_diameter_mm),
+                "start": (s.angle_deg, *s.shift_mm),
+            }
+            for i in live
+        ]
+        for i, d in zip(live, run_tasks(tasks) if tasks else [], strict=True):
+            done[i].append(d)
+    return tuple(
+        replace(r, probe=_probe_result(r, starts, mine)) for r, mine in zip(runs, done, strict=True)
+    )
+
+
+def _probe_result(r, starts: Sequence[Start], mine: list[dict]) -> ProbeResult:
+    """The :class:`ProbeResult` of run ``r`` and its probes ``mine`` (the first starts)."""
+    rows = [_start_row(Start("default (centred)"), r.status, r.run_status)]
+    poses = [] if r.stent_xy is None else [(r.stent_xy, r.aorta_xy)]
+    for s, d in zip(starts, mine, strict=False):
+        rows.append(_start_row(s, d["status"], d.get("run_status"), d.get("message", "")))
+        if "stent_xy" in d:
+            poses.append((d["stent_xy"], d["aorta_xy"]))
+    return ProbeResult(
+        stent_diameter_mm=float(r.stent_diameter_mm),
+        starts=tuple(rows),
+        spread_pct=pose_spread_pct(poses, r.stent_diameter_mm),
+        agree=len({row["status"] for row in rows}) == 1,
+        shape_spread_pct=pose_spread_pct(poses, r.stent_diameter_mm, turn_free=True),
+        extra_runs=len(mine),
+        wall_time_s=float(sum(d["wall_time_s"] for d in mine)),
+    )
