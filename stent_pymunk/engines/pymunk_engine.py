@@ -34,7 +34,7 @@ from dataclasses import replace
 
 import numpy as np
 import pymunk
-from pymunk._chipmunk_cffi import lib
+from pymunk._chipmunk_cffi import ffi, lib
 from pymunk.batch import (
     ArbiterFields,
     BodyFields,
@@ -646,6 +646,10 @@ class _ContactFeatures:
                 self.circ.update((sh, body) for sh in body.shapes if isinstance(sh, pymunk.Circle))
         if wall_xy is not None:
             self._static_features(space, wall_xy)
+        self._raw()
+        for sh in [*self.seg, *self.fixed, *self.circ]:
+            cat = _CATEGORY[isinstance(sh, pymunk.Circle), sh.collision_type == STENT_TYPE]
+            sh.filter = pymunk.ShapeFilter(sh.filter.group, cat, _MASK[cat])
         space.on_collision(STENT_TYPE, WALL_TYPE, pre_solve=self.pre_solve)
 
     def _static_features(self, space: pymunk.Space, xy: np.ndarray) -> None:
@@ -673,49 +677,91 @@ class _ContactFeatures:
         space.add(*circles)
         self.circ.update(dict.fromkeys(circles))
 
+    def _raw(self) -> None:
+        """The rule's lookups keyed by the C shapes, for :meth:`pre_solve` (no wrappers)."""
+        stent = STENT_TYPE
+        self._rc = {
+            sh._shape: (
+                None if b is None else b._body,
+                tuple(sh.offset),
+                sh.collision_type == stent,
+            )
+            for sh, b in self.circ.items()
+        }
+        self._rs = {
+            sh._shape: (b._body, n._body, p._body, sh.collision_type == stent)
+            for sh, (b, n, p) in self.seg.items()
+        }
+        self._rf = {sh._shape: geo for sh, geo in self.fixed.items()}
+        self._pa, self._pb = ffi.new("cpShape *[1]"), ffi.new("cpShape *[1]")
+
     def pre_solve(self, arb: pymunk.Arbiter, _space: pymunk.Space, _data) -> None:
-        """Process the pair only if it is a node-to-face or node-in-vertex-region contact."""
-        a, b = arb.shapes
-        if a in self.circ:
+        """Process the pair only if it is a node-to-face or node-in-vertex-region contact.
+
+        Raw cffi reads of the two shapes and the bodies' poses (the Python part of a step's
+        contacts: pymunk has no batch form of a per-pair decision).
+        """
+        pa, pb, circ, cab = self._pa, self._pb, self._rc, arb._arbiter
+        lib.cpArbiterGetShapes(cab, pa, pb)
+        a, b = pa[0], pb[0]
+        if a in circ:
             c, s = a, b
-        elif b in self.circ:
+        elif b in circ:
             c, s = b, a
         else:
-            arb.process_collision = False
+            lib.cpArbiterSetProcessCollision(cab, False)
             return
-        if s in self.circ:
-            arb.process_collision = False
+        if s in circ:
+            lib.cpArbiterSetProcessCollision(cab, False)
             return
-        cb = self.circ[c]
-        q = c.offset if cb is None else cb.position
-        geo = self.seg.get(s)
+        cb, off, c_stent = circ[c]
+        qx, qy = off if cb is None else _xy(cb)
+        geo = self._rs.get(s)
         if geo is None:  # a static wall segment (a shape of neither kind: pymunk's default)
-            fixed = self.fixed.get(s)
-            if fixed is None:
-                arb.process_collision = True
-                return
-            ax, ay, ux, uy, L, px, py, vx, vy, Lp = fixed
-            x = (q.x - ax) * ux + (q.y - ay) * uy
-            if x > 0.0:
-                arb.process_collision = x < L
-            else:
-                arb.process_collision = (q.x - px) * vx + (q.y - py) * vy >= Lp
+            fixed = self._rf.get(s)
+            lib.cpArbiterSetProcessCollision(
+                cab, True if fixed is None else _fixed_rule(qx, qy, fixed)
+            )
             return
-        body, nxt, prv = geo
-        o, ang = body.position, body.angle
-        x = (q.x - o.x) * math.cos(ang) + (q.y - o.y) * math.sin(ang)
+        body, nxt, prv, s_stent = geo
+        ox, oy = _xy(body)
+        ang = lib.cpBodyGetAngle(body)
+        x = (qx - ox) * math.cos(ang) + (qy - oy) * math.sin(ang)
         if x > 0.0:
-            arb.process_collision = x < (nxt.position - o).length
-            return
-        if s.collision_type == STENT_TYPE and c.collision_type != STENT_TYPE:
+            nx, ny = _xy(nxt)
+            ok = x < math.sqrt((nx - ox) ** 2 + (ny - oy) ** 2)
+        elif s_stent and not c_stent:
             # a wall node at a stent corner: that corner's contact on the wall (the stent's
             # side); a stent node at another stent node's corner (self-contact) is a
             # node-to-node contact of two true nodes, kept in its vertex region below
-            arb.process_collision = False
-            return
-        po, pa = prv.position, prv.angle
-        xp = (q.x - po.x) * math.cos(pa) + (q.y - po.y) * math.sin(pa)
-        arb.process_collision = xp >= (o - po).length
+            ok = False
+        else:
+            px, py = _xy(prv)
+            pang = lib.cpBodyGetAngle(prv)
+            xp = (qx - px) * math.cos(pang) + (qy - py) * math.sin(pang)
+            ok = xp >= math.sqrt((ox - px) ** 2 + (oy - py) ** 2)
+        lib.cpArbiterSetProcessCollision(cab, ok)
+
+
+def _xy(body) -> tuple[float, float]:
+    v = lib.cpBodyGetPosition(body)
+    return v.x, v.y
+
+
+def _fixed_rule(qx: float, qy: float, fixed: tuple[float, ...]) -> bool:
+    """The rule on a static wall segment: face ``0 < x < L``, or beyond the previous edge."""
+    ax, ay, ux, uy, L, px, py, vx, vy, Lp = fixed
+    x = (qx - ax) * ux + (qy - ay) * uy
+    if x > 0.0:
+        return x < L
+    return (qx - px) * vx + (qy - py) * vy >= Lp
+
+
+#: Filter categories of the relaxation's shapes, by (is a node circle, is on the stent).
+_CATEGORY = {(True, True): 1, (False, True): 2, (True, False): 4, (False, False): 8}
+#: A node circle meets only segments, a segment only node circles (the pairs
+#: :meth:`_ContactFeatures.pre_solve` can keep), so pymunk never builds the other pairs.
+_MASK = {1: 2 | 8, 2: 1 | 4, 4: 2, 8: 1}
 
 
 def _lengthen_tissue_arms(space: pymunk.Space, rb: _RingBodies, ring: Ring, factor: float) -> None:
@@ -1074,14 +1120,18 @@ class _Pressure:
 
     def node_forces(self, x: np.ndarray, q: float) -> np.ndarray:
         """Pressure force on every node of one ring at positions ``x``, ``(n, 2)`` mN."""
-        d = np.roll(x, -1, axis=0) - x
-        fe = 0.5 * q * np.stack([d[:, 1], -d[:, 0]], axis=1)
-        return fe + np.roll(fe, 1, axis=0)
+        n = len(x)
+        nxt, prv = (np.arange(1, n + 1) % n, np.arange(-1, n - 1) % n)
+        d = x[nxt] - x
+        fe = np.empty_like(d)
+        fe[:, 0], fe[:, 1] = 0.5 * q * d[:, 1], 0.5 * q * -d[:, 0]
+        return fe + fe[prv]
 
     def apply(self, space: pymunk.Space, p: np.ndarray) -> None:
         """Set the pressure forces for the next step from the positions ``p``."""
+        o = self.off
         for q, sl in self.parts:
-            self.f[self.rows[sl], self.off : self.off + 2] = self.node_forces(p[sl], q)
+            self.f[self.rows[sl], o : o + 2] = self.node_forces(p[sl], q)
         self.buf.set_float_buf(self.f.tobytes())
         set_space_bodies(space, BodyFields.FORCE, self.buf)
 
