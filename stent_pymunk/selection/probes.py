@@ -48,6 +48,8 @@ __all__ = [
     "rigid_fit",
     "pose_spread_pct",
     "probe_runs",
+    "needs_probe",
+    "LEAK_MARGIN_MM",
 ]
 
 #: Largest number of extra starts per simulation.
@@ -55,6 +57,11 @@ MAX_STARTS = 3
 #: Centre shift of the moved starts, fraction of the neck's area-equivalent radius
 #: [D, judgement]: about the placement scatter of a deployment, well inside the lumen.
 SHIFT_FRACTION = 0.1
+#: A "not sealed" run whose widest leak exceeds the fabric allowance by more than this, mm,
+#: is not probed [judgement, measured]: on the robustness suite (108 cases, pymunk ``fast``,
+#: ``benchmarks/probe_gate.py``) the 9 start-dependent verdicts include 3 "not sealed" base
+#: runs, with leaks 0.01-0.08 mm beyond the allowance; 34 cases lie beyond 0.3 mm.
+LEAK_MARGIN_MM = 0.3
 #: shapely ``densify`` fraction of the Hausdorff distance (each edge split in 10).
 _DENSIFY = 0.1
 
@@ -240,6 +247,8 @@ class ProbeResult:
         Simulations the probes added.
     wall_time_s : float
         Wall time of those simulations, s (summed over the runs).
+    skipped : str
+        Why the run was not probed (:func:`needs_probe`); empty when it was.
     """
 
     stent_diameter_mm: float
@@ -249,6 +258,7 @@ class ProbeResult:
     shape_spread_pct: float | None = None
     extra_runs: int = 0
     wall_time_s: float = 0.0
+    skipped: str = ""
 
     @property
     def verdicts(self) -> tuple[str, ...]:
@@ -257,6 +267,9 @@ class ProbeResult:
 
     def light(self) -> Light:
         """The advisory "verdict depends on the start" light (amber on a disagreement)."""
+        if self.skipped:
+            src = "uniqueness probes (docs/selection.md); 2D ring simulation, advisory"
+            return Light("start", "grey", f"not probed: {self.skipped}", src, True)
         return start_light(self.verdicts, self.spread_pct, self.shape_spread_pct)
 
     def to_dict(self) -> dict:
@@ -271,7 +284,29 @@ class ProbeResult:
             "verdict_agrees": bool(self.agree),
             "extra_runs": int(self.extra_runs),
             "wall_time_s": float(self.wall_time_s),
+            **({"skipped": self.skipped} if self.skipped else {}),
         }
+
+
+def needs_probe(run) -> str:
+    """Why a run is not probed, or ``""`` when it is: the decision from the base run.
+
+    A "not sealed" run whose widest leak exceeds the fabric allowance by more than
+    :data:`LEAK_MARGIN_MM` is not probed (a start-dependent verdict sits on the edge of
+    the seal rule); every other run is (sealed runs of any margin were start-dependent on
+    the robustness suite).
+    """
+    seal = getattr(run, "seal", None) or {}
+    if run.status != "not sealed" or seal.get("stent_self_intersects"):
+        return ""
+    margin = (seal.get("max_excess_mm") or 0.0) - (seal.get("contact_tol_mm") or 0.0)
+    if margin > LEAK_MARGIN_MM:
+        return (
+            f"the widest leak exceeds the fabric allowance by {margin:.2f} mm "
+            f"(> {LEAK_MARGIN_MM:g} mm: no other start changes that verdict on the "
+            "robustness suite)"
+        )
+    return ""
 
 
 def _start_row(start: Start, status: str, run_status: str | None, message: str = "") -> dict:
@@ -344,8 +379,13 @@ def probe_runs(
         "solver": solver,
     }
     done: list[list[dict]] = [[] for _ in runs]
+    skip = [needs_probe(r) for r in runs]
     for s in starts:  # one round per start, batched over the runs still agreeing
-        live = [i for i, r in enumerate(runs) if all(d["status"] == r.status for d in done[i])]
+        live = [
+            i
+            for i, r in enumerate(runs)
+            if not skip[i] and all(d["status"] == r.status for d in done[i])
+        ]
         tasks = [
             {
                 **extra[i],
@@ -359,11 +399,12 @@ def probe_runs(
         for i, d in zip(live, run_tasks(tasks) if tasks else [], strict=True):
             done[i].append(d)
     return tuple(
-        replace(r, probe=_probe_result(r, starts, mine)) for r, mine in zip(runs, done, strict=True)
+        replace(r, probe=_probe_result(r, starts, mine, why))
+        for r, mine, why in zip(runs, done, skip, strict=True)
     )
 
 
-def _probe_result(r, starts: Sequence[Start], mine: list[dict]) -> ProbeResult:
+def _probe_result(r, starts: Sequence[Start], mine: list[dict], skipped: str = "") -> ProbeResult:
     """The :class:`ProbeResult` of run ``r`` and its probes ``mine`` (the first starts)."""
     rows = [_start_row(Start("default (centred)"), r.status, r.run_status)]
     poses = [] if r.stent_xy is None else [(r.stent_xy, r.aorta_xy)]
@@ -379,4 +420,5 @@ def _probe_result(r, starts: Sequence[Start], mine: list[dict]) -> ProbeResult:
         shape_spread_pct=pose_spread_pct(poses, r.stent_diameter_mm, turn_free=True),
         extra_runs=len(mine),
         wall_time_s=float(sum(d["wall_time_s"] for d in mine)),
+        skipped=skipped,
     )
