@@ -192,3 +192,34 @@ def test_probes_stop_at_the_first_disagreeing_start():
     assert a.light().colour == "amber"
     assert (b.extra_runs, b.agree, len(b.starts)) == (3, True, 4)
     assert b.light().colour == "grey"
+
+
+def test_a_clear_leak_is_not_probed_and_says_why():
+    from stent_pymunk.selection.records import SimRun
+
+    def run(status, excess, tol=0.5):
+        return SimRun(
+            "proximal", 26.0, status, seal={"max_excess_mm": excess, "contact_tol_mm": tol}
+        )
+
+    clear = run("not sealed", 0.5 + probes.LEAK_MARGIN_MM + 0.01)
+    edge = run("not sealed", 0.5 + probes.LEAK_MARGIN_MM - 0.01)
+    assert "fabric allowance" in probes.needs_probe(clear)
+    assert probes.needs_probe(edge) == ""
+    assert probes.needs_probe(run("sealed", 0.0)) == ""  # sealed runs are always probed
+    calls = []
+    out = probes.probe_runs(
+        _ellipse(12.0, 10.5),
+        [clear, edge],
+        run_tasks=lambda tasks: (
+            calls.append(len(tasks)) or [{"status": "not sealed", "wall_time_s": 0.0}] * len(tasks)
+        ),
+        engine="pymunk",
+        quality="fast",
+        n_stent_nodes=10,
+        n_wall_nodes=40,
+    )
+    assert calls == [1, 1, 1]  # only the edge case, one start per round
+    light = out[0].probe.light()
+    assert light.colour == "grey" and light.reason.startswith("not probed")
+    assert out[0].probe.to_dict()["skipped"] and out[0].probe.extra_runs == 0

@@ -96,3 +96,23 @@ def test_package_names_stay_public():
     assert set(stent_pymunk.__all__) <= set(dir(stent_pymunk))
     with pytest.raises(AttributeError, match="no_such_name"):
         _ = stent_pymunk.no_such_name
+
+
+@pytest.mark.slow  # four quasi-static simulations in a fresh interpreter
+def test_a_quiet_json_select_without_pictures_imports_no_matplotlib_or_scipy(tmp_path):
+    """The sizing runs, their residuals (the contact reactions' NNLS) and the JSON output
+    need neither matplotlib nor scipy; the default pictures do need matplotlib."""
+    from conftest import REPO
+
+    argv = ["select", "--section", str(REPO / "examples" / "neck_round22.csv"), "--probes", "0"]
+    argv += ["--no-picture", "--quiet", "--format", "json", "--out", str(tmp_path)]
+    r = subprocess.run(
+        [sys.executable, "-c", _PROBE, json.dumps(["matplotlib", "scipy"]), json.dumps([argv])],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    ((_, code, loaded),) = json.loads(r.stdout)
+    assert code in (0, None)
+    assert loaded == []
+    assert (tmp_path / "selection.json").is_file()
