@@ -276,12 +276,7 @@ class EdgeLaw:
         ``T[mN] = P[Pa] D[mm] h[mm] / 2 * 1e-3`` and ``dD/dL = 1 / sin(pi/N)``.
         """
         d = np.asarray(L, dtype=float) / self._s
-        both = getattr(self.law, "_hermite", None)  # StentPressureLaw: one segment search
-        if both is not None:
-            p, dp = both(d)
-        else:
-            p = np.asarray(self.law.pressure_pa(d), dtype=float)
-            dp = np.asarray(self.law.tangent_stiffness(d), dtype=float)  # Pa/mm
+        p, dp = self.law._hermite(d)  # a StentPressureLaw: P and dP/dD in one segment search
         c = self.h / 2 * 1e-3
         return p * d * c, -(dp * d + p) * c / self._s
 

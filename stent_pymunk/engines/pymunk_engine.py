@@ -621,9 +621,10 @@ class _ContactFeatures:
       beyond the end of edge ``k - 1``: the vertex region of wall node ``k``, whose own body
       takes the push (a wall node at a stent corner is that corner's contact on the wall, as
       in the residual, so the reverse pair is not processed);
-    * no other pair (circle-circle, segment-segment, a far cap) this step. The shapes stay in
-      the space; every node stays ``r_s + r_w`` off the other ring's edges, so no edge can
-      cross another without a node crossing it first.
+    * no other pair this step: a far cap is rejected here; circle-circle and segment-segment
+      pairs are never built (the shapes' filter categories, :data:`_MASK`). The shapes stay
+      in the space; every node stays ``r_s + r_w`` off the other ring's edges, so no edge
+      can cross another without a node crossing it first.
 
     A rigid wall gets a static circle on each node so that its corners are nodes too.
     Measured in ``docs/robustness.md`` ("pymunk relaxation").
@@ -632,31 +633,43 @@ class _ContactFeatures:
     def __init__(
         self, space: pymunk.Space, rings: list[_RingBodies], wall_xy: np.ndarray | None = None
     ):
-        #: segment shape -> its body, the next and the previous body (dynamic rings)
-        self.seg: dict[pymunk.Shape, tuple[pymunk.Body, pymunk.Body, pymunk.Body]] = {}
+        # Keyed by the C shapes (pre_solve reads them with raw cffi calls, no wrappers):
+        #: segment -> its body, the next and the previous body (C bodies), on the stent
+        self._rs: dict = {}
         #: static wall segment -> (start, unit direction, length, previous edge's of those)
-        self.fixed: dict[pymunk.Shape, tuple[float, ...]] = {}
-        #: node circle -> its body (None: a static circle, at its offset)
-        self.circ: dict[pymunk.Shape, pymunk.Body | None] = {}
+        self._rf: dict = {}
+        #: node circle -> its C body (None: a static circle), its offset, on the stent
+        self._rc: dict = {}
+        shapes: list[pymunk.Shape] = []
         for r in rings:
-            b, n = r.bodies, len(r.bodies)
+            b, n = [x._body for x in r.bodies], len(r.bodies)
             for k, sh in enumerate(r.segments):
-                self.seg[sh] = (b[k], b[(k + 1) % n], b[k - 1])
-            for body in b:
-                self.circ.update((sh, body) for sh in body.shapes if isinstance(sh, pymunk.Circle))
+                self._rs[sh._shape] = (
+                    b[k],
+                    b[(k + 1) % n],
+                    b[k - 1],
+                    sh.collision_type == STENT_TYPE,
+                )
+            shapes += [sh for body in r.bodies for sh in body.shapes]
         if wall_xy is not None:
-            self._static_features(space, wall_xy)
-        self._raw()
-        for sh in [*self.seg, *self.fixed, *self.circ]:
-            cat = _CATEGORY[isinstance(sh, pymunk.Circle), sh.collision_type == STENT_TYPE]
-            sh.filter = pymunk.ShapeFilter(sh.filter.group, cat, _MASK[cat])
+            shapes += self._static_features(space, wall_xy)
+        for shape in shapes:
+            body, stent = shape.body, shape.collision_type == STENT_TYPE
+            assert body is not None  # every shape here is on a ring body or the static body
+            if isinstance(shape, pymunk.Circle):
+                cb = None if body is space.static_body else body._body
+                self._rc[shape._shape] = (cb, tuple(shape.offset), stent)
+            cat = _CATEGORY[isinstance(shape, pymunk.Circle), stent]
+            shape.filter = pymunk.ShapeFilter(shape.filter.group, cat, _MASK[cat])
+        self._pa, self._pb = ffi.new("cpShape *[1]"), ffi.new("cpShape *[1]")
         space.on_collision(STENT_TYPE, WALL_TYPE, pre_solve=self.pre_solve)
 
-    def _static_features(self, space: pymunk.Space, xy: np.ndarray) -> None:
+    def _static_features(self, space: pymunk.Space, xy: np.ndarray) -> list[pymunk.Shape]:
         """A rigid wall: its static segments' geometry, and a static circle on every node.
 
         The circles (radius of the segments) let a wall corner touch a stent face as a node,
         which the rule above needs; on the static body they add no degree of freedom.
+        Returns the segments and the circles.
         """
         n = len(xy)
         d = np.roll(xy, -1, axis=0) - xy
@@ -667,7 +680,7 @@ class _ContactFeatures:
         for sh in segs:
             k = int(np.argmin(np.hypot(*(xy - np.array(sh.a)).T)))
             j = (k - 1) % n
-            self.fixed[sh] = (*xy[k], *u[k], L[k], *xy[j], *u[j], L[j])
+            self._rf[sh._shape] = (*xy[k], *u[k], L[k], *xy[j], *u[j], L[j])
         circles = []
         for x, y in xy.tolist():
             c = pymunk.Circle(space.static_body, radius, (x, y))
@@ -675,25 +688,7 @@ class _ContactFeatures:
             c.friction, c.elasticity = 0.0, segs[0].elasticity
             circles.append(c)
         space.add(*circles)
-        self.circ.update(dict.fromkeys(circles))
-
-    def _raw(self) -> None:
-        """The rule's lookups keyed by the C shapes, for :meth:`pre_solve` (no wrappers)."""
-        stent = STENT_TYPE
-        self._rc = {
-            sh._shape: (
-                None if b is None else b._body,
-                tuple(sh.offset),
-                sh.collision_type == stent,
-            )
-            for sh, b in self.circ.items()
-        }
-        self._rs = {
-            sh._shape: (b._body, n._body, p._body, sh.collision_type == stent)
-            for sh, (b, n, p) in self.seg.items()
-        }
-        self._rf = {sh._shape: geo for sh, geo in self.fixed.items()}
-        self._pa, self._pb = ffi.new("cpShape *[1]"), ffi.new("cpShape *[1]")
+        return [*segs, *circles]
 
     def pre_solve(self, arb: pymunk.Arbiter, _space: pymunk.Space, _data) -> None:
         """Process the pair only if it is a node-to-face or node-in-vertex-region contact.
@@ -704,16 +699,7 @@ class _ContactFeatures:
         pa, pb, circ, cab = self._pa, self._pb, self._rc, arb._arbiter
         lib.cpArbiterGetShapes(cab, pa, pb)
         a, b = pa[0], pb[0]
-        if a in circ:
-            c, s = a, b
-        elif b in circ:
-            c, s = b, a
-        else:
-            lib.cpArbiterSetProcessCollision(cab, False)
-            return
-        if s in circ:
-            lib.cpArbiterSetProcessCollision(cab, False)
-            return
+        c, s = (a, b) if a in circ else (b, a)  # the filter categories: one circle, one segment
         cb, off, c_stent = circ[c]
         qx, qy = off if cb is None else _xy(cb)
         geo = self._rs.get(s)
