@@ -20,6 +20,8 @@ motion that is not a difference of fit). The spread is the largest distance over
 of starts, in % of the stent's free diameter ``D``; the *shape spread* is the same without
 the ring's orientation (:func:`pose_distance_mm` ``turn_free``).
 
+Probes run only where they can change the verdict (:func:`needs_probe`: not on a "not sealed"
+run with a clear leak), one start at a time, and stop at the first start that disagrees.
 A verdict that differs between starts gives the amber advisory light "verdict depends on
 the start" (:func:`~stent_pymunk.sizing.lights.start_light`); the result never picks one
 of the answers silently. ``docs/selection.md`` explains it.
