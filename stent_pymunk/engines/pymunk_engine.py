@@ -1094,32 +1094,36 @@ class _Pressure:
     """
 
     def __init__(self, parts: list[tuple[Ring, slice]], rows: np.ndarray, n_rows: int):
-        self.parts = [(float(r.pressure_line_load), sl) for r, sl in parts if r.pressure_line_load]
-        self.rows = rows
+        #: per loaded ring: q / 2, its slice of the bodies, its batch rows, next and previous node
+        self.parts = [
+            (0.5 * float(r.pressure_line_load), sl, rows[sl], *_neighbours(r.n))
+            for r, sl in parts
+            if r.pressure_line_load
+        ]
         lay = get_body_layout(BodyFields.FORCE)
-        self.stride, self.off = lay.float_stride, lay[BodyFields.FORCE][0]
-        self.f = np.zeros((n_rows, self.stride))
+        self.off = lay[BodyFields.FORCE][0]
+        self.f = np.zeros((n_rows, lay.float_stride))
         self.buf = Buffer()
 
     def __bool__(self) -> bool:
         return bool(self.parts)
 
-    def node_forces(self, x: np.ndarray, q: float) -> np.ndarray:
-        """Pressure force on every node of one ring at positions ``x``, ``(n, 2)`` mN."""
-        n = len(x)
-        nxt, prv = (np.arange(1, n + 1) % n, np.arange(-1, n - 1) % n)
-        d = x[nxt] - x
-        fe = np.empty_like(d)
-        fe[:, 0], fe[:, 1] = 0.5 * q * d[:, 1], 0.5 * q * -d[:, 0]
-        return fe + fe[prv]
-
     def apply(self, space: pymunk.Space, p: np.ndarray) -> None:
         """Set the pressure forces for the next step from the positions ``p``."""
-        o = self.off
-        for q, sl in self.parts:
-            self.f[self.rows[sl], o : o + 2] = self.node_forces(p[sl], q)
-        self.buf.set_float_buf(self.f.tobytes())
+        o, f = self.off, self.f
+        for hq, sl, rows, nxt, prv in self.parts:
+            x = p[sl]
+            d = x[nxt] - x
+            fe = np.empty_like(d)
+            fe[:, 0], fe[:, 1] = hq * d[:, 1], hq * -d[:, 0]
+            f[rows, o : o + 2] = fe + fe[prv]
+        self.buf.set_float_buf(f.tobytes())
         set_space_bodies(space, BodyFields.FORCE, self.buf)
+
+
+def _neighbours(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Next and previous node of every node of an ``n``-node ring."""
+    return np.arange(1, n + 1) % n, np.arange(-1, n - 1) % n
 
 
 class _Energy:
