@@ -174,14 +174,14 @@ class _RingBodies:
             t, k = adapter.law_linear(law, L * s)
         except Exception as exc:  # noqa: BLE001 - a user law: one clear error
             raise InputError(f"pymunk engine: {self.name}: edge_law failed: {exc!r}") from exc
-        bad = np.flatnonzero(~(np.isfinite(t) & np.isfinite(k)))
-        if bad.size:
-            i = int(bad[0])
+        if not np.isfinite(t + k).all():  # inf, nan (or an overflowing sum: a clear error)
+            i = int(np.flatnonzero(~np.isfinite(t + k))[0])
             raise InputError(
                 f"pymunk engine: {self.name} edge {i}: edge_law({L[i]:.6g} mm) gave push "
                 f"{t[i]!r}, tangent {k[i]!r}: must be finite"
             )
-        k = np.where(np.abs(s * k) > _K_MIN, s * k, _K_MIN)
+        k = s * k
+        k[np.abs(k) < _K_MIN] = _K_MIN
         fr, fk = lib.cpDampedSpringSetRestLength, lib.cpDampedSpringSetStiffness
         for c, r, kk in zip(self._law_c, (L + t / k).tolist(), k.tolist(), strict=True):
             fr(c, r)
