@@ -818,7 +818,7 @@ class PymunkRelaxRun(PymunkRun):
       :data:`.relax.FULL_CHECK_EVERY` steps and on every step after a kinetic reset whose
       net-force proxy ``max m |v| / dt`` (one step from rest, the velocity is the net
       force's impulse, contact reactions included) is already below the tolerance; an
-      unconverged run ends at :data:`.relax.QS_MAX_STEPS` with status ``time_limit``.
+      unconverged run ends at :func:`.relax.qs_max_steps` steps with status ``time_limit``.
     """
 
     def __init__(self, model: Model, flags: tuple[str, ...] = ()):
@@ -835,7 +835,7 @@ class PymunkRelaxRun(PymunkRun):
         knobs = adapter.Preset(dt_fraction=1.0, segment_tolerance=relax.SEGMENT_TOLERANCE)
         super().__init__(relaxed, choice, knobs)
         self.tol = relax.QS_TOL[model.quality]
-        self.n_max = relax.QS_MAX_STEPS[model.quality]
+        self.n_max = relax.qs_max_steps(model.quality, model.stent.n + model.aorta.n)
         self.done = False
         self.damper = relax.KineticDamper()
         self.cap = relax.CAP_GAP * self.contact_gap

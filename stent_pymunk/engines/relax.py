@@ -42,6 +42,8 @@ __all__ = [
     "QS_TOL",
     "QS_MAX_ITER",
     "QS_MAX_STEPS",
+    "QS_STEPS_NODES",
+    "qs_max_steps",
     "CAP_GAP",
     "JOINT_ERROR_BIAS",
     "FULL_CHECK_EVERY",
@@ -62,8 +64,24 @@ TOL = 2e-3
 #: Residual tolerance of the quasi-static solve per quality preset (both engines):
 #: ``fast`` and ``balanced`` are the sizing solves, ``accurate`` the tight one.
 QS_TOL: dict[str, float] = {"fast": 5e-3, "balanced": TOL, "accurate": 1e-5}
-#: Pseudo-time steps after which the pymunk engine's relaxation stops, per preset.
+#: Pseudo-time steps after which the pymunk engine's relaxation stops, per preset, up to
+#: :data:`QS_STEPS_NODES` nodes (:func:`qs_max_steps` above).
 QS_MAX_STEPS: dict[str, int] = {"fast": 5_000, "balanced": 10_000, "accurate": 20_000}
+#: Node count (both rings) up to which :data:`QS_MAX_STEPS` holds as it is.
+QS_STEPS_NODES = 250
+
+
+def qs_max_steps(quality: str, n_nodes: int) -> int:
+    """Step budget of the pymunk relaxation: :data:`QS_MAX_STEPS` times ``(N / 250)^2`` above 250.
+
+    The steps to convergence grow as ``N^2`` at large ``N`` (``benchmarks/scaling.py``, round
+    scene, hard tissue, ``balanced``: 3344 steps at 250 nodes, 13184 at 500, which the fixed
+    budget of 10000 cut off), as kinetic damping's do for a bending-dominated chain
+    ([Barnes1999]: steps ~ the square root of the stiffness matrix's condition number).
+    """
+    return int(QS_MAX_STEPS[quality] * max(1.0, n_nodes / QS_STEPS_NODES) ** 2)
+
+
 #: ``Constraint.error_bias`` of the pymunk relaxation: the fraction of a joint's error left
 #: after one pseudo step (``dt = 1``).
 JOINT_ERROR_BIAS = 0.5
