@@ -223,3 +223,29 @@ def test_a_clear_leak_is_not_probed_and_says_why():
     light = out[0].probe.light()
     assert light.colour == "grey" and light.reason.startswith("not probed")
     assert out[0].probe.to_dict()["skipped"] and out[0].probe.extra_runs == 0
+
+
+@pytest.mark.slow  # 12 quasi-static runs of the robustness suite's cases
+@pytest.mark.parametrize(
+    ("shape", "oversize", "tissue", "amber"),
+    [
+        ("two-nodules", 0.30, "hard", True),  # "not sealed" by 0.01 mm: start-dependent
+        ("flattened", 0.20, "soft", True),  # sealed, start-dependent
+        ("noise-2mm", 0.10, "hard", False),  # a 3 mm leak: not probed, and no start seals it
+    ],
+)
+def test_the_probe_rule_keeps_the_suites_amber_lights(shape, oversize, tissue, amber):
+    # benchmarks/probe_gate.py runs this on all 108 cases; here three of its rows.
+    import test_robustness as T
+
+    from stent_pymunk.selection.records import SimRun
+    from stent_pymunk.simulation import simulate
+
+    case = T.Case(shape, oversize, tissue)
+    runs = []
+    for s in [None, *probes.probe_starts(case.polygon, T.N_STENT)]:
+        res = simulate(T.scene(case, "pymunk", "fast", "quasi_static", start=s))
+        status = "sealed" if res.seal.sealed else "not sealed"
+        runs.append(SimRun("case", case.diameter_mm, status, seal=res.seal.to_dict()))
+    assert (len({r.status for r in runs}) > 1) == amber  # the light of all starts
+    assert (probes.needs_probe(runs[0]) == "") == amber  # the rule probes exactly these
