@@ -111,13 +111,15 @@ def test_edge_law_errors_are_not_swallowed(fault):
     # the build's checks passed) is one InputError naming the law, never a silent 0 push.
     m = _free_model()
 
-    def bad(L):
-        if np.ndim(L) == 1:  # the run's evaluation of all edges at once
-            if fault == "raise":
-                raise ZeroDivisionError("boom")
-            return np.full(np.shape(L), np.nan)
-        return np.zeros(np.shape(L))
+    class Bad(LinearLaw):
+        def __call__(self, L):
+            if np.ndim(L) == 1:  # the run's evaluation of all edges at once
+                if fault == "raise":
+                    raise ZeroDivisionError("boom")
+                return np.full(np.shape(L), np.nan)
+            return super().__call__(L)
 
+    bad = Bad(float(m.stent.k_edge[0]), m.stent.rest_length)
     m = dataclasses.replace(m, stent=dataclasses.replace(m.stent, edge_law=bad))
     with pytest.raises(InputError, match="edge_law"):
         PymunkEngine().run(m)

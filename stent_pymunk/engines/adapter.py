@@ -281,8 +281,8 @@ def edge_tangent_max(ring: Ring) -> np.ndarray:
     """Stiffest tangent ``-dT/dL`` of a ring's ``edge_law`` per edge, mN/mm (>= 0).
 
     Sampled on 64 lengths from 0.8 x the shorter of the crimped and rest length to 1.25 x
-    the longer (the lengths a run visits), with the law's ``tangent(L)`` if it has one,
-    else by central differences. Without an edge law: ``k_edge``.
+    the longer (the lengths a run visits), with the law's ``tangent(L)``. Without an edge
+    law: ``k_edge``.
     """
     law = ring.edge_law
     if law is None:
@@ -295,39 +295,26 @@ def edge_tangent_max(ring: Ring) -> np.ndarray:
 
 
 def law_linear(law: Any, L: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(T(L), -dT/dL)`` of an edge law at lengths ``L`` (mN, mN/mm), vectorised.
+    """``(T(L), -dT/dL)`` of an edge law (:class:`.model.EdgeForceLaw`) at lengths ``L``.
 
-    The law's ``linear(L)`` if it has one (:class:`.model.EdgeLaw`: one evaluation), else
-    ``law(L)`` and its ``tangent(L)``, else central differences.
+    mN and mN/mm, vectorised: the law's ``linear(L)`` if it has one (:class:`.model.EdgeLaw`,
+    one evaluation), else ``law(L)`` and ``law.tangent(L)``.
     """
     lin = getattr(law, "linear", None)
-    if callable(lin):
-        t, k = lin(L)
-        return np.asarray(t, dtype=float), np.asarray(k, dtype=float)
-    tan = getattr(law, "tangent", None)
-    if callable(tan):
-        k = tan(L)
-    else:
-        h = 1e-4 * L
-        k = -(np.asarray(law(L + h), dtype=float) - np.asarray(law(L - h), dtype=float)) / (2 * h)
-    return np.asarray(law(L), dtype=float), np.asarray(k, dtype=float)
+    t, k = lin(L) if callable(lin) else (law(L), law.tangent(L))
+    return np.asarray(t, dtype=float), np.asarray(k, dtype=float)
 
 
 def edge_energy(ring: Ring, L: np.ndarray) -> np.ndarray:
     """Elastic energy of every edge at lengths ``L``, mN mm.
 
-    ``k (L - L0)^2 / 2`` for linear edges; for an ``edge_law`` its ``energy(L)`` if it
-    has one (as the reference engine uses), else ``-int_{L0}^{L} T dl`` (trapezoids).
+    ``k (L - L0)^2 / 2`` for linear edges; for an ``edge_law`` its ``energy(L)`` (as the
+    reference engine uses).
     """
     law = ring.edge_law
     if law is None:
         return 0.5 * ring.k_edge * (L - ring.rest_length) ** 2
-    en = getattr(law, "energy", None)
-    if callable(en):
-        return np.asarray(en(L), dtype=float) * np.ones_like(L)
-    grid = ring.rest_length + (L - ring.rest_length) * np.linspace(0.0, 1.0, 33)[:, None]
-    T = np.asarray(law(grid), dtype=float)
-    return -np.trapezoid(T, grid, axis=0)
+    return np.asarray(law.energy(L), dtype=float) * np.ones_like(L)
 
 
 def _rings(model: Model) -> list[Ring]:

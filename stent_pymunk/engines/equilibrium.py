@@ -148,14 +148,10 @@ def _reactions(f, mobile, node, ia, ib, R, n) -> np.ndarray:
 
 
 def nnls(A: np.ndarray, b: np.ndarray, maxiter: int) -> np.ndarray:
-    """``argmin |A x - b|`` over ``x >= 0``: the Lawson-Hanson active-set method.
+    """``argmin |A x - b|`` over ``x >= 0``: Lawson-Hanson's active set ([LawsonHanson1974] ch. 23).
 
-    [LawsonHanson1974] ch. 23 (the algorithm of ``scipy.optimize.nnls``), in numpy: move
-    the variable of largest gradient ``w = A^T (b - A x)`` into the passive set, solve the
-    unconstrained least squares on the passive set, and step back towards the previous
-    point while a passive variable would turn negative. A variable whose own solve comes
-    out ``<= 0`` (rounding on a dependent column) is not tried again before ``x`` changes
-    (the book's step 6 test). Raises ``RuntimeError`` after ``maxiter`` inner solves.
+    As ``scipy.optimize.nnls``, in numpy. A variable whose own solve comes out ``<= 0``
+    (rounding on a dependent column) is not tried again before ``x`` changes.
     """
     n = A.shape[1]
     x, passive, tried = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)

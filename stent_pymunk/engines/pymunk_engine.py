@@ -150,20 +150,16 @@ class _RingBodies:
         self._cshapes = [s._shape for s in self.segments]
         self._law_c = [sp._constraint for sp in self.edge_springs if sp is not None]
         self._next = np.roll(np.arange(n), -1)
-        self._set_len = np.full(n, -1.0)
 
     def set_law(self, p: np.ndarray, v: np.ndarray, dt: float) -> None:
         """Linearise the ring's ``edge_law`` for the next step: one vectorised evaluation.
 
-        pymunk evaluates a spring's force after moving the bodies by ``(v + v_bias) dt``
-        (``cpSpaceStep``: positions first, then the constraints' ``preStep``;
-        docs/pymunk_behaviour.md §1.1). Each edge spring gets the law's tangent at the
-        predicted length ``L^ = |x_j + v_j dt - x_i - v_i dt|`` as its stiffness ``k =
-        -T'(L^)`` and the rest length ``L^ + T(L^) / k``, so pymunk's own linear force
-        ``k (rest - L)`` is ``T(L^) + T'(L^) (L - L^)``: the law at the length the step
-        sees, to second order in the bias displacement ``v_bias dt`` (no Python callback
-        inside ``Space.step``). A law that raises or gives a non-finite push is an
-        :class:`InputError` naming the edge.
+        pymunk evaluates a spring after moving the bodies by ``(v + v_bias) dt`` (positions
+        first, then ``preStep``: docs/pymunk_behaviour.md §1.1). Each edge spring gets the
+        law's tangent ``k = -T'(L^)`` at the predicted length ``L^ = |x_j + v_j dt - x_i - v_i
+        dt|`` and the rest length ``L^ + T(L^) / k``: pymunk's own ``k (rest - L)`` is then the
+        law to second order in ``v_bias dt``, with no Python callback inside ``Space.step``.
+        A law that raises or is not finite is an :class:`InputError` naming the edge.
         """
         law, s = self.law, self.law_scale
         assert law is not None  # only called for rings with an edge law
@@ -224,26 +220,6 @@ class _RingBodies:
                     )
                 )
         return out
-
-    def update_segments(self, p: np.ndarray, tol: float = 0.0) -> None:
-        """Re-set the segments' far ends to the current edge length minus the tip gap.
-
-        Only segments whose length changed by more than ``tol`` mm since they were last
-        set are touched (``tol = 0``: all, every step).
-        """
-        d = p[self._next] - p
-        d = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) - self.gap
-        idx: range | np.ndarray
-        if tol > 0:
-            idx = np.flatnonzero(np.abs(d - self._set_len) > tol)
-        else:
-            idx = range(len(d))
-        cs, g, f = self._cshapes, (self.gap, 0.0), lib.cpSegmentShapeSetEndpoints
-        for i in idx:
-            di = float(d[i])
-            f(cs[i], g, (di, 0.0))
-        if tol > 0:
-            self._set_len[idx] = d[idx]
 
 
 def _stent_self_contact(space: pymunk.Space, ring: _RingBodies) -> Callable:
@@ -343,10 +319,8 @@ class PymunkRun(Stepper):
             self.wall = wall = _RingBodies(space, aorta_r, 2, WALL_TYPE, e_wall)
             self.r_wall = wall.radius
         self.contact_gap = stent.radius + self.r_wall
-        self.seg_tol = (
-            knobs.segment_tolerance * stent.gap,
-            knobs.segment_tolerance * (wall.gap if wall else 0.0),
-        )
+        rings = [stent] + ([wall] if wall else [])
+        self._segs = _Segments(rings, [knobs.segment_tolerance * r.gap for r in rings], True)
         self.ramp_steps = int(math.ceil(knobs.ramp_s / dt)) if knobs.ramp_s > 0 else 0
         self.ramp_start = edge_lengths(stent_r.init_xy)
         if self.ramp_steps:
@@ -439,13 +413,11 @@ class PymunkRun(Stepper):
 
     def _one(self) -> None:
         step = self.steps + 1
-        dt, ns, stent, wall = self.dt, self.ns, self.stent, self.wall
+        dt, ns, stent = self.dt, self.ns, self.stent
         p = self.p
         if step <= self.ramp_steps + 1 and self.ramp_steps:
             stent.set_ramp(self.model.stent, (step - 1) / self.ramp_steps, self.ramp_start)
-        stent.update_segments(p[:ns], self.seg_tol[0])
-        if wall is not None:
-            wall.update_segments(p[ns:], self.seg_tol[1])
+        self._segs.update(p)
         self._loads(p, dt)
         t_s0 = time.perf_counter()
         self.space.step(dt)
@@ -561,40 +533,43 @@ class PymunkRun(Stepper):
 
 
 class _Segments:
-    """The contact segments of the relaxation: whole edges, re-set lazily in one pass.
+    """The contact segments of the rings, re-set lazily in one vectorised pass.
 
-    Segment ``i`` of a ring runs from node ``i`` (its body's origin) along the body's axis
-    to ``L_set + tol``, ``L_set`` the edge length when it was last set; it is re-set (one raw
-    cffi call) only when the length moved by more than ``tol`` = :data:`.relax.SEGMENT_TOLERANCE`
-    radii, so the segment always covers the whole edge ``[0, L]`` (no tip gap: which part of
-    it may take a contact is decided by :class:`_ContactFeatures`).
+    Physical time (``tip_gap``): segment ``i`` runs along body ``i``'s axis from one tip gap
+    past node ``i`` to one short of node ``i+1``, ``[g, L - g]`` (module docstring). The
+    relaxation: the whole edge and a little more, ``[0, L + tol]``, so that it always covers
+    ``[0, L]`` (which part may take a contact is decided by :class:`_ContactFeatures`). A
+    segment is re-set (one raw cffi call) only when its far end moved by more than ``tol``
+    since it was last set (``tol`` per ring; 0: whenever it moved).
     """
 
-    def __init__(self, rings: list[_RingBodies], tolerance: float):
-        nxt, tol, shapes, off = [], [], [], 0
-        for r in rings:
+    def __init__(self, rings: list[_RingBodies], tols: list[float], tip_gap: bool):
+        nxt, tol, start, shapes, off = [], [], [], [], 0
+        for r, t in zip(rings, tols, strict=True):
             n = len(r.bodies)
             nxt.append(off + r._next)
-            tol.append(np.full(n, tolerance * r.radius))
+            tol.append(np.full(n, t))
+            start.append(np.full(n, r.gap if tip_gap else 0.0))
             shapes += r._cshapes
             off += n
-        self.next = np.concatenate(nxt)
-        self.tol = np.concatenate(tol)
+        self.next, self.tol, self.start = (np.concatenate(a) for a in (nxt, tol, start))
+        self.shift = -self.start  # far end: L - g (tip gap) or L (+ overshoot)
+        self.over = np.zeros(off) if tip_gap else self.tol
         self.shapes = shapes
         self.set_len = np.full(off, -np.inf)
         self.fn = lib.cpSegmentShapeSetEndpoints
 
     def update(self, p: np.ndarray) -> None:
-        """Re-set the segments whose length moved past the tolerance (positions ``p``)."""
+        """Re-set the segments whose far end moved past the tolerance (positions ``p``)."""
         d = p[self.next] - p
-        L = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
-        idx = np.flatnonzero(np.abs(L - self.set_len) > self.tol)
+        e = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + self.shift
+        idx = np.flatnonzero(np.abs(e - self.set_len) > self.tol)
         if not len(idx):
             return
-        self.set_len[idx] = L[idx]
-        cs, f, end = self.shapes, self.fn, L[idx] + self.tol[idx]
-        for i, li in zip(idx.tolist(), end.tolist(), strict=True):
-            f(cs[i], (0.0, 0.0), (li, 0.0))
+        self.set_len[idx] = e[idx]
+        cs, f, end = self.shapes, self.fn, e[idx] + self.over[idx]
+        for i, a, b in zip(idx.tolist(), self.start[idx].tolist(), end.tolist(), strict=True):
+            f(cs[i], (a, 0.0), (b, 0.0))
 
 
 class _ContactFeatures:
@@ -849,7 +824,8 @@ class PymunkRelaxRun(PymunkRun):
         self._ow = lay[BodyFields.ANGULAR_VELOCITY][0]
         self._m2 = np.repeat(self.mass, 2)
         self._psys = ParticleSystem([model.stent, model.aorta])
-        self._segs = _Segments(self._rings, relax.SEGMENT_TOLERANCE)
+        tol = relax.SEGMENT_TOLERANCE
+        self._segs = _Segments(self._rings, [tol * r.radius for r in self._rings], False)
         self._after_reset = False
         self._scale = residual(model, *self._split(self.p), self.contact_gap, self._psys).scale_mN
 
