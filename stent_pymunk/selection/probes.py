@@ -291,24 +291,16 @@ class ProbeResult:
 
 
 def needs_probe(run) -> str:
-    """Why a run is not probed, or ``""`` when it is: the decision from the base run.
+    """Why a run is not probed, or ``""`` when it is (the decision from the base run).
 
-    A "not sealed" run whose widest leak exceeds the fabric allowance by more than
-    :data:`LEAK_MARGIN_MM` is not probed (a start-dependent verdict sits on the edge of
-    the seal rule); every other run is (sealed runs of any margin were start-dependent on
-    the robustness suite).
+    Not probed: a "not sealed" run leaking by more than :data:`LEAK_MARGIN_MM` beyond the
+    fabric allowance (sealed runs of any margin were start-dependent on the robustness suite).
     """
     seal = getattr(run, "seal", None) or {}
-    if run.status != "not sealed" or seal.get("stent_self_intersects"):
-        return ""
     margin = (seal.get("max_excess_mm") or 0.0) - (seal.get("contact_tol_mm") or 0.0)
-    if margin > LEAK_MARGIN_MM:
-        return (
-            f"the widest leak exceeds the fabric allowance by {margin:.2f} mm "
-            f"(> {LEAK_MARGIN_MM:g} mm: no other start changes that verdict on the "
-            "robustness suite)"
-        )
-    return ""
+    if run.status != "not sealed" or seal.get("stent_self_intersects") or margin <= LEAK_MARGIN_MM:
+        return ""
+    return f"the widest leak exceeds the fabric allowance by {margin:.2f} mm (> {LEAK_MARGIN_MM:g})"
 
 
 def _start_row(start: Start, status: str, run_status: str | None, message: str = "") -> dict:
@@ -372,14 +364,8 @@ def probe_runs(
     if task_extra is not None and len(task_extra) != len(runs):
         raise ValueError(f"task_extra: {len(task_extra)} entries for {len(runs)} runs")
     extra = list(task_extra) if task_extra is not None else [{}] * len(runs)
-    base = {
-        "polygon": poly,
-        "n_stent_nodes": n_stent_nodes,
-        "n_wall_nodes": n_wall_nodes,
-        "engine": engine,
-        "quality": quality,
-        "solver": solver,
-    }
+    base = {"polygon": poly, "engine": engine, "quality": quality, "solver": solver}
+    base.update(n_stent_nodes=n_stent_nodes, n_wall_nodes=n_wall_nodes)
     done: list[list[dict]] = [[] for _ in runs]
     skip = [needs_probe(r) for r in runs]
     for s in starts:  # one round per start, batched over the runs still agreeing
