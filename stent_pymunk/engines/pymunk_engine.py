@@ -34,7 +34,7 @@ from dataclasses import replace
 
 import numpy as np
 import pymunk
-from pymunk._chipmunk_cffi import lib
+from pymunk._chipmunk_cffi import ffi, lib
 from pymunk.batch import (
     ArbiterFields,
     BodyFields,
@@ -59,6 +59,8 @@ __all__ = ["PymunkEngine", "PymunkRun"]
 
 STENT_TYPE = 1
 WALL_TYPE = 2
+#: Smallest edge-law tangent given to a linearised edge spring, mN/mm (a flat law's spring).
+_K_MIN = 1e-9
 _BODY_FIELDS = (
     BodyFields.POSITION | BodyFields.VELOCITY | BodyFields.ANGLE | BodyFields.ANGULAR_VELOCITY
 )
@@ -97,7 +99,7 @@ class _RingBodies:
         self.edge_springs: list[pymunk.DampedSpring | None] = []
         #: Length scale of the edge law during a sheath-release ramp (see ``set_ramp``).
         self.law_scale = np.ones(n)
-        self.law_errors: list[str] = []
+        self.law, self.name = ring.edge_law, ring.name
         for i in range(n):
             a, b = self.bodies[i], self.bodies[(i + 1) % n]
             L0 = float(ring.rest_length[i])
@@ -114,8 +116,6 @@ class _RingBodies:
             spring = None
             if k > 0 or c > 0 or ring.edge_law is not None:
                 spring = pymunk.DampedSpring(a, b, (0.0, 0.0), (0.0, 0.0), L0, k, c)
-                if ring.edge_law is not None:
-                    spring.force_func = self._law_func(ring, i)
                 cons.append(spring)
             self.edge_springs.append(spring)
             k, c = float(ring.k_ang[i]), float(ring.b_ang[i])
@@ -148,32 +148,40 @@ class _RingBodies:
             shapes += [seg, circ]
         space.add(*shapes)
         self._cshapes = [s._shape for s in self.segments]
+        self._law_c = [sp._constraint for sp in self.edge_springs if sp is not None]
         self._next = np.roll(np.arange(n), -1)
-        self._set_len = np.full(n, -1.0)
 
-    def _law_func(self, ring: Ring, i: int):
-        """A guarded ``force_func`` for edge ``i``: the ring's ``edge_law`` at its length.
+    def set_law(self, p: np.ndarray, v: np.ndarray, dt: float) -> None:
+        """Linearise the ring's ``edge_law`` for the next step: one vectorised evaluation.
 
-        cffi swallows exceptions raised in a ``force_func`` and uses 0
-        (docs/pymunk_behaviour.md §1.4), so any exception or non-finite value is caught
-        here, recorded in ``law_errors`` (the run loop raises it after the step) and
-        replaced by 0.
+        pymunk evaluates a spring after moving the bodies by ``(v + v_bias) dt`` (positions
+        first, then ``preStep``: docs/pymunk_behaviour.md §1.1). Each edge spring gets the
+        law's tangent ``k = -T'(L^)`` at the predicted length ``L^ = |x_j + v_j dt - x_i - v_i
+        dt|`` and the rest length ``L^ + T(L^) / k``: pymunk's own ``k (rest - L)`` is then the
+        law to second order in ``v_bias dt``, with no Python callback inside ``Space.step``.
+        A law that raises or is not finite is an :class:`InputError` naming the edge.
         """
-        law, scale, errors, name = ring.edge_law, self.law_scale, self.law_errors, ring.name
+        law, s = self.law, self.law_scale
         assert law is not None  # only called for rings with an edge law
-
-        def force(_spring, dist: float) -> float:
-            try:
-                f = float(law(dist * scale[i]))
-                if not math.isfinite(f):
-                    raise ValueError(f"non-finite push {f!r}")
-                return f
-            except Exception as exc:  # noqa: BLE001 - re-raised by the run loop
-                if not errors:
-                    errors.append(f"{name} edge {i}: edge_law({dist:.6g} mm) failed: {exc!r}")
-                return 0.0
-
-        return force
+        q = p + v * dt
+        d = q[self._next] - q
+        L = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+        try:
+            t, k = adapter.law_linear(law, L * s)
+        except Exception as exc:  # noqa: BLE001 - a user law: one clear error
+            raise InputError(f"pymunk engine: {self.name}: edge_law failed: {exc!r}") from exc
+        if not np.isfinite(t + k).all():  # inf, nan (or an overflowing sum: a clear error)
+            i = int(np.flatnonzero(~np.isfinite(t + k))[0])
+            raise InputError(
+                f"pymunk engine: {self.name} edge {i}: edge_law({L[i]:.6g} mm) gave push "
+                f"{t[i]!r}, tangent {k[i]!r}: must be finite"
+            )
+        k = s * k
+        k[np.abs(k) < _K_MIN] = _K_MIN
+        fr, fk = lib.cpDampedSpringSetRestLength, lib.cpDampedSpringSetStiffness
+        for c, r, kk in zip(self._law_c, (L + t / k).tolist(), k.tolist(), strict=True):
+            fr(c, r)
+            fk(c, kk)
 
     def set_ramp(self, ring: Ring, frac: float, start: np.ndarray) -> None:
         """Sheath release: edge rest lengths at ``start + frac (L0 - start)``, ``frac <= 1``.
@@ -212,26 +220,6 @@ class _RingBodies:
                     )
                 )
         return out
-
-    def update_segments(self, p: np.ndarray, tol: float = 0.0) -> None:
-        """Re-set the segments' far ends to the current edge length minus the tip gap.
-
-        Only segments whose length changed by more than ``tol`` mm since they were last
-        set are touched (``tol = 0``: all, every step).
-        """
-        d = p[self._next] - p
-        d = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) - self.gap
-        idx: range | np.ndarray
-        if tol > 0:
-            idx = np.flatnonzero(np.abs(d - self._set_len) > tol)
-        else:
-            idx = range(len(d))
-        cs, g, f = self._cshapes, (self.gap, 0.0), lib.cpSegmentShapeSetEndpoints
-        for i in idx:
-            di = float(d[i])
-            f(cs[i], g, (di, 0.0))
-        if tol > 0:
-            self._set_len[idx] = d[idx]
 
 
 def _stent_self_contact(space: pymunk.Space, ring: _RingBodies) -> Callable:
@@ -331,10 +319,8 @@ class PymunkRun(Stepper):
             self.wall = wall = _RingBodies(space, aorta_r, 2, WALL_TYPE, e_wall)
             self.r_wall = wall.radius
         self.contact_gap = stent.radius + self.r_wall
-        self.seg_tol = (
-            knobs.segment_tolerance * stent.gap,
-            knobs.segment_tolerance * (wall.gap if wall else 0.0),
-        )
+        rings = [stent] + ([wall] if wall else [])
+        self._segs = _Segments(rings, [knobs.segment_tolerance * r.gap for r in rings], True)
         self.ramp_steps = int(math.ceil(knobs.ramp_s / dt)) if knobs.ramp_s > 0 else 0
         self.ramp_start = edge_lengths(stent_r.init_xy)
         if self.ramp_steps:
@@ -392,11 +378,19 @@ class PymunkRun(Stepper):
         self.error: SimulationUnstable | None = None
         self.stent_id_set = ids[:ns]
         self.t_space = 0.0
-        self.law_errors = [stent.law_errors] + ([wall.law_errors] if wall else [])
+        parts = ((stent, slice(0, ns)), (wall, slice(ns, ns + na)))
+        self._law_rings = [(rb, sl) for rb, sl in parts if rb is not None and rb.law is not None]
         self.wall_time_s = time.perf_counter() - t_start
 
     def _configure_space(self) -> None:
         """Change the space before its batch rows are mapped (a hook: nothing here)."""
+
+    def _loads(self, p: np.ndarray, dt: float) -> None:
+        """The edge laws and pressures of the next step, each in one vectorised pass."""
+        for rb, sl in self._law_rings:
+            rb.set_law(p[sl], self.v[sl], dt)
+        if self.pressure:
+            self.pressure.apply(self.space, p)
 
     def _read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         buf = self.buf
@@ -419,22 +413,16 @@ class PymunkRun(Stepper):
 
     def _one(self) -> None:
         step = self.steps + 1
-        dt, ns, stent, wall = self.dt, self.ns, self.stent, self.wall
+        dt, ns, stent = self.dt, self.ns, self.stent
         p = self.p
         if step <= self.ramp_steps + 1 and self.ramp_steps:
             stent.set_ramp(self.model.stent, (step - 1) / self.ramp_steps, self.ramp_start)
-        stent.update_segments(p[:ns], self.seg_tol[0])
-        if wall is not None:
-            wall.update_segments(p[ns:], self.seg_tol[1])
-        if self.pressure:
-            self.pressure.apply(self.space, p)
+        self._segs.update(p)
+        self._loads(p, dt)
         t_s0 = time.perf_counter()
         self.space.step(dt)
         self.t_space += time.perf_counter() - t_s0
         self.steps = step
-        for errs in self.law_errors:
-            if errs:
-                raise InputError(f"pymunk engine: {errs[0]}")
         self.p, self.v, self.ang, self.w = p, v, _, _ = self._read()
         t = step * dt
         self.guard.finite(step, p, v)
@@ -545,40 +533,43 @@ class PymunkRun(Stepper):
 
 
 class _Segments:
-    """The contact segments of the relaxation: whole edges, re-set lazily in one pass.
+    """The contact segments of the rings, re-set lazily in one vectorised pass.
 
-    Segment ``i`` of a ring runs from node ``i`` (its body's origin) along the body's axis
-    to ``L_set + tol``, ``L_set`` the edge length when it was last set; it is re-set (one raw
-    cffi call) only when the length moved by more than ``tol`` = :data:`.relax.SEGMENT_TOLERANCE`
-    radii, so the segment always covers the whole edge ``[0, L]`` (no tip gap: which part of
-    it may take a contact is decided by :class:`_ContactFeatures`).
+    Physical time (``tip_gap``): segment ``i`` runs along body ``i``'s axis from one tip gap
+    past node ``i`` to one short of node ``i+1``, ``[g, L - g]`` (module docstring). The
+    relaxation: the whole edge and a little more, ``[0, L + tol]``, so that it always covers
+    ``[0, L]`` (which part may take a contact is decided by :class:`_ContactFeatures`). A
+    segment is re-set (one raw cffi call) only when its far end moved by more than ``tol``
+    since it was last set (``tol`` per ring; 0: whenever it moved).
     """
 
-    def __init__(self, rings: list[_RingBodies], tolerance: float):
-        nxt, tol, shapes, off = [], [], [], 0
-        for r in rings:
+    def __init__(self, rings: list[_RingBodies], tols: list[float], tip_gap: bool):
+        nxt, tol, start, shapes, off = [], [], [], [], 0
+        for r, t in zip(rings, tols, strict=True):
             n = len(r.bodies)
             nxt.append(off + r._next)
-            tol.append(np.full(n, tolerance * r.radius))
+            tol.append(np.full(n, t))
+            start.append(np.full(n, r.gap if tip_gap else 0.0))
             shapes += r._cshapes
             off += n
-        self.next = np.concatenate(nxt)
-        self.tol = np.concatenate(tol)
+        self.next, self.tol, self.start = (np.concatenate(a) for a in (nxt, tol, start))
+        self.shift = -self.start  # far end: L - g (tip gap) or L (+ overshoot)
+        self.over = np.zeros(off) if tip_gap else self.tol
         self.shapes = shapes
         self.set_len = np.full(off, -np.inf)
         self.fn = lib.cpSegmentShapeSetEndpoints
 
     def update(self, p: np.ndarray) -> None:
-        """Re-set the segments whose length moved past the tolerance (positions ``p``)."""
+        """Re-set the segments whose far end moved past the tolerance (positions ``p``)."""
         d = p[self.next] - p
-        L = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
-        idx = np.flatnonzero(np.abs(L - self.set_len) > self.tol)
+        e = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + self.shift
+        idx = np.flatnonzero(np.abs(e - self.set_len) > self.tol)
         if not len(idx):
             return
-        self.set_len[idx] = L[idx]
-        cs, f, end = self.shapes, self.fn, L[idx] + self.tol[idx]
-        for i, li in zip(idx.tolist(), end.tolist(), strict=True):
-            f(cs[i], (0.0, 0.0), (li, 0.0))
+        self.set_len[idx] = e[idx]
+        cs, f, end = self.shapes, self.fn, e[idx] + self.over[idx]
+        for i, a, b in zip(idx.tolist(), self.start[idx].tolist(), end.tolist(), strict=True):
+            f(cs[i], (a, 0.0), (b, 0.0))
 
 
 class _ContactFeatures:
@@ -605,9 +596,10 @@ class _ContactFeatures:
       beyond the end of edge ``k - 1``: the vertex region of wall node ``k``, whose own body
       takes the push (a wall node at a stent corner is that corner's contact on the wall, as
       in the residual, so the reverse pair is not processed);
-    * no other pair (circle-circle, segment-segment, a far cap) this step. The shapes stay in
-      the space; every node stays ``r_s + r_w`` off the other ring's edges, so no edge can
-      cross another without a node crossing it first.
+    * no other pair this step: a far cap is rejected here; circle-circle and segment-segment
+      pairs are never built (the shapes' filter categories, :data:`_MASK`). The shapes stay
+      in the space; every node stays ``r_s + r_w`` off the other ring's edges, so no edge
+      can cross another without a node crossing it first.
 
     A rigid wall gets a static circle on each node so that its corners are nodes too.
     Measured in ``docs/robustness.md`` ("pymunk relaxation").
@@ -616,27 +608,43 @@ class _ContactFeatures:
     def __init__(
         self, space: pymunk.Space, rings: list[_RingBodies], wall_xy: np.ndarray | None = None
     ):
-        #: segment shape -> its body, the next and the previous body (dynamic rings)
-        self.seg: dict[pymunk.Shape, tuple[pymunk.Body, pymunk.Body, pymunk.Body]] = {}
+        # Keyed by the C shapes (pre_solve reads them with raw cffi calls, no wrappers):
+        #: segment -> its body, the next and the previous body (C bodies), on the stent
+        self._rs: dict = {}
         #: static wall segment -> (start, unit direction, length, previous edge's of those)
-        self.fixed: dict[pymunk.Shape, tuple[float, ...]] = {}
-        #: node circle -> its body (None: a static circle, at its offset)
-        self.circ: dict[pymunk.Shape, pymunk.Body | None] = {}
+        self._rf: dict = {}
+        #: node circle -> its C body (None: a static circle), its offset, on the stent
+        self._rc: dict = {}
+        shapes: list[pymunk.Shape] = []
         for r in rings:
-            b, n = r.bodies, len(r.bodies)
+            b, n = [x._body for x in r.bodies], len(r.bodies)
             for k, sh in enumerate(r.segments):
-                self.seg[sh] = (b[k], b[(k + 1) % n], b[k - 1])
-            for body in b:
-                self.circ.update((sh, body) for sh in body.shapes if isinstance(sh, pymunk.Circle))
+                self._rs[sh._shape] = (
+                    b[k],
+                    b[(k + 1) % n],
+                    b[k - 1],
+                    sh.collision_type == STENT_TYPE,
+                )
+            shapes += [sh for body in r.bodies for sh in body.shapes]
         if wall_xy is not None:
-            self._static_features(space, wall_xy)
+            shapes += self._static_features(space, wall_xy)
+        for shape in shapes:
+            body, stent = shape.body, shape.collision_type == STENT_TYPE
+            assert body is not None  # every shape here is on a ring body or the static body
+            if isinstance(shape, pymunk.Circle):
+                cb = None if body is space.static_body else body._body
+                self._rc[shape._shape] = (cb, tuple(shape.offset), stent)
+            cat = _CATEGORY[isinstance(shape, pymunk.Circle), stent]
+            shape.filter = pymunk.ShapeFilter(shape.filter.group, cat, _MASK[cat])
+        self._pa, self._pb = ffi.new("cpShape *[1]"), ffi.new("cpShape *[1]")
         space.on_collision(STENT_TYPE, WALL_TYPE, pre_solve=self.pre_solve)
 
-    def _static_features(self, space: pymunk.Space, xy: np.ndarray) -> None:
+    def _static_features(self, space: pymunk.Space, xy: np.ndarray) -> list[pymunk.Shape]:
         """A rigid wall: its static segments' geometry, and a static circle on every node.
 
         The circles (radius of the segments) let a wall corner touch a stent face as a node,
         which the rule above needs; on the static body they add no degree of freedom.
+        Returns the segments and the circles.
         """
         n = len(xy)
         d = np.roll(xy, -1, axis=0) - xy
@@ -647,7 +655,7 @@ class _ContactFeatures:
         for sh in segs:
             k = int(np.argmin(np.hypot(*(xy - np.array(sh.a)).T)))
             j = (k - 1) % n
-            self.fixed[sh] = (*xy[k], *u[k], L[k], *xy[j], *u[j], L[j])
+            self._rf[sh._shape] = (*xy[k], *u[k], L[k], *xy[j], *u[j], L[j])
         circles = []
         for x, y in xy.tolist():
             c = pymunk.Circle(space.static_body, radius, (x, y))
@@ -655,51 +663,66 @@ class _ContactFeatures:
             c.friction, c.elasticity = 0.0, segs[0].elasticity
             circles.append(c)
         space.add(*circles)
-        self.circ.update(dict.fromkeys(circles))
+        return [*segs, *circles]
 
     def pre_solve(self, arb: pymunk.Arbiter, _space: pymunk.Space, _data) -> None:
-        """Process the pair only if it is a node-to-face or node-in-vertex-region contact."""
-        a, b = arb.shapes
-        if a in self.circ:
-            c, s = a, b
-        elif b in self.circ:
-            c, s = b, a
-        else:
-            arb.process_collision = False
-            return
-        if s in self.circ:
-            arb.process_collision = False
-            return
-        cb = self.circ[c]
-        q = c.offset if cb is None else cb.position
-        geo = self.seg.get(s)
+        """Process the pair only if it is a node-to-face or node-in-vertex-region contact.
+
+        Raw cffi reads of the two shapes and the bodies' poses (the Python part of a step's
+        contacts: pymunk has no batch form of a per-pair decision).
+        """
+        pa, pb, circ, cab = self._pa, self._pb, self._rc, arb._arbiter
+        lib.cpArbiterGetShapes(cab, pa, pb)
+        a, b = pa[0], pb[0]
+        c, s = (a, b) if a in circ else (b, a)  # the filter categories: one circle, one segment
+        cb, off, c_stent = circ[c]
+        qx, qy = off if cb is None else _xy(cb)
+        geo = self._rs.get(s)
         if geo is None:  # a static wall segment (a shape of neither kind: pymunk's default)
-            fixed = self.fixed.get(s)
-            if fixed is None:
-                arb.process_collision = True
-                return
-            ax, ay, ux, uy, L, px, py, vx, vy, Lp = fixed
-            x = (q.x - ax) * ux + (q.y - ay) * uy
-            if x > 0.0:
-                arb.process_collision = x < L
-            else:
-                arb.process_collision = (q.x - px) * vx + (q.y - py) * vy >= Lp
+            fixed = self._rf.get(s)
+            lib.cpArbiterSetProcessCollision(
+                cab, True if fixed is None else _fixed_rule(qx, qy, fixed)
+            )
             return
-        body, nxt, prv = geo
-        o, ang = body.position, body.angle
-        x = (q.x - o.x) * math.cos(ang) + (q.y - o.y) * math.sin(ang)
+        body, nxt, prv, s_stent = geo
+        ox, oy = _xy(body)
+        ang = lib.cpBodyGetAngle(body)
+        x = (qx - ox) * math.cos(ang) + (qy - oy) * math.sin(ang)
         if x > 0.0:
-            arb.process_collision = x < (nxt.position - o).length
-            return
-        if s.collision_type == STENT_TYPE and c.collision_type != STENT_TYPE:
+            nx, ny = _xy(nxt)
+            ok = x < math.sqrt((nx - ox) ** 2 + (ny - oy) ** 2)
+        elif s_stent and not c_stent:
             # a wall node at a stent corner: that corner's contact on the wall (the stent's
             # side); a stent node at another stent node's corner (self-contact) is a
             # node-to-node contact of two true nodes, kept in its vertex region below
-            arb.process_collision = False
-            return
-        po, pa = prv.position, prv.angle
-        xp = (q.x - po.x) * math.cos(pa) + (q.y - po.y) * math.sin(pa)
-        arb.process_collision = xp >= (o - po).length
+            ok = False
+        else:
+            px, py = _xy(prv)
+            pang = lib.cpBodyGetAngle(prv)
+            xp = (qx - px) * math.cos(pang) + (qy - py) * math.sin(pang)
+            ok = xp >= math.sqrt((ox - px) ** 2 + (oy - py) ** 2)
+        lib.cpArbiterSetProcessCollision(cab, ok)
+
+
+def _xy(body) -> tuple[float, float]:
+    v = lib.cpBodyGetPosition(body)
+    return v.x, v.y
+
+
+def _fixed_rule(qx: float, qy: float, fixed: tuple[float, ...]) -> bool:
+    """The rule on a static wall segment: face ``0 < x < L``, or beyond the previous edge."""
+    ax, ay, ux, uy, L, px, py, vx, vy, Lp = fixed
+    x = (qx - ax) * ux + (qy - ay) * uy
+    if x > 0.0:
+        return x < L
+    return (qx - px) * vx + (qy - py) * vy >= Lp
+
+
+#: Filter categories of the relaxation's shapes, by (is a node circle, is on the stent).
+_CATEGORY = {(True, True): 1, (False, True): 2, (True, False): 4, (False, False): 8}
+#: A node circle meets only segments, a segment only node circles (the pairs
+#: :meth:`_ContactFeatures.pre_solve` can keep), so pymunk never builds the other pairs.
+_MASK = {1: 2 | 8, 2: 1 | 4, 4: 2, 8: 1}
 
 
 def _lengthen_tissue_arms(space: pymunk.Space, rb: _RingBodies, ring: Ring, factor: float) -> None:
@@ -770,7 +793,7 @@ class PymunkRelaxRun(PymunkRun):
       :data:`.relax.FULL_CHECK_EVERY` steps and on every step after a kinetic reset whose
       net-force proxy ``max m |v| / dt`` (one step from rest, the velocity is the net
       force's impulse, contact reactions included) is already below the tolerance; an
-      unconverged run ends at :data:`.relax.QS_MAX_STEPS` with status ``time_limit``.
+      unconverged run ends at :func:`.relax.qs_max_steps` steps with status ``time_limit``.
     """
 
     def __init__(self, model: Model, flags: tuple[str, ...] = ()):
@@ -787,7 +810,7 @@ class PymunkRelaxRun(PymunkRun):
         knobs = adapter.Preset(dt_fraction=1.0, segment_tolerance=relax.SEGMENT_TOLERANCE)
         super().__init__(relaxed, choice, knobs)
         self.tol = relax.QS_TOL[model.quality]
-        self.n_max = relax.QS_MAX_STEPS[model.quality]
+        self.n_max = relax.qs_max_steps(model.quality, model.stent.n + model.aorta.n)
         self.done = False
         self.damper = relax.KineticDamper()
         self.cap = relax.CAP_GAP * self.contact_gap
@@ -801,7 +824,8 @@ class PymunkRelaxRun(PymunkRun):
         self._ow = lay[BodyFields.ANGULAR_VELOCITY][0]
         self._m2 = np.repeat(self.mass, 2)
         self._psys = ParticleSystem([model.stent, model.aorta])
-        self._segs = _Segments(self._rings, relax.SEGMENT_TOLERANCE)
+        tol = relax.SEGMENT_TOLERANCE
+        self._segs = _Segments(self._rings, [tol * r.radius for r in self._rings], False)
         self._after_reset = False
         self._scale = residual(model, *self._split(self.p), self.contact_gap, self._psys).scale_mN
 
@@ -844,14 +868,11 @@ class PymunkRelaxRun(PymunkRun):
         step = self.steps + 1
         dt = self.dt
         self._segs.update(self.p)
-        if self.pressure:
-            self.pressure.apply(self.space, self.p)
+        self._loads(self.p, dt)
         t_s0 = time.perf_counter()
         self.space.step(dt)
         self.t_space += time.perf_counter() - t_s0
         self.steps = step
-        if self.stent.law_errors or (self.wall is not None and self.wall.law_errors):
-            raise InputError(f"pymunk engine: {(self.stent.law_errors or self.wall.law_errors)[0]}")  # type: ignore[union-attr]
         p, v, ang, w = self._read()
         vf = v.ravel()
         v2 = vf * vf
@@ -1049,28 +1070,36 @@ class _Pressure:
     """
 
     def __init__(self, parts: list[tuple[Ring, slice]], rows: np.ndarray, n_rows: int):
-        self.parts = [(float(r.pressure_line_load), sl) for r, sl in parts if r.pressure_line_load]
-        self.rows = rows
+        #: per loaded ring: q / 2, its slice of the bodies, its batch rows, next and previous node
+        self.parts = [
+            (0.5 * float(r.pressure_line_load), sl, rows[sl], *_neighbours(r.n))
+            for r, sl in parts
+            if r.pressure_line_load
+        ]
         lay = get_body_layout(BodyFields.FORCE)
-        self.stride, self.off = lay.float_stride, lay[BodyFields.FORCE][0]
-        self.f = np.zeros((n_rows, self.stride))
+        self.off = lay[BodyFields.FORCE][0]
+        self.f = np.zeros((n_rows, lay.float_stride))
         self.buf = Buffer()
 
     def __bool__(self) -> bool:
         return bool(self.parts)
 
-    def node_forces(self, x: np.ndarray, q: float) -> np.ndarray:
-        """Pressure force on every node of one ring at positions ``x``, ``(n, 2)`` mN."""
-        d = np.roll(x, -1, axis=0) - x
-        fe = 0.5 * q * np.stack([d[:, 1], -d[:, 0]], axis=1)
-        return fe + np.roll(fe, 1, axis=0)
-
     def apply(self, space: pymunk.Space, p: np.ndarray) -> None:
         """Set the pressure forces for the next step from the positions ``p``."""
-        for q, sl in self.parts:
-            self.f[self.rows[sl], self.off : self.off + 2] = self.node_forces(p[sl], q)
-        self.buf.set_float_buf(self.f.tobytes())
+        o, f = self.off, self.f
+        for hq, sl, rows, nxt, prv in self.parts:
+            x = p[sl]
+            d = x[nxt] - x
+            fe = np.empty_like(d)
+            fe[:, 0], fe[:, 1] = hq * d[:, 1], hq * -d[:, 0]
+            f[rows, o : o + 2] = fe + fe[prv]
+        self.buf.set_float_buf(f.tobytes())
         set_space_bodies(space, BodyFields.FORCE, self.buf)
+
+
+def _neighbours(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Next and previous node of every node of an ``n``-node ring."""
+    return np.arange(1, n + 1) % n, np.arange(-1, n - 1) % n
 
 
 class _Energy:

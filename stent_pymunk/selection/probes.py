@@ -20,6 +20,8 @@ motion that is not a difference of fit). The spread is the largest distance over
 of starts, in % of the stent's free diameter ``D``; the *shape spread* is the same without
 the ring's orientation (:func:`pose_distance_mm` ``turn_free``).
 
+Probes run only where they can change the verdict (:func:`needs_probe`: not on a "not sealed"
+run with a clear leak), one start at a time, and stop at the first start that disagrees.
 A verdict that differs between starts gives the amber advisory light "verdict depends on
 the start" (:func:`~stent_pymunk.sizing.lights.start_light`); the result never picks one
 of the answers silently. ``docs/selection.md`` explains it.
@@ -48,6 +50,8 @@ __all__ = [
     "rigid_fit",
     "pose_spread_pct",
     "probe_runs",
+    "needs_probe",
+    "LEAK_MARGIN_MM",
 ]
 
 #: Largest number of extra starts per simulation.
@@ -55,6 +59,11 @@ MAX_STARTS = 3
 #: Centre shift of the moved starts, fraction of the neck's area-equivalent radius
 #: [D, judgement]: about the placement scatter of a deployment, well inside the lumen.
 SHIFT_FRACTION = 0.1
+#: A "not sealed" run whose widest leak exceeds the fabric allowance by more than this, mm,
+#: is not probed [judgement, measured]: on the robustness suite (108 cases, pymunk ``fast``,
+#: ``benchmarks/probe_gate.py``) the 9 start-dependent verdicts include 3 "not sealed" base
+#: runs, with leaks 0.01-0.08 mm beyond the allowance; 34 cases lie beyond 0.3 mm.
+LEAK_MARGIN_MM = 0.3
 #: shapely ``densify`` fraction of the Hausdorff distance (each edge split in 10).
 _DENSIFY = 0.1
 
@@ -240,6 +249,8 @@ class ProbeResult:
         Simulations the probes added.
     wall_time_s : float
         Wall time of those simulations, s (summed over the runs).
+    skipped : str
+        Why the run was not probed (:func:`needs_probe`); empty when it was.
     """
 
     stent_diameter_mm: float
@@ -249,6 +260,7 @@ class ProbeResult:
     shape_spread_pct: float | None = None
     extra_runs: int = 0
     wall_time_s: float = 0.0
+    skipped: str = ""
 
     @property
     def verdicts(self) -> tuple[str, ...]:
@@ -257,6 +269,9 @@ class ProbeResult:
 
     def light(self) -> Light:
         """The advisory "verdict depends on the start" light (amber on a disagreement)."""
+        if self.skipped:
+            src = "uniqueness probes (docs/selection.md); 2D ring simulation, advisory"
+            return Light("start", "grey", f"not probed: {self.skipped}", src, True)
         return start_light(self.verdicts, self.spread_pct, self.shape_spread_pct)
 
     def to_dict(self) -> dict:
@@ -271,7 +286,21 @@ class ProbeResult:
             "verdict_agrees": bool(self.agree),
             "extra_runs": int(self.extra_runs),
             "wall_time_s": float(self.wall_time_s),
+            **({"skipped": self.skipped} if self.skipped else {}),
         }
+
+
+def needs_probe(run) -> str:
+    """Why a run is not probed, or ``""`` when it is (the decision from the base run).
+
+    Not probed: a "not sealed" run leaking by more than :data:`LEAK_MARGIN_MM` beyond the
+    fabric allowance (sealed runs of any margin were start-dependent on the robustness suite).
+    """
+    seal = getattr(run, "seal", None) or {}
+    margin = (seal.get("max_excess_mm") or 0.0) - (seal.get("contact_tol_mm") or 0.0)
+    if run.status != "not sealed" or seal.get("stent_self_intersects") or margin <= LEAK_MARGIN_MM:
+        return ""
+    return f"the widest leak exceeds the fabric allowance by {margin:.2f} mm (> {LEAK_MARGIN_MM:g})"
 
 
 def _start_row(start: Start, status: str, run_status: str | None, message: str = "") -> dict:
@@ -322,6 +351,11 @@ def probe_runs(
     -------
     tuple of SimRun
         The same runs (same order), each with ``probe`` set.
+
+    The starts are run one round at a time, each round batched over the runs (one
+    ``run_tasks`` call); a run whose verdict already differs from a start's is not probed
+    further: the light is amber whatever the other starts give, so its ``starts`` list the
+    ones run up to the first disagreement.
     """
     starts = probe_starts(polygon_mm, n_stent_nodes, n_starts)
     if not starts or not runs:
@@ -330,40 +364,49 @@ def probe_runs(
     if task_extra is not None and len(task_extra) != len(runs):
         raise ValueError(f"task_extra: {len(task_extra)} entries for {len(runs)} runs")
     extra = list(task_extra) if task_extra is not None else [{}] * len(runs)
-    tasks = [
-        {
-            **extra[i],
-            "section": r.section,
-            "polygon": poly,
-            "diameter": float(r.stent_diameter_mm),
-            "n_stent_nodes": n_stent_nodes,
-            "n_wall_nodes": n_wall_nodes,
-            "engine": engine,
-            "quality": quality,
-            "solver": solver,
-            "start": (s.angle_deg, *s.shift_mm),
-        }
-        for i, r in enumerate(runs)
-        for s in starts
-    ]
-    done = run_tasks(tasks)
-    out = []
-    for i, r in enumerate(runs):
-        mine = done[i * len(starts) : (i + 1) * len(starts)]
-        rows = [_start_row(Start("default (centred)"), r.status, r.run_status)]
-        poses = [] if r.stent_xy is None else [(r.stent_xy, r.aorta_xy)]
-        for s, d in zip(starts, mine, strict=True):
-            rows.append(_start_row(s, d["status"], d.get("run_status"), d.get("message", "")))
-            if "stent_xy" in d:
-                poses.append((d["stent_xy"], d["aorta_xy"]))
-        probe = ProbeResult(
-            stent_diameter_mm=float(r.stent_diameter_mm),
-            starts=tuple(rows),
-            spread_pct=pose_spread_pct(poses, r.stent_diameter_mm),
-            agree=len({row["status"] for row in rows}) == 1,
-            shape_spread_pct=pose_spread_pct(poses, r.stent_diameter_mm, turn_free=True),
-            extra_runs=len(mine),
-            wall_time_s=float(sum(d["wall_time_s"] for d in mine)),
-        )
-        out.append(replace(r, probe=probe))
-    return tuple(out)
+    base = {"polygon": poly, "engine": engine, "quality": quality, "solver": solver}
+    base.update(n_stent_nodes=n_stent_nodes, n_wall_nodes=n_wall_nodes)
+    done: list[list[dict]] = [[] for _ in runs]
+    skip = [needs_probe(r) for r in runs]
+    for s in starts:  # one round per start, batched over the runs still agreeing
+        live = [
+            i
+            for i, r in enumerate(runs)
+            if not skip[i] and all(d["status"] == r.status for d in done[i])
+        ]
+        tasks = [
+            {
+                **extra[i],
+                **base,
+                "section": runs[i].section,
+                "diameter": float(runs[i].stent_diameter_mm),
+                "start": (s.angle_deg, *s.shift_mm),
+            }
+            for i in live
+        ]
+        for i, d in zip(live, run_tasks(tasks) if tasks else [], strict=True):
+            done[i].append(d)
+    return tuple(
+        replace(r, probe=_probe_result(r, starts, mine, why))
+        for r, mine, why in zip(runs, done, skip, strict=True)
+    )
+
+
+def _probe_result(r, starts: Sequence[Start], mine: list[dict], skipped: str = "") -> ProbeResult:
+    """The :class:`ProbeResult` of run ``r`` and its probes ``mine`` (the first starts)."""
+    rows = [_start_row(Start("default (centred)"), r.status, r.run_status)]
+    poses = [] if r.stent_xy is None else [(r.stent_xy, r.aorta_xy)]
+    for s, d in zip(starts, mine, strict=False):
+        rows.append(_start_row(s, d["status"], d.get("run_status"), d.get("message", "")))
+        if "stent_xy" in d:
+            poses.append((d["stent_xy"], d["aorta_xy"]))
+    return ProbeResult(
+        stent_diameter_mm=float(r.stent_diameter_mm),
+        starts=tuple(rows),
+        spread_pct=pose_spread_pct(poses, r.stent_diameter_mm),
+        agree=len({row["status"] for row in rows}) == 1,
+        shape_spread_pct=pose_spread_pct(poses, r.stent_diameter_mm, turn_free=True),
+        extra_runs=len(mine),
+        wall_time_s=float(sum(d["wall_time_s"] for d in mine)),
+        skipped=skipped,
+    )
