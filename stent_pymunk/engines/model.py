@@ -257,7 +257,9 @@ class EdgeLaw:
         self._t = edge_tension_from_pressure_law(law, self.n, self.h)
         self._s = math.sin(math.pi / self.n)
         self.L0 = float(rest_length_mm)
-        grid = np.linspace(0.02 * self.L0, 1.2 * self.L0, 4001)
+        # From length 0 (a collapsed edge must cost its energy, not be flat) to 3 L0; past
+        # the table the energy goes on with the last push's slope.
+        grid = np.linspace(0.0, 3.0 * self.L0, 10001)
         t = np.asarray(self._t(grid), dtype=float)
         cum = np.concatenate([[0.0], np.cumsum(0.5 * (t[1:] + t[:-1]) * np.diff(grid))])
         self._grid, self._cum = grid, cum - np.interp(self.L0, grid, cum)
@@ -277,7 +279,9 @@ class EdgeLaw:
 
     def energy(self, L):
         """Elastic energy of edges of length ``L`` relative to the rest length, mN mm."""
-        return -np.interp(L, self._grid, self._cum)
+        L = np.asarray(L, dtype=float)
+        far = np.maximum(L - self._grid[-1], 0.0) * self._t(self._grid[-1])
+        return -np.interp(L, self._grid, self._cum) - far
 
 
 def _stent_law(scene: Scene):

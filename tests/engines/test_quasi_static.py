@@ -25,7 +25,7 @@ import pytest
 from conftest import REPO
 
 from stent_pymunk.engines import get_engine, relax
-from stent_pymunk.engines.minimise import converged_pose
+from stent_pymunk.engines.minimise import MAX_ITER, converged_pose
 from stent_pymunk.engines.model import build_model, offset_outward
 from stent_pymunk.scenario import load_scene, scene_from_dict
 from stent_pymunk.simulation import simulate
@@ -140,9 +140,32 @@ def test_calibrated_wall_with_law_and_pressure_converges(engine):
         "lumen_pressure_mmHg": 100.0,
     }
     sc = load_scene("blob").replace(params=params, simulation={"solver": "quasi_static"})
-    r = get_engine(engine).run(build_model(sc))
+    m = build_model(sc)
+    r = get_engine(engine).run(m)
     assert r.status == "settled"
     assert r.diagnostics.residual_rel <= relax.QS_TOL["balanced"]
+    # with margin: the reference solve took 70 of its 600 Newton iterations (issue 28: it
+    # ended at the cap when its stent law's energy was flat below 2 % of an edge, where an
+    # edge then collapsed), the pymunk relaxation under half of its steps
+    cap = relax.QS_MAX_ITER if engine == "reference" else relax.QS_MAX_STEPS
+    assert r.steps <= cap["balanced"] // 2, r.steps
+    L = np.hypot(*(np.roll(r.stent_xy, -1, axis=0) - r.stent_xy).T)
+    assert L.min() > 0.5 * float(m.stent.rest_length.mean())  # no collapsed edge
+
+
+def test_stent_law_energy_is_the_integral_of_its_push_at_every_length():
+    """The tabulated energy's slope is ``-T(L)`` from a collapsed edge to a stretched one.
+
+    Issue 28: the table began at 2 % of the rest length and the energy was flat below it,
+    so a Newton solve could collapse an edge at no cost and stall there.
+    """
+    law = build_model(_scene(True, stent_law="report")).stent.edge_law
+    L = law.L0 * np.array([0.001, 0.01, 0.3, 0.99, 1.01, 1.5, 2.9])
+    h = 1e-3 * law.L0
+    slope = (law.energy(L + h) - law.energy(L - h)) / (2 * h)
+    np.testing.assert_allclose(-slope, law(L), rtol=5e-3, atol=1e-3)
+    far = law.energy(law.L0 * np.array([2.9, 3.5, 5.0]))
+    assert np.all(np.diff(far) > 0)  # past the table the energy still rises
 
 
 @pytest.mark.slow
@@ -158,16 +181,30 @@ def test_built_in_scene_verdicts_match_the_golden_dynamic_runs(engine, scene):
 @pytest.mark.slow
 @pytest.mark.parametrize("scene", ["round", "asymmetric", "rectangle", "triangle", "blob"])
 def test_converged_pose_is_an_equilibrium_the_engines_reach(scene):
+    """Each engine's pose lies within 1 % D of an equilibrium of the tight solve's energy.
+
+    The equilibrium is not always one pose: on ``triangle`` and ``blob`` the stent can slide
+    along the wall at equal energy (the tight solve and the Newton polish of pymunk's pose
+    agree in energy to 1e-9 and differ by 3.4 % and 7.2 % D), so which pose of the family a
+    relaxation ends on depends on its path and moves with the last digits (issue 28: 4.2 %
+    on Intel, 7 % on AMD). The test polishes each engine's pose with the tight Newton solve
+    and asserts that it was already close to that equilibrium, and that the equilibrium's
+    energy is the tight solve's.
+    """
     m = build_model(load_scene(scene))
     eq = converged_pose(m)
     assert eq.converged and eq.residual.rel <= 1e-4
+    assert eq.iterations <= 0.9 * MAX_ITER, eq.iterations
     assert eq.penetration_mm <= 1e-5 * float(m.stent.rest_length.mean())
     d = float(m.stent.rest_circumference) / math.pi
     for engine in ENGINES:
         qs = m.__class__(**{**m.__dict__, "solver": "quasi_static"})
         r = get_engine(engine).run(qs)
         pose = offset_outward(r.stent_xy, _gap(r))
-        err = float(np.max(np.hypot(*(pose - eq.stent_xy).T))) / d
-        # Measured: reference <= 0.1 % D; pymunk (dynamic relaxation to 2e-3, judged on
-        # its contact surface) 3.5-4.2 % D on triangle and blob (docs/performance.md).
-        assert err <= (0.01 if engine == "reference" else 0.05), (engine, err)
+        near = converged_pose(m, start=(pose, r.aorta_xy))
+        assert near.converged and near.iterations <= 100, (engine, near.iterations)
+        err = float(np.max(np.hypot(*(pose - near.stent_xy).T))) / d
+        # Measured: reference 1e-11 D; pymunk (dynamic relaxation to 2e-3, judged on its
+        # contact surface) 0.2-0.5 % D on round, triangle and blob.
+        assert err <= 0.01, (engine, err)
+        assert near.energy_mNmm == pytest.approx(eq.energy_mNmm, rel=1e-6), engine
