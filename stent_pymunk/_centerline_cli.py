@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+from pathlib import Path
 
 from .errors import InputError
 
-__all__ = ["RESAMPLING_STEP_MM", "add_centerline_arguments"]
+__all__ = ["RESAMPLING_STEP_MM", "add_centerline_arguments", "check_out"]
 
 #: Step of the resampled centerline, mm.
 RESAMPLING_STEP_MM = 0.5
@@ -50,3 +52,17 @@ def _point(text: str) -> tuple[float, float, float]:
     if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
         raise InputError(f"point = {text!r}: must be three finite numbers X,Y,Z in mm")
     return vals  # type: ignore[return-value]
+
+
+def check_out(path: str) -> None:
+    """Refuse a bad ``--out`` before any work: a ``.vtp`` path, not a folder, writable."""
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    for bad, why in (
+        (p.suffix.lower() != ".vtp", "must end in .vtp"),
+        (p.is_dir(), "is a folder; give the .vtp file to write"),
+        (folder.is_dir() and not os.access(folder, os.W_OK), "its folder is not writable"),
+        (folder.exists() and not folder.is_dir(), "its folder is a file"),
+    ):
+        if bad:
+            raise InputError(f"--out {path!r}: {why}")

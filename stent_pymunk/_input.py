@@ -8,7 +8,10 @@ limits are listed in ``docs/limits.md``.
 
 from __future__ import annotations
 
+import csv
 import json
+import math
+import re
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,6 +26,8 @@ __all__ = [
     "parse_toml",
     "parse_json",
     "check_columns",
+    "read_csv_table",
+    "strict_number",
     "unit_hint",
     "warn_units",
     "warn_diameter",
@@ -137,6 +142,78 @@ def check_columns(header: Sequence[str], allowed: Sequence[str], what: str) -> N
             f"{what}: unknown column(s) {', '.join(repr(h) for h in extra)}; "
             f"allowed: {', '.join(allowed)}"
         )
+
+
+#: A number in a text input: digits with an optional point and exponent (no ``_``, no
+#: ``nan``/``inf``, no hex), as a person or a spreadsheet writes it.
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+def strict_number(value: Any, what: str, *, text: bool = True) -> float:
+    """A finite float from a CSV field (``text``) or a JSON value (a number, never a string).
+
+    Raises
+    ------
+    InputError
+        Text that is not a plain decimal number (``1_1.0``, ``0x10``, ``nan``, ``inf``), a
+        JSON string, boolean or null, or a number that overflows.
+    """
+    if isinstance(value, str) and text:
+        if not _NUMBER.fullmatch(value.strip()):
+            raise InputError(
+                f"{what} = {value[:40]!r}: not a number (digits, one '.', an optional exponent)"
+            )
+        value = float(value)
+    elif isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(
+            f"{what} = {str(value)[:40]!r}: must be a number, not a {type(value).__name__}"
+        )
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{what} = {value!r}: must be a finite number")
+    return v
+
+
+def read_csv_table(
+    path: str | Path, what: str, allowed: Sequence[str], *, max_rows: int, required=()
+) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of a CSV input, each row as wide as the header (``#`` lines skipped).
+
+    Raises
+    ------
+    InputError
+        Unreadable or not UTF-8 (:func:`read_text`), empty, an unknown column, a field longer
+        than the csv module's limit, more than ``max_rows`` rows, a row of another width, or
+        a ``required`` column missing.
+    """
+    p = Path(path)
+    text = read_text(p, what, encoding="utf-8-sig")
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if len(lines) > max_rows + 1:
+        raise InputError(
+            f"{what} {p.name}: {len(lines) - 1} rows; at most {max_rows} allowed (docs/limits.md)"
+        )
+    try:
+        rows = list(csv.reader(lines))
+    except csv.Error as exc:  # a field over csv.field_size_limit() (128 KiB)
+        raise InputError(f"{what} {p.name}: not a readable CSV table ({exc})") from None
+    if not rows:
+        raise InputError(f"{what} {p.name}: empty; the first line must be the header")
+    header = [c.strip() for c in rows[0]]
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(
+            f"{what} {p.name}: missing column(s) {', '.join(missing)}; the first line must be "
+            f"the header {','.join(required)} (columns allowed: {','.join(allowed)})"
+        )
+    check_columns(header, allowed, f"{what} {p.name}")
+    for lineno, r in enumerate(rows[1:], start=2):
+        if len(r) != len(header):
+            raise InputError(
+                f"{what} {p.name}: row {lineno} has {len(r)} fields ({','.join(r)[:60]!r}); "
+                f"the header {','.join(header)} has {len(header)}"
+            )
+    return header, rows[1:]
 
 
 def unit_hint(diameter_mm: float, what: str) -> str | None:

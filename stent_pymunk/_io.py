@@ -58,6 +58,7 @@ __all__ = [
     "provenance",
     "sha256_file",
     "set_command_line",
+    "escape_controls",
 ]
 
 #: Every temporary file or folder this module makes starts with this (then the target name,
@@ -281,6 +282,15 @@ def prepare_output_dir(
         ) from None
     clean_stale_temps(out)
     return out
+
+
+#: C0 and C1 control characters but newline and tab, as ``\\xNN`` (``escape_controls``).
+_CONTROLS = {c: f"\\x{c:02x}" for c in (*range(0x20), *range(0x7F, 0xA0)) if c not in (9, 10)}
+
+
+def escape_controls(text: str) -> str:
+    """``text`` with control characters escaped, so a string from a file cannot drive a terminal."""
+    return text.translate(_CONTROLS)
 
 
 def safe_name(name: str, *, fallback: str = "scene") -> str:

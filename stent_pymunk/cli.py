@@ -253,6 +253,9 @@ def _cmd_explore(args) -> int:
 
 
 def _cmd_centerline(args) -> int:
+    from ._centerline_cli import check_out
+
+    check_out(args.out)  # before VMTK's work, not after it
     from .centerline import run_centerline_command
 
     return run_centerline_command(args)
@@ -286,7 +289,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return handlers[args.command](args)
     except InputError as exc:
-        print(f"stent-pymunk: error: {exc}", file=sys.stderr)
+        print(f"stent-pymunk: error: {_io.escape_controls(str(exc))}", file=sys.stderr)
         return EXIT_INPUT
     except SimulationUnstable as exc:
         print(f"stent-pymunk: unstable: {exc}", file=sys.stderr)

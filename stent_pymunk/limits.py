@@ -21,6 +21,12 @@ __all__ = [
     "MAX_STEPS",
     "PLAUSIBLE_NECK_MM",
     "MAX_SWEEP_SAMPLES",
+    "MAX_CENTERLINE_POINTS",
+    "MIN_SECTION_STEP_MM",
+    "MAX_SECTIONS",
+    "MAX_LABEL_BYTES",
+    "VOXEL_SPACING_MM",
+    "STENT_DIAMETER_MM",
 ]
 
 #: Largest absolute coordinate of any point (polygon, centre, centerline), mm (10 m).
@@ -50,3 +56,16 @@ MAX_STEPS = 5_000_000
 PLAUSIBLE_NECK_MM = (5.0, 80.0)
 #: Most samples per patient of a sweep plan (``samples``).
 MAX_SWEEP_SAMPLES = 100_000
+#: Most points of a centerline (CSV rows or one polyline of a ``.vtp``/``.vtk``).
+MAX_CENTERLINE_POINTS = 100_000
+#: Smallest spacing of the neck sections of ``select --mesh`` (``--section-step``), mm ...
+MIN_SECTION_STEP_MM = 0.1
+#: ... and most sections one morphology run cuts.
+MAX_SECTIONS = 2_000
+#: Most bytes of voxels a label map may declare (and its compressed data inflate to).
+MAX_LABEL_BYTES = 1 << 30
+#: Plausible voxel spacing of a CT or MR label map, mm (a judgement: outside it a unit or
+#: header error is likelier than a real scan).
+VOXEL_SPACING_MM = (0.01, 20.0)
+#: Stent diameters ``criteria`` takes, mm (a judgement: the catalog's devices are 10-46 mm).
+STENT_DIAMETER_MM = (1.0, 200.0)

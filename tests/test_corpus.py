@@ -46,6 +46,15 @@ def _points(f):
     return [
         ["criteria", f, "--stent-diameter", "30"],
         ["select", "--section", f, "--engine", "none", "--out", "{out}"],
+        ["sizes", "--section", f, "--out", "{out}"],  # issue 28: refused before its banner
+    ]
+
+
+def _mesh(f):
+    cl = str(GOOD_CENTERLINE)
+    return [
+        ["select", "--mesh", f, "--centerline", cl, "--proximal", "5", "--out", "{out}"],
+        ["centerline", f, "--out", "{out}/cl.vtp"],
     ]
 
 
@@ -102,6 +111,19 @@ ENTRIES: dict[str, tuple[str, list[list[str]]]] = {
         "gen",
         [["select", "--section", str(GOOD_SECTION), "--catalog", "{f}", "--out", "{out}"]],
     ),
+    # issue 28's hostile-user pass (the number of its table's defect)
+    "crafted_counts.ply": ("gen", _mesh("{f}")),  # 1: VTK segfaulted
+    "crafted_index.ply": ("gen", _mesh("{f}")),  # 1
+    "crafted_ascii.ply": ("gen", _mesh("{f}")),  # 1: a ValueError traceback
+    "crafted_count.stl": ("gen", _mesh("{f}")),
+    "crafted_index.obj": ("gen", _mesh("{f}")),
+    "bomb_label.nii.gz": ("gen", _mesh("{f}")),  # 2
+    "third_field.csv": ("corpus", _points("{f}")),  # 4: select and sizes dropped the field
+    "big_field.csv": ("gen", _points("{f}")),  # 5: _csv.Error traceback
+    "nonutf8_points.json": ("gen", _points("{f}")),  # 6: UnicodeDecodeError in criteria
+    "underscore_number.csv": ("corpus", _points("{f}")),  # 9: read as 11.0
+    "string_numbers.json": ("corpus", _points("{f}")),  # 9: "10" taken as a number
+    "long_centerline.csv": ("gen", _centerline("{f}")),  # 8
 }
 
 CASES = [
@@ -202,3 +224,134 @@ def test_metres_mesh_gets_one_unit_warning(generated, tmp_path):
     warn = [ln for ln in proc.stderr.splitlines() if "warning" in ln]
     assert len(warn) == 1, proc.stderr
     assert "looks like metres: coordinates x1000?" in warn[0]
+
+
+# -- issue 28: the defects that are not one file through every command -----------------------
+
+
+def test_section_step_and_tiny_stent_are_refused_with_their_limit(capsys, tmp_path):
+    """Defects 8 and 10: ``--section-step 1e-9`` ran until killed; ``criteria
+    --stent-diameter 1e-300`` printed 16 lines of numpy warnings and exited 0."""
+    mesh, cl = str(REPO / "examples" / "aaa_neck45.vtp"), str(GOOD_CENTERLINE)
+    cases = [
+        ["select", "--mesh", mesh, "--centerline", cl, "--proximal", "5", "--section-step",
+         "1e-9", "--engine", "none", "--out", str(tmp_path / "o")],
+        ["criteria", str(GOOD_SECTION), "--stent-diameter", "1e-300"],
+        ["criteria", str(GOOD_SECTION), "--stent-circumference", "1e300"],
+    ]  # fmt: skip
+    limits = ("--section-step", "stent diameter", "stent diameter")
+    for argv, limit in zip(cases, limits, strict=True):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            assert main(argv) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line.startswith(f"stent-pymunk: error: {limit}")
+    assert _files(tmp_path) == []
+
+
+def test_devices_escapes_control_characters_of_the_catalog(generated, capsys):
+    """Defect 12: ANSI escapes in a catalog string reached the terminal raw."""
+    for fmt in ("table", "csv", "json"):
+        assert (
+            main(["devices", "--catalog", str(generated / "ansi_catalog.toml"), "--format", fmt])
+            == 0
+        )
+        out = capsys.readouterr().out
+        assert "\x1b" not in out
+        assert ("\\u001b" if fmt == "json" else "\\x1b[31mEndurant") in out
+
+
+def test_one_section_reader_for_every_command(generated, tmp_path, capsys):
+    """Defect 4: the same file gets the same verdict, word for word, from every command."""
+    reasons = set()
+    for i in range(3):
+        assert main(_argv("third_field.csv", i, generated, tmp_path / "o")) == 2
+        reasons.add(capsys.readouterr().err.split(": ", 2)[-1])
+    assert reasons == {
+        "points_file third_field.csv: row 3 has 3 fields ('10,0,3.0'); the header x_mm,y_mm has 2\n"
+    }
+    from stent_pymunk import anatomy
+
+    assert not hasattr(anatomy, "read_section_points")  # the second reader is gone
+
+
+def test_label_map_checks_name_the_file_and_the_fault(tmp_path):
+    """Defect 3 and issue 28 item 4: NaN (read as all lumen), inf, no lumen, bad spacing,
+    a lumen cut off at the volume's side."""
+    import nibabel
+    import numpy as np
+
+    from stent_pymunk.anatomy.label_map import read_label_map, surface_from_label
+    from stent_pymunk.errors import InputError
+
+    tube = np.zeros((12, 12, 8), np.float32)
+    tube[4:8, 4:8, :] = 1.0
+    nan = np.full_like(tube, np.nan)
+    inf = tube.copy()
+    inf[0, 0, 0] = np.inf
+    cases = {
+        "nan": (nan, 1.0, "NaN or inf voxels"),
+        "inf": (inf, 1.0, "NaN or inf voxels"),
+        "empty": (np.zeros_like(tube), 1.0, "no lumen label"),
+        "spacing": (tube, 1e-5, "voxel spacing"),
+    }
+    for name, (vol, mm, msg) in cases.items():
+        f = tmp_path / f"{name}.nii"
+        nibabel.save(nibabel.Nifti1Image(vol, np.diag([mm, mm, mm, 1.0])), str(f))
+        with pytest.raises(InputError, match=msg) as info:
+            read_label_map(f)
+        assert f.name in str(info.value)
+    side = tube.copy()
+    side[0:3, 5:7, 2:6] = 1.0  # a lumen that leaves through the x face
+    f = tmp_path / "side.nii"
+    nibabel.save(nibabel.Nifti1Image(side, np.eye(4)), str(f))
+    with pytest.raises(InputError, match="touches the volume's side"):
+        surface_from_label(read_label_map(f), label=1)
+    f = tmp_path / "tube.nii"  # leaving through the two axial faces is how a neck is cropped
+    nibabel.save(nibabel.Nifti1Image(tube, np.eye(4)), str(f))
+    assert surface_from_label(read_label_map(f), label=1).n_triangles > 0
+
+
+def test_compressed_label_map_is_counted_before_it_is_read(tmp_path):
+    """Defect 2 and issue 28 item 3: the bytes a gzip stream inflates to are capped."""
+    import gzip
+
+    from stent_pymunk.anatomy.label_map import _check_inflation
+    from stent_pymunk.errors import InputError
+
+    data = gzip.compress(bytes(20 << 20))  # 20 MiB of zeros in 20 KiB
+    with pytest.raises(InputError, match="inflate beyond"):
+        _check_inflation(tmp_path / "x.nii.gz", data, False, 1 << 20, "the declared voxels")
+    _check_inflation(tmp_path / "x.nii.gz", data, False, 21 << 20, "the declared voxels")
+
+
+def test_self_crossing_polygon_near_the_node_limit_names_the_crossing():
+    """Defect 7 (its time is measured by ``benchmarks/polygon_check.py``, not here)."""
+    import numpy as np
+
+    from stent_pymunk.errors import InputError
+    from stent_pymunk.geometry import validate_polygon
+
+    n = 19_000
+    t = 2 * np.pi * (np.arange(n) + 0.5) / n
+    bowtie = np.stack([12 * np.sin(t), 12 * np.sin(t) * np.cos(t)], axis=1)
+    with pytest.raises(InputError, match=f"edge {n // 2 - 1}-{n // 2} crosses edge {n - 1}-0"):
+        validate_polygon(bowtie, "bowtie")
+
+
+def test_centerline_checks_out_before_any_work(tmp_path, capsys, monkeypatch):
+    """Issue 28: ``centerline`` checked ``--out`` after 21 s of work."""
+    import stent_pymunk.centerline as cl_mod
+
+    def no_work(*a, **k):
+        raise AssertionError("the surface was read before --out was checked")
+
+    monkeypatch.setattr(cl_mod, "read_surface", no_work)
+    mesh = str(REPO / "examples" / "aaa_neck45.vtp")
+    (tmp_path / "d.vtp").mkdir()
+    for out, why in (
+        (tmp_path / "cl.csv", "must end in .vtp"),
+        (tmp_path / "d.vtp", "is a folder"),
+    ):
+        assert main(["centerline", mesh, "--out", str(out)]) == 2
+        assert why in capsys.readouterr().err

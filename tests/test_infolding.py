@@ -269,8 +269,11 @@ def test_infolding_series(engine):
 
     Every run settles on its residual, no ring crosses itself, the fold and the fabric's
     pleats are shallower than 1 mm at 10-20 %, a fold deeper than 2 mm (infolding) appears in
-    25-40 %, and the fold depth does not fall with the oversizing (the reference
-    engine's 40 % run takes another, lower-energy branch: see the next test).
+    25-40 %, and the fold depth does not fall with the oversizing. On the reference engine
+    that last claim is made up to 30 %: at 35 and 40 % its Newton solve ends on one of
+    several folded equilibria (7.1-7.7 mm deep), a branch its path selects and the last
+    digits of a float can flip (issue 28: another CPU gave a shallower 35 % fold than the
+    30 % one; the next test studies two branches at 40 %).
     """
     depth = []
     for o in SERIES:
@@ -281,41 +284,60 @@ def test_infolding_series(engine):
             assert res.folds.max_depth_mm < 1.0 and res.folds.pleat_depth_mm < 1.0
         depth.append(res.folds.max_depth_mm)
     assert any(d > INFOLD_DEPTH_MM for o, d in zip(SERIES, depth, strict=True) if o >= 0.25)
-    upto = len(SERIES) if engine == "pymunk" else SERIES.index(0.35) + 1
+    upto = len(SERIES) if engine == "pymunk" else SERIES.index(0.30) + 1
     assert np.all(np.diff(depth[:upto]) >= 0), depth
+
+
+def _stable_branch(model, start):
+    """Tight Newton solve from ``start``; from a saddle, once more off its negative mode.
+
+    A solve can end on a saddle (issue 28: on another CPU the reference solve's own 40 %
+    fold converged where the stent's rotation over the wall's facets lowers the energy,
+    eigenvalue -0.76). Stepping off it by 5 % of an edge along that mode, either way, leads
+    to the same strict minimum, so the branch reached does not depend on the last digits.
+    """
+    from stent_pymunk.engines.minimise import TIGHT_TOL, solve
+    from stent_pymunk.engines.stability import energy_hessian, lowest_modes
+
+    wall = model.aorta.init_xy
+    s, _ = solve(model, tol=TIGHT_TOL, start=(start, wall))
+    modes = lowest_modes(s)
+    if s.converged and not modes.stable:
+        v = np.linalg.eigh(energy_hessian(s, s.x)[0])[1][:, 0].reshape(-1, 2)
+        x = s.x.copy()
+        x[np.flatnonzero(s.mobile)] += 0.05 * s.L_stent * v / np.abs(v).max()
+        s, _ = solve(model, tol=TIGHT_TOL, start=(x[: model.stent.n], wall))
+        modes = lowest_modes(s)
+    return s, modes
 
 
 @pytest.mark.slow
 def test_reference_40_percent_has_two_stable_folded_equilibria():
     """At 40 % two folds are both local minima; the tilted one is lower and shallower.
 
-    The reference solve's own fold is asymmetric, of lower energy and shallower than the
-    35 % fold. Started from the pymunk engine's (mirror-symmetrised) pose, the Newton solve
-    converges to a symmetric fold deeper than the 35 % one, as in pymunk. Both are strict
-    local minima: the energy Hessian (contact penalties included, ``engines.stability``) is
-    positive definite at each (docs/infolding.md, "Stability").
+    The reference solve's own fold is asymmetric (tilted), of lower energy and shallower.
+    Started from the pymunk engine's (mirror-symmetrised) pose, the Newton solve converges to
+    a symmetric, deeper fold, as in pymunk. Both are strict local minima: the energy Hessian
+    (contact penalties included, ``engines.stability``) is positive definite at each
+    (docs/infolding.md, "Stability"). Both are infolding (deeper than 2 mm).
     """
     from stent_pymunk.engines.fabric import hull_depths_mm
-    from stent_pymunk.engines.minimise import TIGHT_TOL, converged_pose, solve
+    from stent_pymunk.engines.minimise import converged_pose
     from stent_pymunk.engines.relax import QS_TOL
-    from stent_pymunk.engines.stability import lowest_modes
 
     model, pm, _ = _series_run("pymunk", 0.40)
-    wall = model.aorta.init_xy
     own = converged_pose(model, tol=QS_TOL[model.quality])
     mirrored = np.roll(pm.stent_xy[::-1], 1, axis=0) * np.array([1.0, -1.0])
     branches = {}
     for name, start in (("tilted", own.stent_xy), ("symmetric", 0.5 * (pm.stent_xy + mirrored))):
-        s, _ = solve(model, tol=TIGHT_TOL, start=(start, wall))
-        modes = lowest_modes(s)
+        s, modes = _stable_branch(model, start)
         assert s.converged and modes.stable, (name, modes)
         assert modes.asymmetry < 1e-4
         branches[name] = (s.sys.energy(s.x, s._zeros), float(hull_depths_mm(s.x[:40]).max()))
     (e_t, d_t), (e_s, d_s) = branches["tilted"], branches["symmetric"]
     assert e_t < e_s
-    _, _, r35 = _series_run("reference", 0.35)
-    assert r35.folds is not None
-    assert d_t < r35.folds.max_depth_mm < d_s
+    assert INFOLD_DEPTH_MM < d_t < d_s
+    assert d_s - d_t > 0.5  # two folds, not one pose twice (measured 7.48 and 8.47 mm)
 
 
 def test_pymunk_self_contact_rejects_neighbours_only():

@@ -16,7 +16,6 @@ from conftest import SAITTA_DIR
 
 from stent_pymunk.anatomy import (
     read_centerline,
-    read_section_points,
     read_stl,
     read_surface,
     read_vtp,
@@ -227,19 +226,18 @@ def test_centerline_and_section_csv(tmp_path):
     theta = np.linspace(0, 2 * np.pi, 64, endpoint=False)[::-1]  # clockwise on purpose
     rows = "\n".join(f"{10 * math.cos(t)},{10 * math.sin(t)}" for t in theta)
     g.write_text("x_mm,y_mm\n" + rows + "\n")
-    poly = read_section_points(g)
+    poly = section_from_points(g)
     assert poly.shape == (64, 2)
     assert section_metrics(poly).area_mm2 == pytest.approx(
         0.5 * 64 * 100 * math.sin(2 * math.pi / 64)
     )
-    np.testing.assert_array_equal(section_from_points(g), poly)
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y,z\n0,0,0\n")
     with pytest.raises(InputError, match="missing column"):
         read_centerline(bad)
     bad.write_text("x_mm,y_mm\n0,0\n1,abc\n")
-    with pytest.raises(InputError, match="line 3 column y_mm = 'abc': must be a number"):
-        read_section_points(bad)
+    with pytest.raises(InputError, match="row 3 = 'abc': not a number"):
+        section_from_points(bad)
 
 
 @pytest.mark.parametrize("binary", [True, False])

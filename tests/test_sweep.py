@@ -304,6 +304,48 @@ def test_cli_killed_with_sigkill_then_rerun_finishes_the_rest(tmp_path):
 
 
 @pytest.mark.slow
+def test_cli_killed_mid_shard_then_rerun_loses_and_duplicates_nothing(tmp_path):
+    """Killed while its second shard is half written: the first shard stays, the half one is
+    a temporary file (never read as rows), the rerun removes it and writes each row once."""
+    plan = _write_plan(tmp_path, name="midshard", samples=4, diameters=(24.0, 26.0))
+    n_tasks = len(expand(load_plan(plan)))
+    out = tmp_path / "out"
+    args = ["sweep", str(plan), "--out", str(out), "--workers", "1", "--shard-rows", "2"]
+    args += ["--quiet", "--format", "csv"]
+    child = (
+        "import os, signal, sys\n"
+        "from stent_pymunk import _io\n"
+        "from stent_pymunk.sweep import table\n"
+        "from stent_pymunk.cli import main\n"
+        "real, n = table.write_table, []\n"
+        "def half_then_die(rows, path, fmt='parquet'):\n"
+        "    n.append(1)\n"
+        "    if len(n) < 2:\n"
+        "        return real(rows, path, fmt)\n"
+        "    with _io.atomic_path(path) as tmp:\n"
+        "        tmp.write_text('task_id,patient\\nhalf')\n"
+        "        os.kill(os.getpid(), signal.SIGKILL)\n"
+        "table.write_table = half_then_die\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", child, *args], capture_output=True, check=False)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    shards = out / "shards"
+    assert len(list(shards.glob("part-*"))) == 1
+    (half,) = [p for p in shards.iterdir() if not p.name.startswith("part-")]
+    assert half.name.startswith(".stent-pymunk-tmp.")
+    before = len(read_rows(shards))
+    assert 0 < before < n_tasks
+    r = subprocess.run(
+        [sys.executable, "-m", "stent_pymunk", *args], capture_output=True, text=True, check=False
+    )
+    assert r.returncode == 0, r.stderr
+    assert not half.exists()
+    ids = [row["task_id"] for p in sorted(shards.glob("part-*")) for row in read_table(p)]
+    assert len(ids) == len(set(ids)) == n_tasks  # nothing lost, nothing twice
+
+
+@pytest.mark.slow
 def test_full_plan_one_worker_and_two_workers_agree_row_for_row(tmp_path, client2):
     """The issue's plan: 2 patients x 6 devices x 20 samples (240 tasks).
 

@@ -14,6 +14,7 @@ import numpy as np
 from stent_pymunk.anatomy._vtkutil import _check_file, _run_vtk, _suffix, _to_polydata_record, _vtk
 from stent_pymunk.anatomy.mesh import LABEL_SUFFIXES, MAX_VOXELS, LabelMap, SurfaceMesh
 from stent_pymunk.errors import InputError
+from stent_pymunk.limits import MAX_LABEL_BYTES, VOXEL_SPACING_MM
 
 __all__ = ["LabelMap", "read_label_map", "surface_from_label"]
 
@@ -44,6 +45,12 @@ def _read_nifti(p: Path) -> LabelMap:
         _check_voxels(p, img.shape)
         if len(img.shape) != 3:
             raise InputError(f"{p}: image shape {img.shape}: a label map must be 3D")
+        size = int(np.prod(img.shape)) * img.get_data_dtype().itemsize
+        limit = size + (1 << 20)  # the voxels, the header and its extensions
+        if size > MAX_LABEL_BYTES:
+            raise InputError(f"{p}: declares {size} bytes of voxels: at most {MAX_LABEL_BYTES}")
+        if _suffix(p) == ".nii.gz":
+            _check_inflation(p, p.read_bytes(), False, limit, f"the {size} bytes of voxels")
         data = np.asanyarray(img.dataobj)
     except InputError:
         raise
@@ -86,15 +93,7 @@ def _read_nrrd(p: Path) -> LabelMap:
 
 
 def _check_nrrd_inflation(p: Path, header: Mapping, n_values: int) -> None:
-    """A compressed NRRD must not inflate beyond what its header declares.
-
-    pynrrd inflates the whole stream before it compares sizes, so the stream is first
-    inflated here in bounded pieces and counted (``max_length``), and refused past the
-    declared size.
-    """
-    import bz2
-    import zlib
-
+    """A compressed NRRD must not inflate beyond what its header declares."""
     encoding = str(header.get("encoding", "raw")).lower()
     if encoding not in ("gzip", "gz", "bzip2", "bz2") or "data file" in header:
         return
@@ -102,32 +101,33 @@ def _check_nrrd_inflation(p: Path, header: Mapping, n_values: int) -> None:
     cut = raw.find(b"\n\n")
     if cut < 0:
         return  # pynrrd will report the broken header
-    itemsize = _nrrd_itemsize(str(header.get("type", "uint8")))
-    limit = n_values * itemsize + (1 << 20)
-    dec = zlib.decompressobj(zlib.MAX_WBITS | 16) if encoding in ("gzip", "gz") else None
-    data, total = raw[cut + 2 :], 0
+    limit = n_values * _nrrd_itemsize(str(header.get("type", "uint8"))) + (1 << 20)
+    _check_inflation(p, raw[cut + 2 :], encoding.startswith("b"), limit, f"the {n_values} values")
+
+
+def _check_inflation(p: Path, data: bytes, bz: bool, limit: int, declared: str) -> None:
+    """Inflate a gzip (or bzip2) stream in bounded pieces, refusing it past ``limit`` bytes.
+
+    pynrrd and nibabel inflate a whole stream before they compare sizes, so it is counted
+    here first (``max_length``), with no more than 16 MiB held at once.
+    """
+    import bz2
+    import zlib
+
+    dec = bz2.BZ2Decompressor() if bz else zlib.decompressobj(zlib.MAX_WBITS | 16)
+    total = 0
     try:
-        if dec is not None:
-            chunk = dec.decompress(data, 1 << 24)
-            while chunk:
-                total += len(chunk)
-                if total > limit:
-                    break
-                chunk = dec.decompress(dec.unconsumed_tail, 1 << 24)
-        else:
-            bdec = bz2.BZ2Decompressor()
-            chunk = bdec.decompress(data, 1 << 24)
-            while chunk:
-                total += len(chunk)
-                if total > limit or bdec.eof:
-                    break
-                chunk = bdec.decompress(b"", 1 << 24)
+        chunk = dec.decompress(data, 1 << 24)
+        while chunk and total <= limit:
+            total += len(chunk)
+            tail = b"" if bz else dec.unconsumed_tail  # type: ignore[union-attr]
+            chunk = b"" if bz and dec.eof else dec.decompress(tail, 1 << 24)
     except (zlib.error, OSError, EOFError) as exc:
         raise InputError(f"{p}: compressed data cannot be inflated ({exc})") from None
     if total > limit:
         raise InputError(
-            f"{p}: compressed data inflate beyond the {n_values} values the header declares: "
-            "refused before reading"
+            f"{p}: compressed data inflate beyond {declared} the header declares "
+            f"({limit} bytes): refused before reading"
         )
 
 
@@ -175,12 +175,26 @@ def read_label_map(path: str | Path) -> LabelMap:
     """
     p = Path(path)
     _check_file(p)
-    ext = _suffix(p)
-    if ext in (".nii", ".nii.gz"):
-        return _read_nifti(p)
-    if ext in (".nrrd", ".nhdr", ".seg.nrrd"):
-        return _read_nrrd(p)
-    raise InputError(f"path = {str(p)!r}: format {ext!r}: allowed {', '.join(LABEL_SUFFIXES)}")
+    readers = {".nii": _read_nifti, ".nii.gz": _read_nifti, ".nrrd": _read_nrrd}
+    readers.update({".nhdr": _read_nrrd, ".seg.nrrd": _read_nrrd})
+    if _suffix(p) not in readers:
+        raise InputError(f"path = {str(p)!r}: format {_suffix(p)!r}: allowed {LABEL_SUFFIXES}")
+    lm = readers[_suffix(p)](p)
+    d = lm.data
+    spacing = np.linalg.norm(lm.affine[:3, :3], axis=0)
+    lo, hi = VOXEL_SPACING_MM
+    checks = (
+        (d.dtype.kind == "f" and not np.isfinite(d).all(), "NaN or inf voxels: must be finite"),
+        (not d.any(), "no nonzero voxel: no lumen label"),
+        (
+            not np.all((spacing >= lo) & (spacing <= hi)),
+            f"voxel spacing {spacing.round(4).tolist()} mm: each in [{lo:g}, {hi:g}] mm allowed",
+        ),
+    )
+    for bad, what in checks:
+        if bad:
+            raise InputError(f"{p}: {what}")
+    return lm
 
 
 def surface_from_label(
@@ -218,6 +232,13 @@ def surface_from_label(
         mask = labels.data == label
     if not mask.any():
         raise InputError(f"{labels.source or 'label map'}: has no nonzero voxel: nothing to mesh")
+    axial = int(np.argmax(np.abs(labels.affine[2, :3])))  # the axis nearest superior
+    for ax in {0, 1, 2} - {axial}:
+        if np.take(mask, 0, axis=ax).any() or np.take(mask, -1, axis=ax).any():
+            raise InputError(
+                f"{labels.source or 'label map'}: the lumen (label {label or 'nonzero'}) touches "
+                f"the volume's side (voxel axis {ax}): the segmentation is cut off there"
+            )
     if not (np.isfinite(smooth_sigma_vox) and 0.0 <= smooth_sigma_vox <= 5.0):
         raise InputError(f"smooth_sigma_vox = {smooth_sigma_vox}: must be in [0, 5] voxels")
     pad = 2 + int(np.ceil(3 * smooth_sigma_vox))

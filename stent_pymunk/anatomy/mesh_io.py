@@ -20,8 +20,7 @@ Centerlines (:func:`read_centerline`)
     A ``.vtp``/``.vtk`` polyline (vmtk's arrays ``MaximumInscribedSphereRadius`` and
     ``ParallelTransportNormals`` are used when present; one cell = one branch) or a CSV with
     header ``x_mm,y_mm,z_mm`` and optionally ``radius_mm`` (``#`` starts a comment line).
-Section points CSV
-    Header ``x_mm,y_mm``: one closed cross-section polygon, in plane coordinates.
+Section points files are read by :func:`stent_pymunk.geometry.read_points` (one reader).
 
 Without VTK (it is a core dependency, so only in a broken install) the CSV centerline and
 section readers still work; every mesh format then gives an :class:`InputError` that says
@@ -38,14 +37,13 @@ in a VTK XML file; at most :data:`MAX_VOXELS` voxels in a label map.
 
 from __future__ import annotations
 
-import csv
 import re
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from stent_pymunk._input import check_columns, read_text
+from stent_pymunk._input import read_csv_table, strict_number
 from stent_pymunk.anatomy._vtkutil import (
     _check_file,
     _run_vtk,
@@ -72,7 +70,7 @@ from stent_pymunk.anatomy.mesh import (
     SurfaceMesh,
 )
 from stent_pymunk.errors import InputError
-from stent_pymunk.limits import MAX_COORD_MM
+from stent_pymunk.limits import MAX_CENTERLINE_POINTS, MAX_COORD_MM
 
 __all__ = [
     "SurfaceMesh",
@@ -98,7 +96,6 @@ __all__ = [
     "transform_centerline",
     "centerline_branches",
     "read_centerline_csv",
-    "read_section_points",
 ]
 
 
@@ -469,10 +466,81 @@ def read_surface(path: str | Path, *, label: int | None = None) -> SurfaceMesh:
         return surface_from_label(read_label_map(p), label=label)
     if label is not None:
         raise InputError(f"label = {label}: applies to label maps only, not to {p.name}")
-    mesh = _triangulated_mesh(_read_vtk_polydata(p), str(p))
+    if _suffix(p) == ".ply":
+        _check_file(p)
+        _check_ply_counts(p)
+    mesh = _read_in_child(p) if _suffix(p) in CHILD_READ else _read_mesh(p)
     if mesh.n_triangles == 0:
         raise InputError(f"{p}: contains no triangles: a surface mesh is required")
     return mesh
+
+
+#: Formats read in a child process: VTK's readers of these trust the counts and indices of
+#: the file, and a crafted one (a PLY whose element counts exceed its body, a face index past
+#: the points) kills the process with a segmentation fault (issue 28).
+CHILD_READ = (".ply", ".stl", ".obj")
+
+
+def _read_mesh(p: Path, child: bool = False) -> SurfaceMesh:
+    if child:  # a crash is expected here and reported by the parent: no fault dump
+        import faulthandler
+
+        faulthandler.disable()
+    return _triangulated_mesh(_read_vtk_polydata(p), str(p))
+
+
+#: Bytes of a PLY property type (binary formats).
+_PLY_BYTES = dict.fromkeys(("char", "uchar", "int8", "uint8"), 1)
+_PLY_BYTES.update(dict.fromkeys(("short", "ushort", "int16", "uint16"), 2))
+_PLY_BYTES.update(dict.fromkeys(("int", "uint", "int32", "uint32", "float", "float32"), 4))
+_PLY_BYTES.update(dict.fromkeys(("double", "float64"), 8))
+
+
+def _check_ply_counts(p: Path) -> None:
+    """Refuse a PLY whose element counts need more bytes than its body has (before VTK).
+
+    An element needs at least its fixed properties' bytes and each list's count (binary), or
+    two characters per property (ASCII: a digit and a separator).
+    """
+    raw = p.read_bytes()
+    head, sep, body = raw.partition(b"end_header")
+    if not raw.startswith(b"ply") or not sep:
+        raise InputError(f"{p}: not a PLY file (no 'ply' ... 'end_header' header)")
+    words = [ln.split() for ln in head.decode("ascii", "replace").splitlines()]
+    ascii_ = any(w[:2] == ["format", "ascii"] for w in words)
+    need, count = 0, 0
+    for w in words:
+        if w[:1] == ["element"] and len(w) == 3 and w[2].isdigit():
+            count = int(w[2])
+        elif w[:1] == ["property"] and len(w) >= 3:
+            size = _PLY_BYTES.get(w[2] if w[1] == "list" else w[1], 1)
+            need += count * (2 if ascii_ else size)
+    if need > len(body):
+        raise InputError(
+            f"{p}: its header declares elements of at least {need} bytes, its body has "
+            f"{len(body)}: a truncated or crafted PLY"
+        )
+
+
+def _read_in_child(p: Path) -> SurfaceMesh:
+    """:func:`_read_mesh` in a forked child: a crash there is an :class:`InputError` here."""
+    import multiprocessing
+    import warnings
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
+        try:
+            with warnings.catch_warnings():  # fork() with threads: the child only reads a file
+                warnings.simplefilter("ignore", DeprecationWarning)
+                future = pool.submit(_read_mesh, p, True)
+            return future.result()
+        except InputError:
+            raise
+        except BrokenProcessPool:
+            raise InputError(f"{p}: VTK's reader crashed on it: a malformed file") from None
+        except Exception as exc:  # any other failure on a crafted file
+            raise InputError(f"{p}: VTK cannot read it ({type(exc).__name__})") from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -535,6 +603,11 @@ def read_centerline(path: str | Path, *, cell: int = 0, reverse: bool = False) -
     if not 0 <= cell < len(pd.lines):
         raise InputError(f"cell = {cell}: must be in [0, {len(pd.lines) - 1}] for {p}")
     ids = pd.lines[cell]
+    if len(ids) > MAX_CENTERLINE_POINTS:
+        raise InputError(
+            f"{p}: {len(ids)} centerline points; at most {MAX_CENTERLINE_POINTS} are allowed "
+            "(docs/limits.md)"
+        )
     if reverse:
         ids = ids[::-1]
     npts = len(pd.points)
@@ -578,46 +651,18 @@ def write_centerline(path: str | Path, centerline: Centerline) -> Path:
     return write_vtp(path, centerline.points, lines=[np.arange(n)], point_data=data)
 
 
-def _read_csv_columns(
-    path: Path, required: tuple[str, ...], optional: tuple[str, ...], what: str = "centerline"
-):
-    text = read_text(path, what, encoding="utf-8-sig")
-    rows = [
-        r
-        for r in csv.reader(
-            ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")
-        )
-    ]
-    if not rows:
-        raise InputError(f"{path}: empty; needs a header {','.join(required)}")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in required if c not in header]
-    if missing:
-        raise InputError(
-            f"{path}: header = {','.join(header)!r}: missing column(s) {', '.join(missing)}; "
-            f"required {','.join(required)}, optional {','.join(optional) or 'none'}"
-        )
-    check_columns(header, required + optional, f"{what} {path.name}")
+def _read_csv_columns(path: Path, required: tuple[str, ...], optional: tuple[str, ...]):
+    """The numeric columns of a centerline CSV (``_input.read_csv_table``, strict numbers)."""
+    header, rows = read_csv_table(
+        path, "centerline", required + optional, max_rows=MAX_CENTERLINE_POINTS, required=required
+    )
     cols = {}
-    for name in required + optional:
-        if name not in header:
-            continue
-        j = header.index(name)
-        vals = []
-        for i, r in enumerate(rows[1:], start=2):
-            try:
-                vals.append(float(r[j]))
-            except (ValueError, IndexError):
-                raise InputError(
-                    f"{path}: line {i} column {name} = {r[j] if j < len(r) else ''!r}: "
-                    "must be a number"
-                ) from None
-        a = np.array(vals, dtype=float)
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"{path}: column {name} contains NaN or inf: must be finite")
+    for j, name in enumerate(header):
+        where = f"centerline {path.name}: column {name}"
+        a = np.array([strict_number(r[j], f"{where}, line {i}") for i, r in enumerate(rows, 2)])
         if a.size and float(np.max(np.abs(a))) > MAX_COORD_MM:
             raise InputError(
-                f"{what} {path.name}: column {name} holds {float(np.max(np.abs(a))):.6g}: "
+                f"{where} holds {float(np.max(np.abs(a))):.6g}: "
                 f"|value| <= {MAX_COORD_MM:g} mm is allowed (docs/limits.md)"
             )
         cols[name] = a
@@ -635,26 +680,3 @@ def read_centerline_csv(path: str | Path) -> Centerline:
     r = cols.get("radius_mm")
     pdata = {} if r is None else {"radius_mm": r}
     return Centerline(pts, r, None, pdata, source=str(p))
-
-
-def read_section_points(path: str | Path) -> np.ndarray:
-    """Read a cross-section polygon from a CSV with header ``x_mm,y_mm``.
-
-    Parameters
-    ----------
-    path : str or Path
-        One row per vertex, in order around the section; the closing vertex may be repeated.
-
-    Returns
-    -------
-    numpy.ndarray
-        (N, 2) float array, mm, in the section's own plane coordinates, without a repeated
-        closing vertex, counter-clockwise.
-    """
-    p = Path(path)
-    cols = _read_csv_columns(p, ("x_mm", "y_mm"), (), "section")
-    poly = np.column_stack([cols["x_mm"], cols["y_mm"]])
-    # The one polygon check of every path (finite, bounded, simple), as in ``run``.
-    from stent_pymunk.geometry.polygon import orient_ccw, validate_polygon
-
-    return orient_ccw(validate_polygon(poly, f"section {p.name}", orient=False), keep_first=False)

@@ -30,7 +30,7 @@ from stent_pymunk.anatomy.frames import (
     make_plane,
     plane_at,
 )
-from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh, read_section_points
+from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh
 from stent_pymunk.anatomy.metrics import SectionMetrics, section_metrics
 from stent_pymunk.errors import InputError
 from stent_pymunk.geometry.calipers import caliper_diameters, convex_hull
@@ -329,6 +329,9 @@ def section_from_points(source) -> np.ndarray:
     numpy.ndarray
         (N, 2) counter-clockwise, mm, without a repeated closing vertex.
     """
-    if isinstance(source, (str, Path)):
-        return read_section_points(source)
-    return orient_ccw(validate_polygon(source, "polygon", orient=False), keep_first=False)
+    name = "polygon"
+    if isinstance(source, (str, Path)):  # the one section reader (geometry.points_io)
+        from stent_pymunk.geometry.points_io import read_points_tissue
+
+        source, name = read_points_tissue(source)[0], f"section {Path(source).name}"
+    return orient_ccw(validate_polygon(source, name, orient=False), keep_first=False)

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._input import check_columns, parse_json, read_text
+from .._input import parse_json, read_csv_table, read_text, strict_number
 from ..errors import InputError
+from ..limits import MAX_POLYGON_NODES
 from .polygon import FloatArray, validate_polygon
 from .tissue import TISSUES
 
@@ -54,57 +54,49 @@ def _labels(values, n: int, name: str) -> list[str]:
     return out
 
 
+def _json_points(data, name: str) -> tuple[list, list[str] | None]:
+    """The ``[x, y]`` pairs and tissue labels of a JSON points document (its three shapes)."""
+    if isinstance(data, dict) and "x_mm" in data and "y_mm" in data:
+        xs, ys = data["x_mm"], data["y_mm"]
+        if not (isinstance(xs, list) and isinstance(ys, list) and len(xs) == len(ys)):
+            raise InputError(f"points_file {name}: x_mm and y_mm must be lists of one length")
+        xy = [[x, y] for x, y in zip(xs, ys, strict=True)]
+    elif isinstance(data, dict) and "points_mm" in data:
+        xy = data["points_mm"]
+    elif isinstance(data, list):
+        xy = data
+    else:
+        raise InputError(
+            f"points_file {name}: JSON must hold x_mm and y_mm lists, points_mm, or a list"
+        )
+    if not isinstance(xy, list) or not all(isinstance(q, list) and len(q) == 2 for q in xy):
+        raise InputError(f"points_file {name}: the points must be [x, y] pairs of numbers")
+    labels = None
+    if isinstance(data, dict) and "tissue" in data:
+        labels = _labels(data["tissue"], len(xy), name)
+    return xy, labels
+
+
 def _read(path: str | Path) -> tuple[ArrayLike, list[str] | None]:
+    """Points (strict numbers, ``_input.strict_number``) and tissue labels of a section file."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"points_file = {str(path)!r}: no such file")
-    text = read_text(p, "points_file", encoding="utf-8-sig")
-    xy: ArrayLike
-    labels: list[str] | None = None
     if p.suffix.lower() == ".json":
-        data = parse_json(text, f"points_file {p.name}")
-        if isinstance(data, dict) and "x_mm" in data and "y_mm" in data:
-            xy = np.column_stack([data["x_mm"], data["y_mm"]])
-        elif isinstance(data, dict) and "points_mm" in data:
-            xy = data["points_mm"]
-        elif isinstance(data, list):
-            xy = data
-        else:
-            raise InputError(
-                f"points_file {p.name}: JSON must hold x_mm and y_mm lists, points_mm, or a list"
-            )
-        if isinstance(data, dict) and "tissue" in data:
-            try:
-                n = len(xy)  # type: ignore[arg-type]
-            except TypeError:
-                n = -1
-            labels = _labels(data["tissue"], n, p.name)
+        text = read_text(p, "points_file", encoding="utf-8-sig")
+        xy, labels = _json_points(parse_json(text, f"points_file {p.name}"), p.name)
+        fields = [(f"points_file {p.name}: point {i}", q) for i, q in enumerate(xy)]
     else:
-        rows = list(csv.reader(text.splitlines()))
-        rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
-        if not rows or [c.strip() for c in rows[0][:2]] != ["x_mm", "y_mm"]:
+        header, rows = read_csv_table(
+            p, "points_file", ("x_mm", "y_mm", "tissue"), max_rows=MAX_POLYGON_NODES + 1,
+            required=("x_mm", "y_mm"),
+        )  # fmt: skip
+        if header[:2] != ["x_mm", "y_mm"]:
             raise InputError(f"points_file {p.name}: the first line must be the header x_mm,y_mm")
-        header = [c.strip() for c in rows[0]]
-        check_columns(header, ("x_mm", "y_mm", "tissue"), f"points_file {p.name}")
-        width = len(header)
-        pairs: list[list[float]] = []
-        col: list[str] = []
-        for lineno, r in enumerate(rows[1:], start=2):
-            try:
-                if len(r) != width:
-                    raise ValueError
-                pairs.append([float(r[0]), float(r[1])])
-            except (ValueError, IndexError):
-                what = "two numbers" if width == 2 else "two numbers and a tissue label"
-                raise InputError(
-                    f"points_file {p.name}: row {lineno} ({','.join(r)!r}) is not {what}"
-                ) from None
-            if width == 3:
-                col.append(r[2])
-        xy = pairs
-        if width == 3:
-            labels = _labels(col, len(pairs), p.name)
-    return xy, labels
+        labels = _labels([r[2] for r in rows], len(rows), p.name) if len(header) == 3 else None
+        fields = [(f"points_file {p.name}: row {i}", r[:2]) for i, r in enumerate(rows, start=2)]
+    csv_file = p.suffix.lower() != ".json"
+    return [[strict_number(v, what, text=csv_file) for v in q] for what, q in fields], labels
 
 
 def write_points(path: str | Path, xy) -> Path:

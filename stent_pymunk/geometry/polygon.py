@@ -110,27 +110,23 @@ def turning_angles(xy: ArrayLike) -> FloatArray:
 
 
 def _first_self_intersection(p: FloatArray) -> tuple[int, int] | None:
-    """Indices of the first pair of non-adjacent edges that intersect, or None."""
+    """Indices of the first pair of non-adjacent edges that intersect, or None.
+
+    The edges' bounding boxes in an STR tree (GEOS, via shapely), then the exact segment test
+    on the candidate pairs: O(n log n), so a 20,000-node ring is judged in well under a second
+    (``benchmarks/polygon_check.py``).
+    """
+    import shapely
+
     n = len(p)
-    a = p
-    b = np.roll(p, -1, axis=0)
-    d = b - a
-    for i in range(n):
-        # Segments j > i+1, excluding the edge that shares node i when i == 0.
-        j = np.arange(i + 2, n if i > 0 else n - 1)
-        if len(j) == 0:
-            continue
-        r = d[i]
-        s = d[j]
-        qp = a[j] - a[i]
-        denom = r[0] * s[:, 1] - r[1] * s[:, 0]
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # denom ~ 0: masked
-            t = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
-            u = (qp[:, 0] * r[1] - qp[:, 1] * r[0]) / denom
-        hit = (np.abs(denom) > 1e-15) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
-        if np.any(hit):
-            return i, int(j[np.argmax(hit)])
-    return None
+    seg = np.asarray(shapely.linestrings(np.stack([p, np.roll(p, -1, axis=0)], axis=1)))
+    i, j = shapely.STRtree(seg).query(seg, predicate="intersects")
+    gap = (j - i) % n
+    keep = (i < j) & (gap > 1) & (gap < n - 1)
+    if not keep.any():
+        return None
+    first = np.lexsort((j[keep], i[keep]))[0]
+    return int(i[keep][first]), int(j[keep][first])
 
 
 def as_ring(xy: ArrayLike, name: str = "polygon", *, min_nodes: int = 3) -> FloatArray:
@@ -246,10 +242,11 @@ def validate_polygon(
             f"{name}: nodes {i} and {(i + 1) % len(p)} coincide at {p[i].round(6).tolist()}; "
             "consecutive nodes must differ"
         )
-    if abs(signed_area(p)) <= 1e-9 * scale**2 and _first_self_intersection(p) is None:
+    simple = _is_simple(p)
+    hit = None if simple else _first_self_intersection(p)
+    if abs(signed_area(p)) <= 1e-9 * scale**2 and hit is None:
         raise InputError(f"{name}: the polygon has no area (its nodes are collinear)")
-    if not _is_simple(p):
-        hit = _first_self_intersection(p)
+    if not simple:
         if hit is None:  # GEOS saw edges that touch or overlap without a proper crossing
             import shapely
 

@@ -14,7 +14,7 @@ from typing import Any
 from .. import _io
 from .._input import warn_diameter, warn_units
 from ..errors import InputError
-from ..limits import PLAUSIBLE_NECK_MM
+from ..limits import MAX_SECTIONS, MIN_SECTION_STEP_MM, PLAUSIBLE_NECK_MM
 from ..sizing.inputs import CALCIFICATION_GRADES, REGIONS, PatientAnatomy
 from .options import ENGINES, NECK_MEASURES, QUALITIES
 
@@ -220,9 +220,14 @@ def _neck_morphology(args: argparse.Namespace, mesh, cl):
     """Neck morphology from the mesh and centerline (sections every ``--section-step`` mm)."""
     from ..anatomy.morphology import neck_morphology
 
-    step = args.section_step
-    if step is None or not (math.isfinite(step) and step > 0):
-        raise InputError(f"--section-step {step}: must be a finite number > 0 (mm)")
+    step, span = args.section_step, (args.neck_end or cl.length_mm) - args.proximal
+    if step is None or not (math.isfinite(step) and step >= MIN_SECTION_STEP_MM):
+        raise InputError(f"--section-step {step}: must be a number >= {MIN_SECTION_STEP_MM} mm")
+    if span / step > MAX_SECTIONS:
+        raise InputError(
+            f"--section-step {step:g}: cuts {span / step:.0f} sections over {span:.1f} mm; "
+            f"at most {MAX_SECTIONS} are allowed (docs/limits.md)"
+        )
     if args.neck_end is not None and not (
         math.isfinite(args.neck_end) and args.proximal < args.neck_end <= cl.length_mm
     ):
@@ -549,6 +554,11 @@ def run_devices_command(args: argparse.Namespace) -> int:
     from .report import rows_as_csv
 
     rows = device_rows(load_catalog(args.catalog))
+    if args.format != "json":  # JSON escapes them itself; a terminal must not read them
+        rows = [
+            {k: _io.escape_controls(v) if isinstance(v, str) else v for k, v in r.items()}
+            for r in rows
+        ]
     if args.format == "json":
         print(json.dumps(rows, indent=1))
     elif args.format == "csv":
@@ -682,6 +692,7 @@ def run_sizes_command(args: argparse.Namespace) -> int:
     InputError
         Missing section file, bad oversize list or job count.
     """
+    from ..anatomy.sections import section_from_points
     from .sweep import sweep_csv, write_sweep_outputs
 
     ovs = _oversizes(args.oversize)
@@ -690,6 +701,7 @@ def run_sizes_command(args: argparse.Namespace) -> int:
         if v is not None and not (math.isfinite(v) and v > 0):
             raise InputError(f"{flag} = {v!r}: must be a finite number > 0")
     poly = _require_file("--section", args.section)
+    section_from_points(poly)  # a bad section is refused before the banner
     out = _io.prepare_output_dir(args.out)
     at, n = _ep_runs(args)
     what = "report parameters, physical time" if not at else "calibrated parameters, quasi-static"

@@ -31,12 +31,15 @@ def add_criteria_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
 def _section_and_stent(source: str) -> tuple:
     """The aorta section of a points file, a scene or a built-in, and the scene's stent."""
     from .. import geometry as geo
+    from .._input import read_text
     from ..engines.model import aorta_shape
     from ..scenario import load_scene
 
     path = Path(source)
     if path.suffix.lower() == ".csv" or (
-        path.suffix.lower() == ".json" and path.is_file() and "schema" not in path.read_text()
+        path.suffix.lower() == ".json"
+        and path.is_file()
+        and "schema" not in read_text(path, "points_file", encoding="utf-8-sig")
     ):
         return geo.read_points(path), None
     scene = load_scene(source)
@@ -53,6 +56,7 @@ def run_criteria_command(args: argparse.Namespace) -> int:
     """
     from .. import geometry as geo
     from .._input import warn_units
+    from ..limits import STENT_DIAMETER_MM
     from ..selection.report import rows_as_csv
     from .criteria import criteria_rows, format_criteria_table, static_criteria
 
@@ -64,6 +68,12 @@ def run_criteria_command(args: argparse.Namespace) -> int:
         stent_c = args.stent_circumference
     if stent_c is None:
         raise InputError("criteria: give --stent-circumference or --stent-diameter (mm)")
+    lo, hi = STENT_DIAMETER_MM
+    if not lo <= stent_c / math.pi <= hi:  # NaN fails too
+        raise InputError(
+            f"stent diameter {stent_c / math.pi:.6g} mm: must be in [{lo:g}, {hi:g}] mm "
+            "(docs/limits.md)"
+        )
     static = static_criteria(
         aorta_circumference_mm=geo.perimeter(wall),
         aorta_area_mm2=abs(geo.signed_area(wall)),

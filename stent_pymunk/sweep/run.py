@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .. import _io
 from ..errors import InputError
 from .evaluate import evaluate_task
 from .plan import Plan, expand
@@ -162,6 +163,7 @@ def run_sweep(
         (out / "shards").mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {str(out_dir)!r}: cannot create the folder ({exc})") from None
+    _io.clean_stale_temps(out / "shards")  # a shard whose writer was killed mid-write
     order = {t["task_id"]: i for i, t in enumerate(tasks)}
     done = {r["task_id"] for r in read_rows(out / "shards") if r["task_id"] in order}
     todo = [t for t in tasks if t["task_id"] not in done]

@@ -11,8 +11,6 @@ leaves whole shards or none; a rerun reads the task ids of the existing shards a
 
 from __future__ import annotations
 
-import os
-import tempfile
 import uuid
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -83,15 +81,14 @@ def _to_table(rows: Sequence[dict]):
 
 
 def _atomic(path: Path, write) -> Path:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write through ``_io.atomic_path``: a temporary name in the folder, fsync, rename.
+
+    A killed writer leaves a temporary file that the next run's clean-up removes.
+    """
+    from .._io import atomic_path
+
+    with atomic_path(path) as tmp:
+        write(str(tmp))
     return path
 
 

@@ -72,6 +72,7 @@ def make(out: str | Path) -> dict[str, Path]:
         "</Lines></Piece></PolyData></VTKFile>\n"
     )
     put("bad_connectivity_centerline.vtp", line.encode())
+    _issue28(put)
     # Units: the example mesh and centerline in metres.
     from stent_pymunk.anatomy import read_centerline, read_surface
     from stent_pymunk.anatomy.mesh import SurfaceMesh
@@ -85,6 +86,49 @@ def make(out: str | Path) -> dict[str, Path]:
     rows = ["x_mm,y_mm,z_mm"] + [f"{x * 1e-3!r},{y * 1e-3!r},{z * 1e-3!r}" for x, y, z in cl.points]
     put("metres_centerline.csv", ("\n".join(rows) + "\n").encode())
     return files
+
+
+def _ply(fmt: str, n_vertex: int, n_face: int, body: bytes) -> bytes:
+    head = (
+        f"ply\nformat {fmt} 1.0\nelement vertex {n_vertex}\nproperty float x\n"
+        f"property float y\nproperty float z\nelement face {n_face}\n"
+        "property list uchar int vertex_indices\nend_header\n"
+    )
+    return head.encode() + body
+
+
+def _issue28(put) -> None:
+    """The crafted inputs of issue 28's hostile-user pass (its table's defect numbers)."""
+    import gzip
+    import struct
+
+    # 1: VTK's PLY reader trusts the header's counts and the face indices (exit 139).
+    put("crafted_counts.ply", _ply("binary_little_endian", 10**8, 10**8, bytes(64)))
+    tri = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0)
+    face = struct.pack("<B3i", 3, 0, 1, 99_999_999)
+    put("crafted_index.ply", _ply("binary_little_endian", 3, 1, tri + face))
+    put("crafted_ascii.ply", _ply("ascii", 3, 5_000_000, b"0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"))
+    put("crafted_count.stl", bytes(80) + struct.pack("<I", 50_000_000) + bytes(100))
+    put("crafted_index.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 999999\n")
+    # 2: a NIfTI declaring 4 GB of float64 voxels in a few hundred bytes of gzip.
+    import nibabel
+    import numpy as np
+
+    hdr = nibabel.Nifti1Header()
+    hdr.set_data_shape((1000, 1000, 500))
+    hdr.set_data_dtype(np.float64)
+    hdr["vox_offset"] = 352
+    put("bomb_label.nii.gz", gzip.compress(hdr.binaryblock + bytes(4) + bytes(1 << 16)))
+    # 5, 6: a 200 KB field; Latin-1 bytes in a JSON points file.
+    put("big_field.csv", b"x_mm,y_mm\n0," + b"1" * 200_000 + b"\n10,0\n10,10\n")
+    put("nonutf8_points.json", b'{"x_mm": [0, 10, 10, 0], "y_mm": [0, 0, 10, 10], "n": "\xe9"}')
+    # 8: a centerline of 100,001 points (the limit is 100,000).
+    rows = "\n".join(f"0,0,{i * 1e-3:.3f}" for i in range(100_001))
+    put("long_centerline.csv", f"x_mm,y_mm,z_mm\n{rows}\n".encode())
+    # 12: ANSI escapes in a catalog string.
+    text = (HERE.parent.parent / "stent_pymunk" / "data" / "devices.toml").read_text()
+    ansi = text.replace('"Endurant II (', '"\\u001b[2J\\u001b[31mEndurant II (', 1)  # TOML escapes
+    put("ansi_catalog.toml", ansi.encode())
 
 
 if __name__ == "__main__":  # pragma: no cover
