@@ -319,10 +319,10 @@ def test_compressed_label_map_is_counted_before_it_is_read(tmp_path):
     from stent_pymunk.anatomy.label_map import _check_inflation
     from stent_pymunk.errors import InputError
 
-    data = gzip.compress(bytes(20 << 20))  # 20 MiB of zeros in 20 KiB
+    data = gzip.compress(bytes(4 << 20))  # 4 MiB of zeros in 4 KiB
     with pytest.raises(InputError, match="inflate beyond"):
         _check_inflation(tmp_path / "x.nii.gz", data, False, 1 << 20, "the declared voxels")
-    _check_inflation(tmp_path / "x.nii.gz", data, False, 21 << 20, "the declared voxels")
+    _check_inflation(tmp_path / "x.nii.gz", data, False, 5 << 20, "the declared voxels")
 
 
 def test_self_crossing_polygon_near_the_node_limit_names_the_crossing():

@@ -489,11 +489,9 @@ def _read_mesh(p: Path, child: bool = False) -> SurfaceMesh:
     return _triangulated_mesh(_read_vtk_polydata(p), str(p))
 
 
-#: Bytes of a PLY property type (binary formats).
-_PLY_BYTES = dict.fromkeys(("char", "uchar", "int8", "uint8"), 1)
-_PLY_BYTES.update(dict.fromkeys(("short", "ushort", "int16", "uint16"), 2))
+#: Bytes of a PLY property type (binary formats; 1 for a name not listed).
+_PLY_BYTES = {"short": 2, "ushort": 2, "int16": 2, "uint16": 2, "double": 8, "float64": 8}
 _PLY_BYTES.update(dict.fromkeys(("int", "uint", "int32", "uint32", "float", "float32"), 4))
-_PLY_BYTES.update(dict.fromkeys(("double", "float64"), 8))
 
 
 def _check_ply_counts(p: Path) -> None:
