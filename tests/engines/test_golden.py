@@ -11,7 +11,7 @@ between this AMD EPYC and the Intel machine that wrote the goldens,
 the pymunk engine's ``round`` by 1e-7 D; the contact force (a mean of impulses over the last
 settle window) by up to 1.05e-2 relative (``rectangle``, reference) and the seal's apposition
 by 2.4e-3 (``python tests/golden/make_golden.py`` writes the numbers
-compared). Hence, with about ten times the measured spread:
+compared; ``--compare`` prints the spread). Hence, with about ten times the measured spread:
 
 * poses: every node within ``POSE_TOL`` = 3e-3 of the stent diameter (0.1 mm on a 32 mm
   stent);

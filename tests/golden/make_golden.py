@@ -2,8 +2,9 @@
 
 Run from the repository root: ``python tests/golden/make_golden.py``. It overwrites
 ``tests/golden/<scene>.json``; ``tests/engines/test_golden.py`` compares the current code
-against these files bit for bit (JSON floats round-trip exactly). Regenerate only when a
-physics change is intended, and say so in the commit message.
+against these files within stated tolerances. ``--compare`` prints this machine's distance
+from the stored files instead (the spread that test quotes). Regenerate only when a physics
+change is intended, and say so in the commit message.
 """
 
 from __future__ import annotations
@@ -39,6 +40,30 @@ def golden_record(scene_name: str, engine: str) -> dict:
     }
 
 
+def compare() -> None:
+    """Print how far this machine's runs are from the stored goldens (test_golden.py's spread).
+
+    Per scene and engine: the step difference, the largest node distance over the stent
+    diameter, the contact force's relative difference and the seal numbers' differences.
+    """
+    import numpy as np
+
+    from stent_pymunk.scenario import load_scene
+
+    for path in sorted(HERE.glob("*.json")):
+        d = load_scene(path.stem).stent.circumference_mm / np.pi
+        for eng, want in json.loads(path.read_text()).items():
+            got = golden_record(path.stem, eng)
+            pose = max(
+                float(np.max(np.hypot(*(np.array(got[k]) - np.array(want[k])).T)))
+                for k in ("stent", "aorta")
+            )
+            force = got["contact_total_force_mN"] / want["contact_total_force_mN"] - 1
+            seal = {k: got["seal"][k] - want["seal"][k] for k in SEAL_KEYS[3:]}
+            print(path.stem, eng, got["steps"] - want["steps"], f"{pose / d:.2e} D",
+                  f"force {force:+.2e}", seal)  # fmt: skip
+
+
 def main() -> None:
     """Regenerate every golden file."""
     from stent_pymunk.scenario import BUILTIN_SCENES
@@ -53,4 +78,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    compare() if sys.argv[1:] == ["--compare"] else main()
