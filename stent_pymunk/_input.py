@@ -1,9 +1,9 @@
 """The one input boundary of the text readers (points, scenes, catalog, centerline CSV, plans).
 
-Every reader decodes its file through :func:`read_text` and parses TOML/JSON through
-:func:`parse_toml` / :func:`parse_json`, so that a non-UTF-8 byte, a deeply nested document or
-an unknown CSV column gives the same one-line :class:`~stent_pymunk.errors.InputError`. The
-limits are listed in ``docs/limits.md``.
+Every reader decodes its file through :func:`read_text`, parses TOML/JSON through
+:func:`parse_toml` / :func:`parse_json` and CSV through :func:`read_csv_table`, so that a
+non-UTF-8 byte, a deeply nested document or an unknown CSV column gives the same one-line
+:class:`~stent_pymunk.errors.InputError`. The limits are listed in ``docs/limits.md``.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ __all__ = [
     "read_text",
     "parse_toml",
     "parse_json",
-    "check_columns",
     "read_csv_table",
     "strict_number",
     "unit_hint",
@@ -134,16 +133,6 @@ def parse_json(text: str, what: str) -> Any:
     return _check_depth(doc, what)
 
 
-def check_columns(header: Sequence[str], allowed: Sequence[str], what: str) -> None:
-    """Refuse a CSV header with columns the reader does not know (never drop them silently)."""
-    extra = [h for h in header if h not in allowed]
-    if extra:
-        raise InputError(
-            f"{what}: unknown column(s) {', '.join(repr(h) for h in extra)}; "
-            f"allowed: {', '.join(allowed)}"
-        )
-
-
 #: A number in a text input: digits with an optional point and exponent (no ``_``, no
 #: ``nan``/``inf``, no hex), as a person or a spreadsheet writes it.
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
@@ -206,7 +195,12 @@ def read_csv_table(
             f"{what} {p.name}: missing column(s) {', '.join(missing)}; the first line must be "
             f"the header {','.join(required)} (columns allowed: {','.join(allowed)})"
         )
-    check_columns(header, allowed, f"{what} {p.name}")
+    extra = [h for h in header if h not in allowed]  # never dropped silently
+    if extra:
+        raise InputError(
+            f"{what} {p.name}: unknown column(s) {', '.join(map(repr, extra))}; "
+            f"allowed: {', '.join(allowed)}"
+        )
     for lineno, r in enumerate(rows[1:], start=2):
         if len(r) != len(header):
             raise InputError(
