@@ -102,8 +102,21 @@ def press(ex: Explorer, key: str) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("engine", ENGINES)
-@pytest.mark.parametrize("response", ["rigid", "nonrigid", "simple"])
+def _fast_only(values, fast) -> list:
+    """Parameters with every value but ``fast`` on the slow tier (each builds a window, ~1 s)."""
+    return [v if v == fast else pytest.param(v, marks=pytest.mark.slow) for v in values]
+
+
+#: The fast tier's bit-for-bit case: the default engine, rigid response; the engines' own
+#: chunking is checked for every engine in tests/engines/test_contract.py.
+_BIT_FOR_BIT = [
+    (e, r) if (e, r) == (DEFAULT_ENGINE, "rigid") else pytest.param(e, r, marks=pytest.mark.slow)
+    for e in ENGINES
+    for r in ("rigid", "nonrigid", "simple")
+]
+
+
+@pytest.mark.parametrize("engine,response", _BIT_FOR_BIT)
 def test_window_run_is_the_engine_run_bit_for_bit(engine, response):
     # The window steps the engine through its Run interface in chunks of its own; the
     # result must be the engine's run() to the last bit, for both engines.
@@ -294,7 +307,7 @@ def test_select_scene_radios_and_bad_values(tmp_path):
     assert ex.status()["state"] == "drawing"
 
 
-@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("engine", _fast_only(ENGINES, DEFAULT_ENGINE))
 def test_every_engine_is_animated_live(engine):
     # One tick advances the engine by steps_per_tick steps and moves the live artists to
     # the run's current pose (no background thread, no run-to-the-end).
@@ -310,6 +323,28 @@ def test_every_engine_is_animated_live(engine):
     assert st["steps"] == 80
 
 
+def test_cli_arguments_and_refusals(monkeypatch, tmp_path, capsys):
+    # the fast tier's pass through explore/cli.py: every refusal comes before a window
+    from stent_pymunk.explore import cli as explore  # main looks its backend check up here
+
+    parser = argparse.ArgumentParser()
+    add_explore_arguments(parser)
+    args = parser.parse_args(["blob", "--out", str(tmp_path), "--steps-per-tick", "10"])
+    assert (args.scene, args.steps_per_tick, args.engine) == ("blob", 10, DEFAULT_ENGINE)
+    assert main("round") == 2  # Agg here: no display, says so and exits 2
+    assert "needs a display" in capsys.readouterr().err
+    monkeypatch.setattr(explore, "_interactive_backend", lambda: True)
+    assert main("no-such-scene") == 2
+    assert main("round", engine="no-such-engine") == 2
+    capsys.readouterr()
+    assert main("round", stent_diameter_mm=-1.0) == 2
+    assert "--stent-diameter -1: must be" in capsys.readouterr().err
+    import matplotlib.pyplot as plt
+
+    assert not plt.get_fignums()  # no window was built for a refused input
+
+
+@pytest.mark.slow  # builds two windows through pyplot
 def test_cli_wiring(monkeypatch, tmp_path, capsys):
     import matplotlib.pyplot as plt
 
@@ -318,18 +353,13 @@ def test_cli_wiring(monkeypatch, tmp_path, capsys):
     parser = argparse.ArgumentParser()
     add_explore_arguments(parser)
     args = parser.parse_args(["blob", "--out", str(tmp_path), "--steps-per-tick", "10"])
-    assert (args.scene, args.steps_per_tick, args.engine) == ("blob", 10, DEFAULT_ENGINE)
     shown = []
-    assert main("round") == 2  # Agg here: no display, says so and exits 2
-    assert "needs a display" in capsys.readouterr().err
     monkeypatch.setattr(explore, "_interactive_backend", lambda: True)
     monkeypatch.setattr(plt, "show", lambda *a, **k: shown.append(plt.gcf()))
     assert run_explore_command(args) == 0
     assert len(shown) == 1
     plt.close("all")
-    assert main("no-such-scene") == 2
-    assert main("round", engine="no-such-engine") == 2
-    # --stent-diameter: the window's scene gets circumference pi x D; a bad value is one line
+    # --stent-diameter: the window's scene gets circumference pi x D (refusals: the test above)
     from stent_pymunk.explore import window
 
     made = []
@@ -344,12 +374,9 @@ def test_cli_wiring(monkeypatch, tmp_path, capsys):
     assert run_explore_command(args) == 0
     assert made[-1]._scene.stent.circumference_mm == pytest.approx(30 * math.pi)
     plt.close("all")
-    capsys.readouterr()
-    assert main("round", stent_diameter_mm=-1.0) == 2
-    assert "--stent-diameter -1: must be" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("dpi", [72.0, 100.0, 96.0, 144.0])
+@pytest.mark.parametrize("dpi", _fast_only([72.0, 100.0, 96.0, 144.0], 100.0))
 def test_default_window_fits_a_1366x768_screen(dpi, monkeypatch):
     # The computed size, not a real screen: inches x dpi within the screen less the room
     # of the window frame, toolbar and desktop panel, for the figure pyplot builds too.
@@ -391,6 +418,7 @@ def test_session_is_headless_and_drives_like_the_window():
     assert st["steps"] == session.result().raw.steps > 1500
 
 
+@pytest.mark.slow  # two windows and the blob scene
 def test_window_engine_overrides_scene_engine():
     scene = scene_from_dict({**SMALL, "simulation": {"quality": "fast", "engine": "reference"}})
     kept = make_explorer(scene, engine=None)

@@ -41,6 +41,7 @@ def test_select_jobs_2_leaves_no_process_behind(tmp_path):
     out = tmp_path / "sel"
     argv = ["select", "--section", str(EXAMPLES / "neck_ellipse26x22.csv"), "--jobs", "2"]
     argv += ["--out", str(out), "--quiet", "--no-picture", "--format", "csv"]
+    argv += ["--ep", "100", "--probes", "0"]  # one run per size: two tasks, the pool still runs
     p = subprocess.Popen(
         [sys.executable, "-c", _SELECT, *argv],
         stdout=subprocess.PIPE,

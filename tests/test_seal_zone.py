@@ -307,7 +307,8 @@ def test_cli_seal_zone_small_fast(tube_stl, tmp_path, capsys):
     out = tmp_path / "sel"
     argv = ["--mesh", str(tube_stl / "tube.stl"), "--centerline", str(tube_stl / "cl.csv")]
     argv += ["--proximal", "20", "--family", "endurant-ii", "--out", str(out), "--quiet"]
-    assert _select([*argv, "--no-picture", "--seal-zone", "2"]) == 0
+    # one Ep and no probes: one simulation per slice (both Ep ends: the calibrated test above)
+    assert _select([*argv, "--no-picture", "--seal-zone", "2", "--ep", "140", "--probes", "0"]) == 0
     d = json.loads((out / "selection.json").read_text())
     (run,) = d["seal_zone"]["runs"]
     assert run["stent_diameter_mm"] == 28.0 and len(run["slices"]) == 2
