@@ -123,6 +123,7 @@ def test_same_scene_same_numbers(tmp_path):
     assert np.array_equal(sa, sb)
 
 
+@pytest.mark.slow  # 60 frames drawn and quantised; render's animation: tests/test_render.py
 def test_gif_of_the_expansion(tmp_path):
     from PIL import Image
 
@@ -145,7 +146,8 @@ def test_gif_of_the_expansion(tmp_path):
     assert centre_distance(WALL_COLOR) > 2.0 * centre_distance(STENT_COLOR)
 
 
-@pytest.mark.parametrize("engine", ["pymunk", pytest.param("reference", marks=pytest.mark.slow)])
+@pytest.mark.slow  # the blob at the default (balanced) quality; a fast blob run: above
+@pytest.mark.parametrize("engine", ["pymunk", "reference"])
 def test_blob_runs_with_either_engine(engine, tmp_path):
     out = tmp_path / engine
     assert main(["run", "blob", "--engine", engine, "--out", str(out), "--no-picture"]) == 0

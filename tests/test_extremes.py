@@ -268,13 +268,16 @@ FAST_LABELS = {
     "stent 200 mm in 96 mm, tissue soft",
     "3-node stent, tissue hard",
 }
+#: Of those, the reference engine's all-max runs (about 14 CPU-seconds, most of the fast
+#: subset) are slow too; the fast tier keeps their refused case and the pymunk runs.
+SLOW_RUNS = {("reference", "all=max, tissue hard", v) for v in ("preset", "near", "above-force")}
 
 
 def _tiered(cases: list[Case]) -> list:
-    return [
-        pytest.param(c, id=c.id, marks=[] if c.label in FAST_LABELS else [pytest.mark.slow])
-        for c in cases
-    ]
+    def fast(c: Case) -> bool:
+        return c.label in FAST_LABELS and (c.engine, c.label, c.dt_variant) not in SLOW_RUNS
+
+    return [pytest.param(c, id=c.id, marks=[] if fast(c) else [pytest.mark.slow]) for c in cases]
 
 
 @pytest.mark.parametrize("case", _tiered(PARAM_CASES))
