@@ -27,6 +27,9 @@ from stent_pymunk.engines.reference import ParticleSystem
 from stent_pymunk.scenario import load_scene, scene_from_dict
 from stent_pymunk.simulation import simulate
 
+#: Both engines; the reference engine's runs (1-2 s each) on the slow tier.
+TIERED_ENGINES = [e if e == "pymunk" else pytest.param(e, marks=pytest.mark.slow) for e in ENGINES]
+
 #: Parameters of the very stiff wall that a rigid wall replaces.
 STIFF_WALL = {
     "k_linear_aorta_N_per_m": 20.0,
@@ -140,7 +143,7 @@ def test_rigid_wall_is_built_as_static_segments_and_zero_inverse_mass(rigid_vs_s
 
 
 # -- (b) zero stiffness and damping: no spring ------------------------------------------
-@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("engine", TIERED_ENGINES)
 def test_zero_angular_springs_are_not_built_and_change_nothing(engine):
     zero = simulate(scene(params=dict.fromkeys(ANGULAR, 0.0), engine=engine))
     full = simulate(scene(params=dict.fromkeys(ANGULAR, EPS), engine=engine))
@@ -178,7 +181,7 @@ def test_no_tissue_builds_no_tissue_springs_and_changes_nothing(engine):
 
 
 # -- (d) no frames unless asked ---------------------------------------------------------
-@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("engine", TIERED_ENGINES)
 def test_frames_only_when_recorded_and_results_identical(engine):
     sc = scene(engine=engine, t_max=8.0)
     plain = simulate(sc, record=False)

@@ -160,7 +160,7 @@ def _child(out: Path, sig: str) -> subprocess.CompletedProcess:
     )
 
 
-@pytest.mark.parametrize("sig", ["SIGKILL", "SIGTERM"])
+@pytest.mark.parametrize("sig", [pytest.param("SIGKILL", marks=pytest.mark.slow), "SIGTERM"])
 def test_killed_mid_write_keeps_earlier_results(tmp_path, sig, capsys):
     out = tmp_path / "o"
     assert main(["run", "round", "--quality", "fast", "--no-picture", "--out", str(out)]) == 0

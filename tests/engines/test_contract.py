@@ -89,7 +89,7 @@ def test_registry_names_every_engine(engine):
         get_engine("nope")
 
 
-@ALL
+@HEAVY
 def test_damped_oscillator_through_the_engine_converges_with_first_order(engine):
     # Table 5.1-like values (k = 0.2 N/m, b = 0.05 Ns/m, m = 0.1 kg), underdamped, 2.5 s.
     # Both engines integrate first order in dt (reference: eq. 4.6-4.7, forward-Euler
@@ -187,7 +187,7 @@ def test_runs_are_deterministic_in_any_chunking(engine):
         {
             "aorta": {"shape": "blob", "circumference_mm": 96.0, "n_nodes": 40},
             "stent": {"circumference_mm": 100.0, "n_nodes": 10},
-            "simulation": {"quality": "fast", "t_max_s": 6.0, "record_every_s": 2.0},
+            "simulation": {"quality": "fast", "t_max_s": 3.0, "record_every_s": 1.0},
         }
     )
     m = build_model(scene)
@@ -195,7 +195,7 @@ def test_runs_are_deterministic_in_any_chunking(engine):
     a, b = eng.run(m), eng.run(m)
     run = eng.start(m)
     rng = np.random.default_rng(1)
-    while not run.step(int(rng.integers(1, 400))):
+    while not run.step(int(rng.integers(1, 200))):  # ~8 chunks of the reference's 764 steps
         assert run.state().stent_xy.shape == (10, 2)
     c = run.finish()
     for x in (b, c):

@@ -30,6 +30,7 @@ def test_offset_outward_moves_every_edge_by_d():
     np.testing.assert_array_equal(offset_outward(p, 0.0), p)
 
 
+@pytest.mark.slow  # a physical-time run of each scene, against the golden reference
 @pytest.mark.parametrize("scene", ["asymmetric", "blob"])
 def test_pymunk_seal_on_its_contact_surface_matches_the_reference(scene):
     # The pymunk stent rests r_s + r_w inside the wall; judged on the raw pose its gap areas
@@ -45,7 +46,7 @@ def test_pymunk_seal_on_its_contact_surface_matches_the_reference(scene):
 
 
 def test_every_result_records_its_residual_and_flags_a_large_one():
-    res = simulate(load_scene("round"), engine="pymunk")
+    res = simulate(load_scene("round").replace(simulation={"quality": "fast"}), engine="pymunk")
     eq = res.to_dict()["equilibrium"]
     assert eq["residual_rel"] == res.raw.diagnostics.residual_rel > 0
     assert eq["tolerance_rel"] == RESIDUAL_TOL

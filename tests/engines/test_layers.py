@@ -4,6 +4,7 @@ rendering, sweep or anatomy inside ``engines/``, and the registry imports no eng
 from __future__ import annotations
 
 import ast
+import functools
 import subprocess
 import sys
 
@@ -29,10 +30,16 @@ FORBIDDEN = {
 ALLOWED = {"errors", "geometry", "laws", "params", "units"}
 
 
+@functools.cache
+def _tree(path):
+    """The parsed source of a file (each file is parsed once per test session)."""
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
 def _imports(path):
     """(level, module) of every import in a file, function-local ones included."""
     out = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(_tree(path)):
         if isinstance(node, ast.ImportFrom):
             if node.module:
                 out.append((node.level, node.module))
@@ -119,7 +126,7 @@ def _package_import_graph(lazy=False):
     for name, path in files.items():
         is_package = path.name == "__init__.py"
         targets = set()
-        for node in _import_nodes(ast.parse(path.read_text(encoding="utf-8")), lazy):
+        for node in _import_nodes(_tree(path), lazy):
             if isinstance(node, ast.ImportFrom):
                 base = _resolve(name, is_package, node.level, node.module or "")
                 for alias in node.names:
