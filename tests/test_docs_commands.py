@@ -108,6 +108,17 @@ def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True)
 
 
+#: Each page command's run, once per session: a claim test reads the run of its command.
+_RUNS: dict[str, subprocess.CompletedProcess] = {}
+
+
+def _run_command(cmd: str, cwd: Path) -> subprocess.CompletedProcess:
+    """Run a page's command as written (in ``cwd`` the first time; later calls reuse it)."""
+    if cmd not in _RUNS:
+        _RUNS[cmd] = _run(_argv(cmd), cwd)
+    return _RUNS[cmd]
+
+
 def _argv(cmd: str) -> list[str]:
     words = shlex.split(cmd)
     if words[0] == "stent-pymunk":
@@ -126,7 +137,7 @@ def test_command_runs_as_written(page, cmd, workdir):
         pytest.skip(f"shared data absent: {SHARED_DATA}")
     if sub == "centerline" or ("--mesh" in cmd and "--centerline" not in cmd):
         pytest.importorskip("vmtk", reason="computing a centerline needs VMTK")
-    res = _run(_argv(cmd), workdir)
+    res = _run_command(cmd, workdir)
     want = EXIT_CODES.get(cmd, 0)
     assert res.returncode == want, f"{page}: {cmd}\n{res.stderr[-2000:]}"
 
@@ -135,7 +146,7 @@ def test_command_runs_as_written(page, cmd, workdir):
 def test_readme_blob_claim_holds(workdir):
     # README: "a larger stent pushes the blob out (sealed)"
     (cmd,) = [c for c in _commands("README.md") if "pushes the blob out" in _line(c)]
-    res = _run(_argv(cmd), workdir)
+    res = _run_command(cmd, workdir)  # the run of test_command_runs_as_written when it ran
     assert res.returncode == 0
     first = res.stdout.splitlines()[0]
     assert first.endswith("; sealed"), first
