@@ -108,15 +108,29 @@ def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True)
 
 
-#: Each page command's run, once per session: a claim test reads the run of its command.
+#: Each page command's run, once per session: a claim test reads the run of its command, and
+#: two commands that differ only in their ``--out`` folder are one run (the same computation;
+#: the folder itself is tested by tests/test_writes.py).
 _RUNS: dict[str, subprocess.CompletedProcess] = {}
+
+
+def _without_out(cmd: str) -> str:
+    """The command without its ``--out FOLDER`` (the key of :data:`_RUNS`)."""
+    words = shlex.split(cmd)
+    keep = [
+        w
+        for i, w in enumerate(words)
+        if w not in _OUTPUT_FLAGS and (i == 0 or words[i - 1] not in _OUTPUT_FLAGS)
+    ]
+    return shlex.join(keep)
 
 
 def _run_command(cmd: str, cwd: Path) -> subprocess.CompletedProcess:
     """Run a page's command as written (in ``cwd`` the first time; later calls reuse it)."""
-    if cmd not in _RUNS:
-        _RUNS[cmd] = _run(_argv(cmd), cwd)
-    return _RUNS[cmd]
+    key = _without_out(cmd)
+    if key not in _RUNS:
+        _RUNS[key] = _run(_argv(cmd), cwd)
+    return _RUNS[key]
 
 
 def _argv(cmd: str) -> list[str]:
