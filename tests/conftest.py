@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -39,3 +40,17 @@ TOL = {
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
+
+
+@functools.cache
+def builtin_result(scene: str, engine: str):
+    """``simulate(load_scene(scene), engine=engine)``, run once per test process.
+
+    The physical-time run of a built-in scene (5-30 s with the reference engine) that several
+    slow tests read: the engines' agreement, the golden files, the seal on the contact
+    surface. The result is shared: a test reads it and never changes it.
+    """
+    from stent_pymunk.scenario import load_scene
+    from stent_pymunk.simulation import simulate
+
+    return simulate(load_scene(scene), engine=engine)

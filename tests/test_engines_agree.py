@@ -1,23 +1,20 @@
 """The pymunk engine and the numpy reference engine agree on every built-in scene (issue 3).
 
-One run of each engine per scene, shared by the tests through a module-scoped fixture
-(the reference engine needs ~15-40k steps per scene, about 35 s for all five).
+One run of each engine per scene, shared by the tests through a module-scoped fixture and with
+the other tests of the process through ``conftest.builtin_result`` (the reference engine
+needs ~15-40k steps per scene).
 Reproduce the figures of ``docs/pymunk_engine.md`` with
 ``.venv/bin/pytest tests/test_engines_agree.py -q -rA -s``.
 """
 
 import math
-import time
 
 import numpy as np
 import pytest
-from conftest import TOL
+from conftest import TOL, builtin_result
 
 from stent_pymunk import geometry as geo
-from stent_pymunk.engines.model import build_model
-from stent_pymunk.engines.pymunk_engine import PymunkEngine
-from stent_pymunk.engines.reference import ReferenceEngine
-from stent_pymunk.scenario import builtin_names, load_scene
+from stent_pymunk.scenario import builtin_names
 
 pytestmark = pytest.mark.slow  # every built-in scene, reference engine: about 2 min
 
@@ -26,18 +23,15 @@ SCENES = builtin_names()
 
 @pytest.fixture(scope="module", params=SCENES)
 def runs(request):
-    model = build_model(load_scene(request.param))
-    t0 = time.perf_counter()
-    ref = ReferenceEngine().run(model)
-    t1 = time.perf_counter()
-    pm = PymunkEngine().run(model)
-    t2 = time.perf_counter()
+    ref_res, pm_res = (builtin_result(request.param, e) for e in ("reference", "pymunk"))
+    model, ref, pm = ref_res.model, ref_res.raw, pm_res.raw
     diameter = model.stent.rest_circumference / math.pi
     rms = float(np.sqrt(np.mean(np.sum((pm.stent_xy - ref.stent_xy) ** 2, axis=1))))
     print(
         f"\n{request.param}: RMS/D = {100 * rms / diameter:.2f} %, status {pm.status}/"
         f"{ref.status}, sim time {pm.sim_time_s:.1f}/{ref.sim_time_s:.1f} s, steps "
-        f"{pm.steps}/{ref.steps}, wall {t2 - t1:.2f}/{t1 - t0:.2f} s (pymunk/reference)"
+        f"{pm.steps}/{ref.steps}, wall {pm_res.wall_time_s:.2f}/{ref_res.wall_time_s:.2f} s "
+        "(pymunk/reference)"
     )
     return request.param, model, pm, ref, rms / diameter
 

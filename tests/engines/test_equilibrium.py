@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import REPO, builtin_result
 
 from stent_pymunk import geometry as geo
 from stent_pymunk.engines import get_engine, relax
@@ -37,7 +37,7 @@ def test_pymunk_seal_on_its_contact_surface_matches_the_reference(scene):
     # were 7-17 % above the reference engine's (issue 18). On the contact surface they are
     # within 3 % of them, and the widest gap within 0.1 mm.
     ref = json.loads((GOLDEN / f"{scene}.json").read_text())["reference"]["seal"]
-    res = simulate(load_scene(scene), engine="pymunk")
+    res = builtin_result(scene, "pymunk")  # the run of the golden and agreement tests too
     assert res.seal.sealed == ref["sealed"]
     assert res.seal.gap_area_mm2 == pytest.approx(ref["gap_area_mm2"], rel=0.03)
     assert res.seal.max_gap_mm == pytest.approx(ref["max_gap_mm"], abs=0.1)
