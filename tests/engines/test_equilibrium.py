@@ -76,6 +76,24 @@ def test_residual_of_the_closed_form_equilibrium_is_zero():
     assert residual(m, 0.99 * wall[::12], wall, 0.0).rel > 0.5
 
 
+def test_the_pressed_ring_is_a_stable_equilibrium_held_in_turn_by_the_facets():
+    # The fast tier's pass through engines/stability.py (its folded poses: tests/test_infolding.py,
+    # slow). The 10-gon pressed into a rigid 120-gon: a strict minimum (every eigenvalue of the
+    # energy Hessian positive), and its softest mode is the rigid turn the wall's facets hold.
+    from stent_pymunk.engines.minimise import solve
+    from stent_pymunk.engines.stability import lowest_modes
+
+    d = {
+        "aorta": {"shape": "round", "circumference_mm": 90.0, "n_nodes": 120, "rigid": True},
+        "stent": {"circumference_mm": 100.0, "n_nodes": 10},
+    }
+    s, _ = solve(build_model(scene_from_dict(d)))
+    modes = lowest_modes(s)
+    assert s.converged and modes.stable, modes
+    assert modes.asymmetry < 1e-4 and np.all(np.diff(modes.eigenvalues) >= 0)
+    assert modes.rotation_overlap[0] > 0.99 and np.all(modes.rotation_overlap[1:] < 0.1)
+
+
 @pytest.mark.parametrize(
     ("aorta", "steps_max"),
     [
