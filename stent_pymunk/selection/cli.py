@@ -47,6 +47,7 @@ _ANATOMY_FLAGS: dict[str, str] = {
     "access_diameter": "access_diameter_mm",
     "region": "region",
     "sigma_mm": "sigma_mm",
+    "repeat_mm": "repeat_mm",
     "pulse_pressure": "pulse_pressure_mmhg",
     "ep": "ep_kpa",
 }
@@ -64,8 +65,8 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     g.add_argument(
         "--neck-end",
         type=float,
-        help="arc length of the distal end of the neck, mm (default: where D_area first "
-        "exceeds the neck diameter by 10 %%)",
+        help="arc length of the distal end of the neck, mm (default: the 10 %% rule on sections "
+        "normal to the smoothed centerline, or the bend the sac starts at; docs/anatomy.md)",
     )
     g.add_argument(
         "--section-step",
@@ -73,7 +74,12 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         default=5.0,
         help="spacing of the neck sections, mm (default 5)",
     )
-    g.add_argument("--proximal", type=float, help="arc length of the proximal (neck) plane, mm")
+    g.add_argument(
+        "--proximal",
+        type=float,
+        help="arc length of the proximal (neck) plane, mm (default: the lowest renal artery's "
+        "inferior edge, found on the centerline network; required without renal branches)",
+    )
     g.add_argument("--distal", type=float, help="arc length of the distal (iliac) plane, mm")
     g.add_argument(
         "--reverse-centerline", action="store_true", help="arc length 0 at the other end"
@@ -111,6 +117,12 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         type=float,
         default=2.0,
         help="diameter measurement uncertainty, mm (default: %(default)s)",
+    )
+    a.add_argument(
+        "--repeat-mm",
+        type=float,
+        help="repeat-measurement interval D +/- this of the oversizing light, mm, in "
+        "(0, --sigma-mm] (default: 1, or --sigma-mm when smaller)",
     )
     a.add_argument("--pulse-pressure", type=float, help="pulse pressure, mmHg (default 40)")
     a.add_argument("--ep", type=float, help="the patient's aortic Ep, kPa (default: a range)")
@@ -205,8 +217,9 @@ def _require_file(flag: str, value: str) -> Path:
 
 def _anatomy(args: argparse.Namespace) -> PatientAnatomy:
     kw = {field: getattr(args, flag) for flag, field in _ANATOMY_FLAGS.items()}
-    if kw["sigma_mm"] is None:
-        kw.pop("sigma_mm")
+    for k in ("sigma_mm", "repeat_mm"):
+        if kw[k] is None:
+            kw.pop(k)
     try:
         return PatientAnatomy(**kw)
     except InputError as exc:
@@ -244,6 +257,11 @@ def _with_morphology(anatomy: PatientAnatomy, morphology) -> PatientAnatomy:
     keep += ("conicity_pct", "focal_bulge_mm")
     fill = {k: fields[k] for k in keep if getattr(anatomy, k) is None and fields[k] is not None}
     return dataclasses.replace(anatomy, **fill)
+
+
+def _stream(args: argparse.Namespace):
+    """The stream of the planning lines: stdout for the table format, else stderr."""
+    return sys.stdout if args.format == "table" else sys.stderr
 
 
 def _progress_printer(bar):
@@ -308,27 +326,27 @@ def run_select_command(args: argparse.Namespace) -> int:
     anatomy = _anatomy(args)
     extra: dict[str, Any] = {}
     sections = {}
-    mesh = cl = morphology = None
+    mesh = cl = morphology = lengths = None
     warned: str | None = None
     if mesh_mode:
-        missing = [k for k in ("mesh", "proximal") if getattr(args, k) is None]
-        if missing:
-            raise InputError(
-                "select: mesh input needs " + ", ".join(f"--{k}" for k in missing) + " as well"
-            )
+        if args.mesh is None:
+            raise InputError("select: mesh input needs --mesh as well")
         from ..anatomy import read_surface, section_at
-        from ..centerline import resolve_centerline
+        from ..anatomy.landmarks import resolve_landmarks
+        from ..centerline import resolve_network
 
         mesh = read_surface(_require_file("--mesh", args.mesh))
         narrow = float(min(mesh.points.max(axis=0) - mesh.points.min(axis=0)))
         if narrow < PLAUSIBLE_NECK_MM[0]:  # a mesh in metres: warn now, sections may fail
             warned = warn_diameter(narrow, "mesh width")
-        cl = resolve_centerline(  # computed with VMTK when --centerline is not given
+        cl, network = resolve_network(  # computed with VMTK when --centerline is not given
             mesh,
             args.centerline and _require_file("--centerline", args.centerline),
             branch=args.centerline_branch,
             reverse=args.reverse_centerline,
         )
+        network = network if args.centerline_branch == 0 else [cl]  # landmarks: on branch 0
+        args.proximal, extra["landmarks"], lengths = resolve_landmarks(mesh, network, args.proximal)
         marks = {"proximal": args.proximal}
         if args.distal is not None:
             marks["distal"] = args.distal
@@ -402,6 +420,10 @@ def run_select_command(args: argparse.Namespace) -> int:
             parameter_set=args.parameter_set,
             probes=args.probes,
         )
+    if lengths:  # the order list (docs/anatomy.md "Lengths and the order list")
+        from .planning import planning_sheet
+
+        result.extra["planning"] = planning_sheet(result.sizing, lengths)
     seal_runs: tuple = ()
     if getattr(args, "seal_zone", None) is not None and mesh is not None and cl is not None:
         from .seal_select import attach_seal_zone
@@ -416,6 +438,10 @@ def run_select_command(args: argparse.Namespace) -> int:
         print(rows_as_csv(selection_rows(result)), end="")
     else:
         print(format_selection_table(result, colour=sys.stdout.isatty()))
+    if lengths:
+        from .planning import planning_text
+
+        print(planning_text(result.extra["planning"]), file=_stream(args))
     sys.stdout.flush()
     paths = {"selection": write_selection_json(result, out)}
     if not args.no_picture:
@@ -424,9 +450,15 @@ def run_select_command(args: argparse.Namespace) -> int:
             paths["candidates"] = png
         if cl is not None:  # mesh mode (the centerline is resolved there)
             from ..anatomy import plots
+            from ..anatomy.landmarks import landmark_marks
 
             paths["anatomy"] = plots.save_centerline_png(
-                out / "anatomy.png", cl, list(sections.values()), mesh=mesh, morphology=morphology
+                out / "anatomy.png",
+                cl,
+                list(sections.values()),
+                mesh=mesh,
+                morphology=morphology,
+                landmarks=landmark_marks(extra.get("landmarks")),
             )
             for name, sec in sections.items():
                 paths[f"section_{name}"] = plots.save_section_png(out / f"section_{name}.png", sec)
@@ -555,33 +587,10 @@ def run_devices_command(args: argparse.Namespace) -> int:
         print(rows_as_csv(rows), end="")
     else:
         print("NOT FOR CLINICAL USE: catalog rows are planning aids; check the current IFU.")
-        for r in rows:
-            print(
-                f"{r['family']}: {r['device']} [{r['region']}, {r['convention']} wall, "
-                f"confidence {r['confidence']}]"
-            )
-            print(f"  bands (neck mm -> graft mm): {r['bands_mm']}")
-            lim = [
-                f"neck >= {r['min_neck_length_mm']:g} mm"
-                if r["min_neck_length_mm"] is not None
-                else "neck length: not in catalog",
-                f"infrarenal <= {r['max_infrarenal_angle_deg']:g} deg"
-                if r["max_infrarenal_angle_deg"] is not None
-                else "angle: not in catalog",
-            ]
-            if r["long_neck_rule"]:
-                lim.append(r["long_neck_rule"])
-            if r["max_suprarenal_angle_deg"] is not None:
-                lim.append(f"suprarenal <= {r['max_suprarenal_angle_deg']:g} deg")
-            lim.append(f"iliac {r['iliac_mm']} mm" if r["iliac_mm"] else "iliac: not in catalog")
-            print(f"  limits: {'; '.join(lim)}")
-            if r["limbs_mm"]:
-                print(f"  limbs (iliac mm -> limb mm): {r['limbs_mm']}")
-            print(f"  source: {r['source']}")
-            if r["limits_source"]:
-                print(f"  limits source: {r['limits_source']}")
-            if r["iliac_source"]:
-                print(f"  iliac source: {r['iliac_source']}")
+        for r in rows:  # every field; a limit the catalog lacks says so (never a pass)
+            print(f"{r['family']}: {r['device']}")
+            for k, v in list(r.items())[2:]:
+                print(f"  {k}: {'not in catalog: check the IFU' if v is None else v}")
     return 0
 
 
