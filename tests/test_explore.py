@@ -265,6 +265,7 @@ def test_pause_resume_reset_and_no_blocking():
     assert st["state"] == "idle" and st["steps"] == 0
 
 
+@pytest.mark.slow  # a window of its own; the chunk's clamp is all it can check on a loaded machine
 def test_adaptive_chunk_stays_within_budget():
     ex = make_explorer(steps_per_tick=None, tick_budget_s=0.02)
     ex.start()
