@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import REPO, builtin_result
 
 from stent_pymunk import geometry as geo
 from stent_pymunk.engines import get_engine, relax
@@ -30,13 +30,14 @@ def test_offset_outward_moves_every_edge_by_d():
     np.testing.assert_array_equal(offset_outward(p, 0.0), p)
 
 
+@pytest.mark.slow  # a physical-time run of each scene, against the golden reference
 @pytest.mark.parametrize("scene", ["asymmetric", "blob"])
 def test_pymunk_seal_on_its_contact_surface_matches_the_reference(scene):
     # The pymunk stent rests r_s + r_w inside the wall; judged on the raw pose its gap areas
     # were 7-17 % above the reference engine's (issue 18). On the contact surface they are
     # within 3 % of them, and the widest gap within 0.1 mm.
     ref = json.loads((GOLDEN / f"{scene}.json").read_text())["reference"]["seal"]
-    res = simulate(load_scene(scene), engine="pymunk")
+    res = builtin_result(scene, "pymunk")  # the run of the golden and agreement tests too
     assert res.seal.sealed == ref["sealed"]
     assert res.seal.gap_area_mm2 == pytest.approx(ref["gap_area_mm2"], rel=0.03)
     assert res.seal.max_gap_mm == pytest.approx(ref["max_gap_mm"], abs=0.1)
@@ -45,7 +46,7 @@ def test_pymunk_seal_on_its_contact_surface_matches_the_reference(scene):
 
 
 def test_every_result_records_its_residual_and_flags_a_large_one():
-    res = simulate(load_scene("round"), engine="pymunk")
+    res = simulate(load_scene("round").replace(simulation={"quality": "fast"}), engine="pymunk")
     eq = res.to_dict()["equilibrium"]
     assert eq["residual_rel"] == res.raw.diagnostics.residual_rel > 0
     assert eq["tolerance_rel"] == RESIDUAL_TOL
@@ -73,6 +74,24 @@ def test_residual_of_the_closed_form_equilibrium_is_zero():
     assert r.wall_force_mN.sum() == pytest.approx(total * math.sin(math.pi / 10), rel=1e-9)
     # Moved off the wall by 1 % of the radius it is far from equilibrium.
     assert residual(m, 0.99 * wall[::12], wall, 0.0).rel > 0.5
+
+
+def test_the_pressed_ring_is_a_stable_equilibrium_held_in_turn_by_the_facets():
+    # The fast tier's pass through engines/stability.py (its folded poses: tests/test_infolding.py,
+    # slow). The 10-gon pressed into a rigid 120-gon: a strict minimum (every eigenvalue of the
+    # energy Hessian positive), and its softest mode is the rigid turn the wall's facets hold.
+    from stent_pymunk.engines.minimise import solve
+    from stent_pymunk.engines.stability import lowest_modes
+
+    d = {
+        "aorta": {"shape": "round", "circumference_mm": 90.0, "n_nodes": 120, "rigid": True},
+        "stent": {"circumference_mm": 100.0, "n_nodes": 10},
+    }
+    s, _ = solve(build_model(scene_from_dict(d)))
+    modes = lowest_modes(s)
+    assert s.converged and modes.stable, modes
+    assert modes.asymmetry < 1e-4 and np.all(np.diff(modes.eigenvalues) >= 0)
+    assert modes.rotation_overlap[0] > 0.99 and np.all(modes.rotation_overlap[1:] < 0.1)
 
 
 @pytest.mark.parametrize(
