@@ -71,3 +71,27 @@ def test_the_probe_finds_a_process_left_behind():
         assert _group_alive(p.pid)  # the grandchild is still blocked on the pipe
     finally:
         os.close(wfd)  # EOF: the grandchild's read returns and it exits
+
+
+def test_no_fork_while_a_raw_thread_runs():
+    """A thread started with ``_thread`` (as a test runner's are) rules fork out too."""
+    import _thread
+
+    from stent_pymunk.selection.pipeline import _start_method
+
+    alone = _start_method()
+    started, release = _thread.allocate_lock(), _thread.allocate_lock()
+    started.acquire()
+    release.acquire()
+
+    def hold():
+        started.release()
+        release.acquire()
+
+    _thread.start_new_thread(hold, ())
+    started.acquire()  # the thread runs now
+    try:
+        assert _start_method() != "fork"
+    finally:
+        release.release()
+    assert alone in ("fork", "forkserver", "spawn")

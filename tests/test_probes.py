@@ -131,6 +131,7 @@ def test_select_stores_the_start_spread_and_shows_the_column(probed):
     assert "start" not in light_columns(off)
 
 
+@pytest.mark.slow  # a second select in a pool of two
 def test_probes_are_deterministic_and_independent_of_jobs(probed):
     poly, res, kw = probed
     again = selection.select_devices(poly, **{**kw, "jobs": 2})

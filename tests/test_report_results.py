@@ -31,6 +31,7 @@ def blob140():
     return simulate(_blob(140.0))
 
 
+@pytest.mark.slow  # physical-time blob runs, seconds each
 def test_blob_100mm_stent_does_not_push_the_blob_out(blob100):
     """Figure 5.3: 96 mm aorta, 100 mm stent: the stent cannot push through the blob."""
     r = blob100
@@ -45,6 +46,7 @@ def test_blob_100mm_stent_does_not_push_the_blob_out(blob100):
     assert radius.max() - radius.min() > 2.0
 
 
+@pytest.mark.slow  # physical-time blob runs, seconds each
 def test_blob_larger_stent_pushes_the_blob_out(blob140):
     """Figure 5.4: a sufficiently larger stent seals."""
     r = blob140
@@ -52,6 +54,7 @@ def test_blob_larger_stent_pushes_the_blob_out(blob140):
     assert r.seal.sealed and not r.seal.infolded
 
 
+@pytest.mark.slow  # physical-time blob runs, seconds each
 def test_static_says_fits_where_dynamic_says_leak(blob100, blob140):
     """Chapter 6: the dynamic answer differs from the static circumference criterion."""
     for r in (blob100, blob140):
@@ -76,7 +79,7 @@ def test_much_larger_stent_is_not_a_good_fit():
 @pytest.mark.parametrize(
     ("engine", "n_stent"),
     [
-        ("reference", 10),
+        pytest.param("reference", 10, marks=pytest.mark.slow),
         pytest.param("reference", 20, marks=pytest.mark.slow),
         ("pymunk", 10),
         pytest.param("pymunk", 40, marks=pytest.mark.slow),

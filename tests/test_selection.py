@@ -208,6 +208,7 @@ def test_cli_mesh_input_writes_every_output(tube_files, tmp_path, capsys):
     argv = ["--mesh", str(tube_files / "tube.stl"), "--centerline", str(tube_files / "cl.csv")]
     argv += ["--proximal", "20", "--distal", "40", "--family", "endurant-ii", "--out", str(out)]
     argv += ["--neck-length", "20", "--infrarenal-angle", "30", "--access-diameter", "8"]
+    argv += ["--probes", "0"]  # the probes have their own tests (tests/test_probes.py)
     assert selection.run_select_command(_parser().parse_args(argv)) == 0
     cap = capsys.readouterr()
     assert "[1/2] stent 28 mm, Ep 40 kPa" in cap.err and "[2/2] stent 28 mm, Ep 313 kPa" in cap.err
@@ -233,6 +234,7 @@ def test_cli_section_file_input_and_formats(tmp_path, capsys):
     f.write_text("x_mm,y_mm\n" + "\n".join(f"{x!r},{y!r}" for x, y in poly.tolist()) + "\n")
     out = tmp_path / "o"
     argv = ["--section", str(f), "--family", "excluder-c3", "--out", str(out), "--quiet"]
+    argv += ["--probes", "0"]
     assert selection.run_select_command(_parser().parse_args(argv)) == 0
     cap = capsys.readouterr()
     assert cap.err == "" and "Excluder" in cap.out
@@ -250,9 +252,7 @@ def test_cli_section_file_input_and_formats(tmp_path, capsys):
     cap = capsys.readouterr()
     rows = json.loads(cap.out)  # stdout stays machine-readable: the first line goes to stderr
     assert cap.err.splitlines()[0] == "select: no simulation (--engine none); not for clinical use"
-    assert (
-        rows[0]["device"].startswith("Gore Excluder") and rows[0]["simulation"] if False else True
-    )
+    assert rows[0]["device"].startswith("Gore Excluder")
     argv[argv.index("json")] = "csv"
     assert selection.run_select_command(_parser().parse_args(argv)) == 0
     text = capsys.readouterr().out

@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import multiprocessing
-import threading
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -62,7 +62,9 @@ def _start_method() -> str:
     method gives the same numbers.
     """
     methods = multiprocessing.get_all_start_methods()
-    if "fork" in methods and threading.active_count() == 1:
+    # every Python thread, those started with _thread too (a test runner's, which
+    # threading.active_count() does not see)
+    if "fork" in methods and len(sys._current_frames()) == 1:
         return "fork"
     return "forkserver" if "forkserver" in methods else "spawn"
 
