@@ -29,23 +29,16 @@ __all__ = [
     "MM_PER_M",
     "ENGINE_FORCE_N",
     "ENGINE_PRESSURE_PA",
-    "ENGINE_TORQUE_N_M",
     "mmhg_to_pa",
     "pa_to_mmhg",
     "n_per_cm2_to_pa",
     "pa_to_n_per_cm2",
     "mm_to_m",
-    "m_to_mm",
     "mm2_to_m2",
     "m2_to_mm2",
-    "engine_force_to_n",
     "n_to_engine_force",
-    "engine_pressure_to_pa",
     "pa_to_engine_pressure",
-    "k_angular_engine_to_si",
-    "k_angular_si_to_engine",
     "diameter_from_circumference",
-    "circumference_from_diameter",
 ]
 
 #: One millimetre of mercury in pascal (760 mmHg = 1.01325e5 Pa, report Example 3.1).
@@ -56,8 +49,6 @@ MM_PER_M: float = 1000.0
 ENGINE_FORCE_N: float = 1e-3
 #: SI value of the engine pressure unit mN mm^-2 (= 1 kPa).
 ENGINE_PRESSURE_PA: float = 1e3
-#: SI value of the engine torque unit kg mm^2 s^-2 (= 1 mN mm = 1e-6 N m).
-ENGINE_TORQUE_N_M: float = 1e-6
 
 
 def mmhg_to_pa(p_mmhg: float) -> float:
@@ -85,11 +76,6 @@ def mm_to_m(x_mm: float) -> float:
     return x_mm / MM_PER_M
 
 
-def m_to_mm(x_m: float) -> float:
-    """Convert a length from m to mm."""
-    return x_m * MM_PER_M
-
-
 def mm2_to_m2(a_mm2: float) -> float:
     """Convert an area from mm^2 to m^2."""
     return a_mm2 * 1e-6
@@ -100,19 +86,9 @@ def m2_to_mm2(a_m2: float) -> float:
     return a_m2 * 1e6
 
 
-def engine_force_to_n(f: float) -> float:
-    """Convert a force from engine units (kg mm s^-2 = mN) to N."""
-    return f * ENGINE_FORCE_N
-
-
 def n_to_engine_force(f_n: float) -> float:
     """Convert a force from N to engine units (mN)."""
     return f_n / ENGINE_FORCE_N
-
-
-def engine_pressure_to_pa(p: float) -> float:
-    """Convert a pressure from engine units (mN/mm^2 = kPa) to Pa."""
-    return p * ENGINE_PRESSURE_PA
 
 
 def pa_to_engine_pressure(p_pa: float) -> float:
@@ -120,21 +96,6 @@ def pa_to_engine_pressure(p_pa: float) -> float:
     return p_pa / ENGINE_PRESSURE_PA
 
 
-def k_angular_engine_to_si(k: float) -> float:
-    """Convert an angular stiffness from engine units (mN mm/rad) to N m/rad."""
-    return k * ENGINE_TORQUE_N_M
-
-
-def k_angular_si_to_engine(k_si: float) -> float:
-    """Convert an angular stiffness from N m/rad to engine units (mN mm/rad)."""
-    return k_si / ENGINE_TORQUE_N_M
-
-
 def diameter_from_circumference(c: float) -> float:
     """Diameter of the circle of circumference ``c`` (same length unit)."""
     return c / math.pi
-
-
-def circumference_from_diameter(d: float) -> float:
-    """Circumference of the circle of diameter ``d`` (same length unit)."""
-    return d * math.pi
