@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 from .engines.names import DEFAULT_ENGINE, DEFAULT_QUALITY, ENGINES, QUALITIES, SOLVERS
 from .errors import InputError
@@ -124,6 +126,109 @@ def _raise(errors: list[str], where: str) -> None:
         raise InputError(f"{where}: " + "; ".join(errors))
 
 
+# A check is ``check(errors, name, value)``: it appends a message for a bad value, and may
+# return a normalised value that replaces the field's (``_check_fields``).
+Check = Callable[[list[str], str, Any], Any]
+
+
+def _number(**limits) -> Check:
+    """A :func:`_check_number` with these limits."""
+    return lambda errors, name, v: _check_number(errors, name, v, **limits)
+
+
+def _optional(check: Check) -> Check:
+    """``check``, with ``None`` allowed (not set)."""
+    return lambda errors, name, v: None if v is None else check(errors, name, v)
+
+
+def _one_in(allowed: Callable[[], Any], what: str | None = None) -> Check:
+    """A value in ``allowed()`` (called at check time: some lists live in ``laws``)."""
+
+    def check(errors: list[str], name: str, v) -> None:
+        names = allowed()
+        if v not in names:
+            errors.append(f"{name} = {v!r}: must be {what or f'one of {list(names)}'}")
+
+    return check
+
+
+def _finite(errors: list[str], name: str, v) -> None:
+    """Any finite number (an angle)."""
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, (int, float))
+        or not math.isfinite(v)
+        or abs(v) > MAX_CONSTANT
+    ):
+        errors.append(f"{name} = {v!r}: must be a finite number")
+
+
+def _ring_count(errors: list[str], name: str, v) -> None:
+    """A reference node count, an integer in [3, ``MAX_RING_NODES``]."""
+    if isinstance(v, bool) or not isinstance(v, int) or not 3 <= v <= MAX_RING_NODES:
+        errors.append(f"{name} = {v!r}: must be an integer in [3, {MAX_RING_NODES}]")
+
+
+def _check_fields(record, checks: dict[str, Check], errors: list[str], default=None) -> None:
+    """Run each field's check (every field with a ``default``, else those of ``checks``)."""
+    names = [f.name for f in fields(record)] if default else list(checks)
+    for name in names:
+        new = checks.get(name, default)(errors, name, getattr(record, name))
+        if new is not None:
+            object.__setattr__(record, name, new)
+
+
+def _ep_presets():
+    from .laws.aorta import EP_PRESETS
+
+    return EP_PRESETS
+
+
+#: field -> check of :class:`ModelParams` (any other field: a number >= 0, ``_check_number``).
+_MODEL_CHECKS: dict[str, Check] = {
+    "bar_inertia": _one_in(lambda: ("point_masses", "rod"), "'point_masses' or 'rod'"),
+    "tissue": _one_in(lambda: [*TISSUE_PRESETS, "custom"]),
+    "n_ref_stent": _ring_count,
+    "n_ref_aorta": _ring_count,
+    "k_tissue_N_per_m": _optional(_number()),
+    "b_tissue_Ns_per_m": _optional(_number()),
+    "aorta_ep_N_per_cm2": _optional(_number(positive=True)),
+    "aorta_ep_preset": _optional(_one_in(_ep_presets)),
+    "stent_law": _one_in(
+        lambda: (None, *STENT_LAWS),
+        "'report' (Table 2.1 law), 'points' (stent_law_points) or unset",
+    ),
+    "tissue_support_Pa_per_m": _optional(_number(positive=True, maximum=MAX_SUPPORT_PA_PER_M)),
+    "damping": _one_in(lambda: DAMPING_MODES),
+    "parameter_set": _one_in(lambda: PARAMETER_SETS),
+    "stent_law_points": _optional(lambda errors, name, v: _law_points(v, errors)),
+    "slice_height_mm": _number(positive=True),
+    **dict.fromkeys(
+        ("m_particle_stent_kg", "m_particle_aorta_kg"),
+        _number(positive=True, minimum=MASS_RANGE_KG[0], maximum=MASS_RANGE_KG[1]),
+    ),
+}
+#: (is bad, message template) of the relations between :class:`ModelParams` fields.
+_MODEL_RELATIONS: tuple[tuple[Callable[[Any], bool], str], ...] = (
+    (
+        lambda p: isinstance(p.restitution, (int, float)) and p.restitution > 1,
+        "restitution = {p.restitution!r}: must be in [0, 1]",
+    ),
+    (
+        lambda p: p.aorta_ep_N_per_cm2 is not None and p.aorta_ep_preset is not None,
+        "give aorta_ep_N_per_cm2 or aorta_ep_preset, not both",
+    ),
+    (
+        lambda p: p.stent_law == "points" and p.stent_law_points is None,
+        "stent_law = 'points' needs stent_law_points",
+    ),
+    (
+        lambda p: p.tissue == "custom" and None in (p.k_tissue_N_per_m, p.b_tissue_Ns_per_m),
+        "tissue = 'custom' needs k_tissue_N_per_m and b_tissue_Ns_per_m",
+    ),
+)
+
+
 @dataclass(frozen=True)
 class ModelParams:
     """The tunable parameters of the report's Table 5.1 (section 5.2), per spring.
@@ -172,65 +277,8 @@ class ModelParams:
 
     def __post_init__(self) -> None:
         errors: list[str] = []
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "bar_inertia":
-                if v not in ("point_masses", "rod"):
-                    errors.append(f"bar_inertia = {v!r}: must be 'point_masses' or 'rod'")
-            elif f.name == "tissue":
-                if v not in (*TISSUE_PRESETS, "custom"):
-                    errors.append(f"tissue = {v!r}: must be one of {[*TISSUE_PRESETS, 'custom']}")
-            elif f.name in ("n_ref_stent", "n_ref_aorta"):
-                if isinstance(v, bool) or not isinstance(v, int) or not 3 <= v <= MAX_RING_NODES:
-                    errors.append(f"{f.name} = {v!r}: must be an integer in [3, {MAX_RING_NODES}]")
-            elif f.name in ("k_tissue_N_per_m", "b_tissue_Ns_per_m"):
-                if v is not None:
-                    _check_number(errors, f.name, v)
-            elif f.name == "aorta_ep_N_per_cm2":
-                if v is not None:
-                    _check_number(errors, f.name, v, positive=True)
-            elif f.name == "aorta_ep_preset":
-                from .laws.aorta import EP_PRESETS
-
-                if v is not None and v not in EP_PRESETS:
-                    errors.append(f"aorta_ep_preset = {v!r}: must be one of {list(EP_PRESETS)}")
-            elif f.name == "stent_law":
-                if v not in (None, *STENT_LAWS):
-                    errors.append(
-                        f"stent_law = {v!r}: must be 'report' (Table 2.1 law), 'points' "
-                        "(stent_law_points) or unset"
-                    )
-            elif f.name == "tissue_support_Pa_per_m":
-                if v is not None:
-                    _check_number(errors, f.name, v, positive=True, maximum=MAX_SUPPORT_PA_PER_M)
-            elif f.name == "damping":
-                if v not in DAMPING_MODES:
-                    errors.append(f"damping = {v!r}: must be one of {list(DAMPING_MODES)}")
-            elif f.name == "parameter_set":
-                if v not in PARAMETER_SETS:
-                    errors.append(f"parameter_set = {v!r}: must be one of {list(PARAMETER_SETS)}")
-            elif f.name == "stent_law_points":
-                if v is not None:
-                    pts = _law_points(v, errors)
-                    if pts is not None:
-                        object.__setattr__(self, "stent_law_points", pts)
-            elif f.name == "slice_height_mm":
-                _check_number(errors, f.name, v, positive=True)
-            elif f.name.startswith("m_"):
-                lo, hi = MASS_RANGE_KG
-                _check_number(errors, f.name, v, positive=True, minimum=lo, maximum=hi)
-            else:
-                _check_number(errors, f.name, v)
-        if isinstance(self.restitution, (int, float)) and self.restitution > 1:
-            errors.append(f"restitution = {self.restitution!r}: must be in [0, 1]")
-        if self.aorta_ep_N_per_cm2 is not None and self.aorta_ep_preset is not None:
-            errors.append("give aorta_ep_N_per_cm2 or aorta_ep_preset, not both")
-        if self.stent_law == "points" and self.stent_law_points is None:
-            errors.append("stent_law = 'points' needs stent_law_points")
-        if self.tissue == "custom" and (
-            self.k_tissue_N_per_m is None or self.b_tissue_Ns_per_m is None
-        ):
-            errors.append("tissue = 'custom' needs k_tissue_N_per_m and b_tissue_Ns_per_m")
+        _check_fields(self, _MODEL_CHECKS, errors, default=_number())
+        errors += [msg.format(p=self) for bad, msg in _MODEL_RELATIONS if bad(self)]
         _raise(errors, "params")
 
     @property
@@ -265,14 +313,9 @@ class ModelParams:
 
 
 def _law_points(v, errors: list[str]) -> tuple[tuple[float, float], ...] | None:
-    """``stent_law_points`` as a tuple of finite ``(D/D_nominal, P Pa)`` pairs, or an error."""
-    try:
-        pts = tuple((float(x), float(p)) for x, p in v)
-    except (TypeError, ValueError):
-        errors.append("stent_law_points: must be a sequence of [D/D_nominal, P_Pa] pairs")
-        return None
-    if len(pts) < 2 or not all(math.isfinite(a) for p in pts for a in p):
-        errors.append(f"stent_law_points: {len(pts)} points; need >= 2 finite pairs")
+    """``stent_law_points`` as finite ``(D/D_nominal, P Pa)`` pairs a law accepts, or an error."""
+    pts = _pairs(errors, "stent_law_points", v, "D/D_nominal, P_Pa", 2)
+    if pts is None:
         return None
     from .laws.stent import StentPressureLaw
 
@@ -417,39 +460,11 @@ class AortaSpec:
         from .geometry.tissue import check_aorta_tissue
 
         check_aorta_tissue(self, errors)
-        shapes = ("round", "ellipse", "egg", "blob", "triangle", "rectangle", "points")
-        if self.shape not in shapes:
-            errors.append(f"shape = {self.shape!r}: must be one of {list(shapes)}")
-        if self.points_mm is not None:
-            pts = _points_tuple(self.points_mm, errors)
-            if pts is not None:
-                object.__setattr__(self, "points_mm", pts)
-            if self.points_file:
-                errors.append("give points_file or points_mm, not both")
+        _check_fields(self, _AORTA_CHECKS, errors)
+        if self.points_mm is not None and self.points_file:
+            errors.append("give points_file or points_mm, not both")
         if self.shape == "points" and not self.points_file and self.points_mm is None:
             errors.append("shape = 'points' needs points_file (CSV x_mm,y_mm or JSON) or points_mm")
-        _check_number(
-            errors,
-            "circumference_mm",
-            self.circumference_mm,
-            positive=True,
-            minimum=MIN_EXTENT_MM,
-            maximum=MAX_CIRCUMFERENCE_MM,
-        )
-        _check_int(errors, "n_nodes", self.n_nodes)
-        for name in ("axis_ratio", "aspect", "blob_width_mm"):
-            _check_number(errors, name, getattr(self, name), positive=True, maximum=MAX_COORD_MM)
-        _check_number(errors, "asymmetry", self.asymmetry, maximum=MAX_COORD_MM)
-        _check_number(errors, "blob_height_mm", self.blob_height_mm, maximum=MAX_COORD_MM)
-        _check_bool(errors, "resample", self.resample)
-        _check_bool(errors, "rigid", self.rigid)
-        if (
-            isinstance(self.blob_angle_deg, bool)
-            or not isinstance(self.blob_angle_deg, (int, float))
-            or not math.isfinite(self.blob_angle_deg)
-            or abs(self.blob_angle_deg) > MAX_CONSTANT
-        ):
-            errors.append(f"blob_angle_deg = {self.blob_angle_deg!r}: must be a finite number")
         _raise(errors, "aorta")
 
     def to_dict(self) -> dict:
@@ -466,23 +481,34 @@ class AortaSpec:
         return d
 
 
-def _points_tuple(points, errors: list[str]) -> tuple[tuple[float, float], ...] | None:
-    """``points_mm`` as a tuple of finite (x, y) pairs, at least 3; else an error message."""
+def _pairs(
+    errors: list[str], name: str, v, what: str, min_n: int
+) -> tuple[tuple[float, float], ...] | None:
+    """``v`` as a tuple of at least ``min_n`` finite pairs, or ``None`` and a message."""
     try:
-        pts = tuple((float(x), float(y)) for x, y in points)
+        pts = tuple((float(x), float(y)) for x, y in v)
     except (TypeError, ValueError):
-        errors.append("points_mm: must be a sequence of [x, y] pairs, mm")
+        errors.append(f"{name}: must be a sequence of [{what}] pairs")
         return None
-    if len(pts) < 3 or not all(math.isfinite(v) for p in pts for v in p):
-        errors.append(f"points_mm: {len(pts)} points; must be >= 3 finite [x, y] pairs")
+    if len(pts) < min_n or not all(math.isfinite(c) for p in pts for c in p):
+        errors.append(f"{name}: {len(pts)} points; must be >= {min_n} finite [{what}] pairs")
+    else:
+        return pts
+    return None
+
+
+def _points_mm(errors: list[str], name: str, v) -> tuple[tuple[float, float], ...] | None:
+    """``points_mm``: 3 to ``MAX_POLYGON_NODES`` finite (x, y) pairs within the coordinate bound."""
+    pts = _pairs(errors, name, v, "x, y", 3)
+    if pts is None:
         return None
     if len(pts) > MAX_POLYGON_NODES:
-        errors.append(f"points_mm: {len(pts)} points; at most {MAX_POLYGON_NODES} are allowed")
-        return None
-    if max(abs(v) for p in pts for v in p) > MAX_COORD_MM:
-        errors.append(f"points_mm: a coordinate beyond +-{MAX_COORD_MM:g} mm; not allowed")
-        return None
-    return pts
+        errors.append(f"{name}: {len(pts)} points; at most {MAX_POLYGON_NODES} are allowed")
+    elif max(abs(c) for p in pts for c in p) > MAX_COORD_MM:
+        errors.append(f"{name}: a coordinate beyond +-{MAX_COORD_MM:g} mm; not allowed")
+    else:
+        return pts
+    return None
 
 
 def _check_int(
@@ -494,6 +520,51 @@ def _check_int(
         errors.append(f"{name} = {v}: at least {minimum} nodes are needed")
     elif v > maximum:
         errors.append(f"{name} = {v}: at most {maximum} are allowed (docs/limits.md)")
+
+
+def _center(errors: list[str], name: str, c) -> tuple[float, float] | None:
+    """Two finite numbers within the coordinate bound, as a float pair."""
+    if (
+        isinstance(c, (list, tuple))
+        and len(c) == 2
+        and all(
+            isinstance(x, (int, float))
+            and not isinstance(x, bool)
+            and math.isfinite(x)
+            and abs(x) <= MAX_COORD_MM
+            for x in c
+        )
+    ):
+        return (float(c[0]), float(c[1]))
+    errors.append(f"{name} = {c!r}: must be two finite numbers [x, y], |x| <= {MAX_COORD_MM:g} mm")
+    return None
+
+
+_CIRCUMFERENCE = _number(positive=True, minimum=MIN_EXTENT_MM, maximum=MAX_CIRCUMFERENCE_MM)
+_LENGTH = _number(positive=True, maximum=MAX_COORD_MM)
+#: field -> check of :class:`AortaSpec`, in message order (tissue: ``geometry.tissue``).
+_AORTA_CHECKS: dict[str, Check] = {
+    "shape": _one_in(
+        lambda: ("round", "ellipse", "egg", "blob", "triangle", "rectangle", "points")
+    ),
+    "points_mm": _optional(_points_mm),
+    "circumference_mm": _CIRCUMFERENCE,
+    "n_nodes": _check_int,
+    **dict.fromkeys(("axis_ratio", "aspect", "blob_width_mm"), _LENGTH),
+    **dict.fromkeys(("asymmetry", "blob_height_mm"), _number(maximum=MAX_COORD_MM)),
+    "resample": _check_bool,
+    "rigid": _check_bool,
+    "blob_angle_deg": _finite,
+}
+#: field -> check of :class:`StentSpec`.
+_STENT_CHECKS: dict[str, Check] = {
+    "shape": _one_in(lambda: ("round", "triangle", "rectangle")),
+    "circumference_mm": _CIRCUMFERENCE,
+    "n_nodes": _check_int,
+    "crimped_diameter_mm": _LENGTH,
+    "center_mm": _center,
+    "angle_deg": _finite,
+}
 
 
 @dataclass(frozen=True)
@@ -509,46 +580,7 @@ class StentSpec:
 
     def __post_init__(self) -> None:
         errors: list[str] = []
-        if self.shape not in ("round", "triangle", "rectangle"):
-            errors.append(
-                f"shape = {self.shape!r}: must be one of ['round', 'triangle', 'rectangle']"
-            )
-        _check_number(
-            errors,
-            "circumference_mm",
-            self.circumference_mm,
-            positive=True,
-            minimum=MIN_EXTENT_MM,
-            maximum=MAX_CIRCUMFERENCE_MM,
-        )
-        _check_int(errors, "n_nodes", self.n_nodes)
-        _check_number(
-            errors,
-            "crimped_diameter_mm",
-            self.crimped_diameter_mm,
-            positive=True,
-            maximum=MAX_COORD_MM,
-        )
-        c = self.center_mm
-        if not (isinstance(c, (list, tuple)) and len(c) == 2) or not all(
-            isinstance(x, (int, float))
-            and not isinstance(x, bool)
-            and math.isfinite(x)
-            and abs(x) <= MAX_COORD_MM
-            for x in c
-        ):
-            errors.append(
-                f"center_mm = {c!r}: must be two finite numbers [x, y], |x| <= {MAX_COORD_MM:g} mm"
-            )
-        else:
-            object.__setattr__(self, "center_mm", (float(c[0]), float(c[1])))
-        if (
-            isinstance(self.angle_deg, bool)
-            or not isinstance(self.angle_deg, (int, float))
-            or not math.isfinite(self.angle_deg)
-            or abs(self.angle_deg) > MAX_CONSTANT
-        ):
-            errors.append(f"angle_deg = {self.angle_deg!r}: must be a finite number")
+        _check_fields(self, _STENT_CHECKS, errors)
         if not errors and self.crimped_diameter_mm * math.pi >= self.circumference_mm:
             errors.append(
                 f"crimped_diameter_mm = {self.crimped_diameter_mm}: the crimped stent must be "
