@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 import shapely
@@ -500,95 +500,18 @@ def analyse_seal(
     if lumen.is_empty or lumen.area <= 0:
         raise InputError("wall_xy encloses no area: the wall polygon is degenerate")
     stent_poly, stent_simple = _valid_polygon(stent)
-
     r_wall = _equivalent_radius_mm(lumen)
     sagitta = chord_sagitta_mm(r_wall, len(stent))
     centre = np.asarray(lumen.centroid.coords[0])
-
-    # --- distances of the (densified) wall to the stent polygon and the fabric allowance
-    wall_ring = shapely.LinearRing(wall)
-    step = min(_WALL_STEP_MM, wall_ring.length / 400.0)
-    wpts = np.asarray(shapely.segmentize(wall_ring, step).coords)[:-1]
-    seg = np.linalg.norm(np.roll(wpts, -1, axis=0) - wpts, axis=1)
-    weight = 0.5 * (seg + np.roll(seg, 1))
-    dist, edge, t, chord = _nearest_on_ring(wpts, stent)
-    inside = shapely.contains_xy(stent_poly, wpts[:, 0], wpts[:, 1]) if stent_poly.area else None
-    if inside is not None:
-        dist = np.where(inside, 0.0, dist)
-    excess = dist - _fabric_allowance(t, chord, _edge_arc_radius(stent, r_wall)[edge])
-    apposed = excess <= c
-    apposition = float(weight[apposed].sum() / weight.sum())
-    is_leak_pt = excess > c
-
-    # --- gap regions
+    w = _wall_samples(wall, stent, stent_poly, r_wall)
     uncovered = _polygonal(lumen.difference(stent_poly)) if stent_poly.area else lumen
-    gaps: list[Gap] = []
-    if np.any(is_leak_pt):
-        core = _polygonal(lumen.difference(stent_poly.buffer(c, quad_segs=8)))
-        # an (n, 2) array gives an (n,) array of Points; the stubs also allow a single Point
-        pts = cast("NDArray[np.object_]", shapely.points(wpts))
-        leak_pts = pts[is_leak_pt]
-        for comp in _iter_polygons(core):
-            # wall points lie on the region boundary; dwithin absorbs the overlay's round-off
-            if not np.any(shapely.dwithin(comp, leak_pts, 1e-6)):
-                continue
-            member = shapely.dwithin(comp, pts, 1e-6)
-            region = _polygonal(comp.buffer(c, quad_segs=8).intersection(uncovered))
-            if region.is_empty:
-                region = comp
-            idx = np.flatnonzero(member)
-            k = idx[np.argmax(dist[idx])]
-            wide = wpts[k]
-            angles = _angle_deg(wpts[idx] - centre)
-            extent = _angular_extent_deg(angles)
-            # A gap encircles the stent when the stent sits in one of its holes.
-            encircles = (
-                any(
-                    shapely.Polygon(h).contains(stent_poly.representative_point())
-                    for p in _iter_polygons(region)
-                    for h in p.interiors
-                )
-                or extent >= 359.0
-            )
-            cen = np.asarray(region.centroid.coords[0])
-            gaps.append(
-                Gap(
-                    area_mm2=float(region.area),
-                    max_gap_mm=float(dist[k]),
-                    max_excess_mm=float(excess[idx].max()),
-                    centroid_mm=(float(cen[0]), float(cen[1])),
-                    angle_deg=None if encircles else float(_angle_deg(cen - centre)),
-                    widest_point_mm=(float(wide[0]), float(wide[1])),
-                    widest_angle_deg=float(_angle_deg(wide - centre)),
-                    angular_extent_deg=360.0 if encircles else extent,
-                    encircles_stent=bool(encircles),
-                    polygons=_rings_of(region),
-                )
-            )
-        gaps.sort(key=lambda g: -g.area_mm2)
-
-    # --- infolding: self-intersection, or a reflex part deep inside the convex hull
-    stent_ring = shapely.LinearRing(stent)
-    r_stent = stent_ring.length / (2.0 * math.pi)
-    hull = shapely.convex_hull(shapely.MultiPoint(stent))
-    if isinstance(hull, shapely.Polygon) and hull.area > 0:
-        spts = shapely.points(np.asarray(shapely.segmentize(stent_ring, 0.5).coords))
-        depth = float(np.max(shapely.distance(hull.exterior, spts)))
-    else:
-        depth = 0.0
-    turn = _turning(stent)
-    orientation = 1.0 if turn.sum() >= 0 else -1.0
-    reflex = float(np.degrees(np.abs(turn[np.sign(turn) == -orientation]).sum()))
-    infolded = (not stent_simple) or depth > infold_depth_fraction * r_stent
-
+    gaps = _gaps(w, lumen, stent_poly, uncovered, c, centre) if np.any(w.excess > c) else []
+    depth, reflex, r_stent = _infolding(stent)
     if not stent_simple:
         sealed, rule = False, "stent_self_intersects"
-    elif gaps:
-        sealed, rule = False, "gap_exceeds_tolerance"
     else:
-        sealed, rule = True, "no_gap_beyond_tolerance"
-
-    outside = dist[~inside] if inside is not None else dist
+        sealed, rule = (False, "gap_exceeds_tolerance") if gaps else _SEALED
+    outside = w.dist[~w.inside] if w.inside is not None else w.dist
     return SealResult(
         sealed=sealed,
         rule=rule,
@@ -597,8 +520,8 @@ def analyse_seal(
         max_gap_mm=float(max((g.max_gap_mm for g in gaps), default=0.0)),
         max_excess_mm=float(max((g.max_excess_mm for g in gaps), default=0.0)),
         gaps=tuple(gaps),
-        apposition=apposition,
-        infolded=bool(infolded),
+        apposition=float(w.weight[w.excess <= c].sum() / w.weight.sum()),
+        infolded=(not stent_simple) or depth > infold_depth_fraction * r_stent,
         stent_self_intersects=not stent_simple,
         wall_self_intersects=not wall_simple,
         concavity_depth_mm=depth,
@@ -617,6 +540,112 @@ def analyse_seal(
         n_wall_nodes=len(wall),
         lumen_centroid_mm=(float(centre[0]), float(centre[1])),
     )
+
+
+_SEALED = (True, "no_gap_beyond_tolerance")
+
+
+class _WallSamples(NamedTuple):
+    """The densified wall of :func:`analyse_seal` and each point's distance to the stent."""
+
+    pts: np.ndarray  # (n, 2) mm
+    weight: np.ndarray  # wall length each point stands for, mm
+    dist: np.ndarray  # distance to the stent polygon, mm (0 inside it)
+    excess: np.ndarray  # distance beyond the fabric allowance, mm
+    inside: np.ndarray | None  # inside the stent polygon (None: the stent has no area)
+
+
+def _wall_samples(
+    wall: np.ndarray, stent: np.ndarray, stent_poly: _Polygonal, r_wall: float
+) -> _WallSamples:
+    """Distances of the (densified) wall to the stent polygon and the fabric allowance."""
+    wall_ring = shapely.LinearRing(wall)
+    step = min(_WALL_STEP_MM, wall_ring.length / 400.0)
+    wpts = np.asarray(shapely.segmentize(wall_ring, step).coords)[:-1]
+    seg = np.linalg.norm(np.roll(wpts, -1, axis=0) - wpts, axis=1)
+    dist, edge, t, chord = _nearest_on_ring(wpts, stent)
+    inside = shapely.contains_xy(stent_poly, wpts[:, 0], wpts[:, 1]) if stent_poly.area else None
+    if inside is not None:
+        dist = np.where(inside, 0.0, dist)
+    excess = dist - _fabric_allowance(t, chord, _edge_arc_radius(stent, r_wall)[edge])
+    return _WallSamples(wpts, 0.5 * (seg + np.roll(seg, 1)), dist, excess, inside)
+
+
+def _gaps(
+    w: _WallSamples,
+    lumen: _Polygonal,
+    stent_poly: _Polygonal,
+    uncovered: _Polygonal,
+    c: float,
+    centre: np.ndarray,
+) -> list[Gap]:
+    """The leak regions, largest first.
+
+    A region is a part of the lumen beyond the band ``c`` round the stent that holds a wall
+    point beyond the tolerance.
+    """
+    core = _polygonal(lumen.difference(stent_poly.buffer(c, quad_segs=8)))
+    # an (n, 2) array gives an (n,) array of Points; the stubs also allow a single Point
+    pts = cast("NDArray[np.object_]", shapely.points(w.pts))
+    leak_pts = pts[w.excess > c]
+    gaps = []
+    for comp in _iter_polygons(core):
+        # wall points lie on the region boundary; dwithin absorbs the overlay's round-off
+        if np.any(shapely.dwithin(comp, leak_pts, 1e-6)):
+            region = _polygonal(comp.buffer(c, quad_segs=8).intersection(uncovered))
+            idx = np.flatnonzero(shapely.dwithin(comp, pts, 1e-6))
+            gaps.append(_gap(w, comp if region.is_empty else region, idx, stent_poly, centre))
+    return sorted(gaps, key=lambda g: -g.area_mm2)
+
+
+def _gap(
+    w: _WallSamples, region: _Polygonal, idx: np.ndarray, stent_poly: _Polygonal, centre
+) -> Gap:
+    """One leak region with its wall points ``idx``."""
+    k = idx[np.argmax(w.dist[idx])]
+    wide = w.pts[k]
+    extent = _angular_extent_deg(_angle_deg(w.pts[idx] - centre))
+    # A gap encircles the stent when the stent sits in one of its holes.
+    encircles = (
+        any(
+            shapely.Polygon(h).contains(stent_poly.representative_point())
+            for p in _iter_polygons(region)
+            for h in p.interiors
+        )
+        or extent >= 359.0
+    )
+    cen = np.asarray(region.centroid.coords[0])
+    return Gap(
+        area_mm2=float(region.area),
+        max_gap_mm=float(w.dist[k]),
+        max_excess_mm=float(w.excess[idx].max()),
+        centroid_mm=(float(cen[0]), float(cen[1])),
+        angle_deg=None if encircles else float(_angle_deg(cen - centre)),
+        widest_point_mm=(float(wide[0]), float(wide[1])),
+        widest_angle_deg=float(_angle_deg(wide - centre)),
+        angular_extent_deg=360.0 if encircles else extent,
+        encircles_stent=bool(encircles),
+        polygons=_rings_of(region),
+    )
+
+
+def _infolding(stent: np.ndarray) -> tuple[float, float, float]:
+    """The infolding measures of a ring: depth inside its hull, reflex turn, radius.
+
+    Depth of the ring inside its convex hull (mm), its reflex turning (degrees) and its
+    equivalent radius (perimeter / 2 pi, mm).
+    """
+    stent_ring = shapely.LinearRing(stent)
+    r_stent = stent_ring.length / (2.0 * math.pi)
+    hull = shapely.convex_hull(shapely.MultiPoint(stent))
+    depth = 0.0
+    if isinstance(hull, shapely.Polygon) and hull.area > 0:
+        spts = shapely.points(np.asarray(shapely.segmentize(stent_ring, 0.5).coords))
+        depth = float(np.max(shapely.distance(hull.exterior, spts)))
+    turn = _turning(stent)
+    orientation = 1.0 if turn.sum() >= 0 else -1.0
+    reflex = float(np.degrees(np.abs(turn[np.sign(turn) == -orientation]).sum()))
+    return depth, reflex, r_stent
 
 
 def fabric_outline_mm(
