@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeGuard
@@ -171,68 +172,88 @@ def _polygon_of(where: str, pat: dict, base: Path, n_wall: int, errors: list[str
     from .. import geometry as geo
     from ..anatomy import section_from_points
 
-    kinds = [k for k in ("shape", "section", "mesh") if k in pat]
+    kinds = [k for k in _POLYGON_SOURCES if k in pat]
     if len(kinds) != 1:
         errors.append(f"{where}: give exactly one of shape, section, mesh (got {kinds or 'none'})")
         return None, ""
-    kind = kinds[0]
-    n_before = len(errors)
     try:
-        if kind == "shape":
-            shape = pat["shape"]
-            if shape not in SHAPE_PARAMS:
-                errors.append(f"{where}.shape = {shape!r}: must be one of {list(SHAPE_PARAMS)}")
-                return None, ""
-            d = pat.get("diameter_mm")
-            if not (_num(d) and d > 0):
-                errors.append(f"{where}.diameter_mm = {d!r}: must be a number > 0")
-            n = pat.get("n_points", max(64, n_wall))
-            if not (_int(n) and n >= 8):
-                errors.append(f"{where}.n_points = {n!r}: must be an integer >= 8")
-            kw = {k.removeprefix("blob_"): pat[k] for k in SHAPE_PARAMS[shape] if k in pat}
-            for k, v in kw.items():
-                if not _num(v):
-                    errors.append(f"{where}.{k} = {v!r}: must be a finite number")
-            for k in sorted(set(pat) & {x for ks in SHAPE_PARAMS.values() for x in ks}):
-                if k not in SHAPE_PARAMS[shape]:
-                    errors.append(f"{where}.{k}: not a parameter of shape {shape!r}")
-            if len(errors) > n_before or not (_num(d) and _int(n)):
-                return None, ""
-            poly = geo.make(shape, math.pi * float(d), int(n), **kw)
-            src = f"generated {shape}, perimeter-equivalent diameter {float(d):g} mm"
-        elif kind == "section":
-            p = _file(f"{where}.section", pat["section"], base, errors)
-            if p is None:
-                return None, ""
-            poly, src = section_from_points(p), f"section file {pat['section']}"
-        else:
-            from ..anatomy import read_centerline, read_surface, section_at
-
-            mesh = _file(f"{where}.mesh", pat["mesh"], base, errors)
-            cl_path = _file(f"{where}.centerline", pat.get("centerline"), base, errors)
-            s = pat.get("proximal_mm")
-            if not (_num(s) and s >= 0):
-                errors.append(f"{where}.proximal_mm = {s!r}: must be an arc length >= 0, mm")
-            rev = pat.get("reverse_centerline", False)
-            if not isinstance(rev, bool):
-                errors.append(f"{where}.reverse_centerline = {rev!r}: must be true or false")
-            if len(errors) > n_before or mesh is None or cl_path is None or not _num(s):
-                return None, ""
-            cl = read_centerline(cl_path, reverse=rev)
-            if s > cl.length_mm:
-                errors.append(
-                    f"{where}.proximal_mm = {s!r}: beyond the centerline "
-                    f"(length {cl.length_mm:.1f} mm)"
-                )
-                return None, ""
-            poly = section_at(read_surface(mesh), cl, float(s), name="proximal").polygon_mm
-            src = f"mesh {pat['mesh']} cut at s = {float(s):g} mm of {pat['centerline']}"
+        got = _POLYGON_SOURCES[kinds[0]](where, pat, base, n_wall, errors)
     except InputError as exc:
         errors.append(f"{where}: {exc}")
         return None, ""
-    poly = section_from_points(np.asarray(poly, dtype=float))
+    if got is None:
+        return None, ""
+    poly = section_from_points(np.asarray(got[0], dtype=float))
     poly = poly - geo.centroid(poly)
-    return [[float(x), float(y)] for x, y in poly], src
+    return [[float(x), float(y)] for x, y in poly], got[1]
+
+
+def _shape_polygon(where: str, pat: dict, base: Path, n_wall: int, errors: list[str]):
+    """A generated shape and its source, or None (the messages are in ``errors``)."""
+    from .. import geometry as geo
+
+    shape = pat["shape"]
+    if shape not in SHAPE_PARAMS:
+        errors.append(f"{where}.shape = {shape!r}: must be one of {list(SHAPE_PARAMS)}")
+        return None
+    n_before = len(errors)
+    d = pat.get("diameter_mm")
+    if not (_num(d) and d > 0):
+        errors.append(f"{where}.diameter_mm = {d!r}: must be a number > 0")
+    n = pat.get("n_points", max(64, n_wall))
+    if not (_int(n) and n >= 8):
+        errors.append(f"{where}.n_points = {n!r}: must be an integer >= 8")
+    kw = {k.removeprefix("blob_"): pat[k] for k in SHAPE_PARAMS[shape] if k in pat}
+    errors += [
+        f"{where}.{k} = {v!r}: must be a finite number" for k, v in kw.items() if not _num(v)
+    ]
+    errors += [
+        f"{where}.{k}: not a parameter of shape {shape!r}"
+        for k in sorted(set(pat) & _SHAPE_KEYS)
+        if k not in SHAPE_PARAMS[shape]
+    ]
+    if len(errors) > n_before or not (_num(d) and _int(n)):
+        return None
+    poly = geo.make(shape, math.pi * float(d), int(n), **kw)
+    return poly, f"generated {shape}, perimeter-equivalent diameter {float(d):g} mm"
+
+
+def _section_polygon(where: str, pat: dict, base: Path, n_wall: int, errors: list[str]):
+    """A points file's section and its source, or None."""
+    from ..anatomy import section_from_points
+
+    p = _file(f"{where}.section", pat["section"], base, errors)
+    return None if p is None else (section_from_points(p), f"section file {pat['section']}")
+
+
+def _mesh_polygon(where: str, pat: dict, base: Path, n_wall: int, errors: list[str]):
+    """A mesh cut at ``proximal_mm`` of its centerline and its source, or None."""
+    from ..anatomy import read_centerline, read_surface, section_at
+
+    n_before = len(errors)
+    mesh = _file(f"{where}.mesh", pat["mesh"], base, errors)
+    cl_path = _file(f"{where}.centerline", pat.get("centerline"), base, errors)
+    s = pat.get("proximal_mm")
+    if not (_num(s) and s >= 0):
+        errors.append(f"{where}.proximal_mm = {s!r}: must be an arc length >= 0, mm")
+    rev = pat.get("reverse_centerline", False)
+    if not isinstance(rev, bool):
+        errors.append(f"{where}.reverse_centerline = {rev!r}: must be true or false")
+    if len(errors) > n_before or mesh is None or cl_path is None or not _num(s):
+        return None
+    cl = read_centerline(cl_path, reverse=rev)
+    if s > cl.length_mm:
+        errors.append(
+            f"{where}.proximal_mm = {s!r}: beyond the centerline (length {cl.length_mm:.1f} mm)"
+        )
+        return None
+    poly = section_at(read_surface(mesh), cl, float(s), name="proximal").polygon_mm
+    return poly, f"mesh {pat['mesh']} cut at s = {float(s):g} mm of {pat['centerline']}"
+
+
+#: The three ways to give a patient's section: key -> reader of (polygon, source) or None.
+_POLYGON_SOURCES = {"shape": _shape_polygon, "section": _section_polygon, "mesh": _mesh_polygon}
+_SHAPE_KEYS = {k for ks in SHAPE_PARAMS.values() for k in ks}
 
 
 def _patients(data, base: Path, n_wall: int, errors: list[str]) -> list[dict]:
@@ -259,32 +280,11 @@ def _patients(data, base: Path, n_wall: int, errors: list[str]) -> list[dict]:
 
 
 def _devices(data, base: Path, errors: list[str]) -> dict:
-    from .evaluate import known_families
-
     if not isinstance(data, dict):
         errors.append("devices: the plan needs a [devices] table (families and/or diameters_mm)")
         return {}
     _unknown("devices", data, _DEVICES, errors)
-    catalog = data.get("catalog")
-    cat_path = None
-    if catalog is not None:
-        p = _file("devices.catalog", catalog, base, errors)
-        cat_path = None if p is None else str(p)
-    fams = data.get("families", [])
-    if not (isinstance(fams, list) and all(isinstance(f, str) for f in fams)):
-        errors.append(f"devices.families = {fams!r}: must be a list of family keys")
-        fams = []
-    elif fams and (catalog is None or cat_path is not None):
-        try:
-            known: tuple[str, ...] = known_families(cat_path)
-        except InputError as exc:
-            errors.append(f"devices.catalog: {exc}")
-            known = tuple(fams)
-        for f in fams:
-            if f not in known:
-                errors.append(f"devices.families: {f!r} is unknown (known: {', '.join(known)})")
-        if len(set(fams)) != len(fams):
-            errors.append(f"devices.families = {fams!r}: duplicate family")
+    fams, cat_path = _families(data, base, errors)
     diams = data.get("diameters_mm", [])
     if not (isinstance(diams, list) and all(_num(d) and d > 0 for d in diams)):
         errors.append(f"devices.diameters_mm = {diams!r}: must be a list of numbers > 0, mm")
@@ -305,6 +305,34 @@ def _devices(data, base: Path, errors: list[str]) -> dict:
     }
 
 
+def _families(data: dict, base: Path, errors: list[str]) -> tuple[list, str | None]:
+    """The plan's catalog families, checked against its catalog, and the catalog's path."""
+    from .evaluate import known_families
+
+    catalog = data.get("catalog")
+    p = None if catalog is None else _file("devices.catalog", catalog, base, errors)
+    cat_path = None if p is None else str(p)
+    fams = data.get("families", [])
+    if not (isinstance(fams, list) and all(isinstance(f, str) for f in fams)):
+        errors.append(f"devices.families = {fams!r}: must be a list of family keys")
+        return [], cat_path
+    if not fams or (catalog is not None and cat_path is None):
+        return fams, cat_path
+    try:
+        known: tuple[str, ...] = known_families(cat_path)
+    except InputError as exc:
+        errors.append(f"devices.catalog: {exc}")
+        known = tuple(fams)
+    errors += [
+        f"devices.families: {f!r} is unknown (known: {', '.join(known)})"
+        for f in fams
+        if f not in known
+    ]
+    if len(set(fams)) != len(fams):
+        errors.append(f"devices.families = {fams!r}: duplicate family")
+    return fams, cat_path
+
+
 def _uncertainty(data, errors: list[str]) -> dict:
     if data is None:
         data = {}
@@ -322,18 +350,27 @@ def _uncertainty(data, errors: list[str]) -> dict:
         if ep is not None and ep[0] <= 0:
             errors.append(f"uncertainty.ep_kPa = {ep!r}: must be > 0 kPa")
     tissue = data.get("tissue")
-    if tissue is not None:
-        if not (isinstance(tissue, list) and tissue and all(t in TISSUE_PRESETS for t in tissue)):
-            errors.append(
-                f"uncertainty.tissue = {tissue!r}: must be a non-empty list of "
-                f"{list(TISSUE_PRESETS)}"
-            )
-            tissue = None
-    params = data.get("params", {})
-    out_params: dict[str, list[float]] = {}
+    if tissue is not None and not (
+        isinstance(tissue, list) and tissue and all(t in TISSUE_PRESETS for t in tissue)
+    ):
+        errors.append(
+            f"uncertainty.tissue = {tissue!r}: must be a non-empty list of {list(TISSUE_PRESETS)}"
+        )
+        tissue = None
+    return {
+        "diameter_sigma_mm": float(sigma),
+        "ep_kPa": ep,
+        "tissue": tissue,
+        "params": _param_ranges(data.get("params", {}), errors),
+    }
+
+
+def _param_ranges(params, errors: list[str]) -> dict[str, list[float]]:
+    """``uncertainty.params``: Table 5.1 name -> [low, high] within the report's range."""
     if not isinstance(params, dict):
         errors.append("uncertainty.params: must be a table of name = [low, high]")
-        params = {}
+        return {}
+    out: dict[str, list[float]] = {}
     for k, v in params.items():
         if k not in REPORT_RANGES:
             errors.append(
@@ -344,13 +381,37 @@ def _uncertainty(data, errors: list[str]) -> dict:
         lo, hi = REPORT_RANGES[k]
         r = _range(f"uncertainty.params.{k}", v, errors, lo=lo, hi=hi)
         if r is not None:
-            out_params[k] = r
-    return {
-        "diameter_sigma_mm": float(sigma),
-        "ep_kPa": ep,
-        "tissue": tissue,
-        "params": dict(sorted(out_params.items())),
-    }
+            out[k] = r
+    return dict(sorted(out.items()))
+
+
+def _ring_nodes(v) -> bool:
+    return _int(v) and 3 <= v <= MAX_RING_NODES
+
+
+#: Top-level scalar -> (default, check, what is allowed) of a plan.
+_TOP_RULES: dict[str, tuple[Any, Callable[[Any], bool], str]] = {
+    "name": (
+        "sweep",
+        lambda v: isinstance(v, str) and bool(v.strip()),
+        "must be a non-empty string",
+    ),
+    "seed": (None, lambda v: _int(v) and v >= 0, "must be an integer >= 0"),
+    "samples": (
+        None,
+        lambda v: _int(v) and 1 <= v <= MAX_SWEEP_SAMPLES,
+        f"must be an integer in [1, {MAX_SWEEP_SAMPLES}]",
+    ),
+    "engine": ("pymunk", lambda v: v in ENGINES, f"must be one of {list(ENGINES)}"),
+    "quality": ("fast", lambda v: v in QUALITIES, f"must be one of {list(QUALITIES)}"),
+    "n_stent_nodes": (10, _ring_nodes, f"must be an integer in [3, {MAX_RING_NODES}]"),
+    "n_wall_nodes": (40, _ring_nodes, f"must be an integer in [3, {MAX_RING_NODES}]"),
+    "t_max_s": (
+        None,
+        lambda v: v is None or (_num(v) and 0 < v <= MAX_TIME_S),
+        f"must be a number in (0, {MAX_TIME_S:g}] s",
+    ),
+}
 
 
 def plan_from_dict(data: dict[str, Any], *, base_dir: str | Path = ".") -> Plan:
@@ -373,30 +434,12 @@ def plan_from_dict(data: dict[str, Any], *, base_dir: str | Path = ".") -> Plan:
     base = Path(base_dir)
     errors: list[str] = []
     _unknown("plan", data, _TOP, errors)
-    name = data.get("name", "sweep")
-    if not (isinstance(name, str) and name.strip()):
-        errors.append(f"name = {name!r}: must be a non-empty string")
-    seed = data.get("seed")
-    if not (_int(seed) and seed >= 0):
-        errors.append(f"seed = {seed!r}: must be an integer >= 0")
-    samples = data.get("samples")
-    if not (_int(samples) and 1 <= samples <= MAX_SWEEP_SAMPLES):
-        errors.append(f"samples = {samples!r}: must be an integer in [1, {MAX_SWEEP_SAMPLES}]")
-    engine = data.get("engine", "pymunk")
-    if engine not in ENGINES:
-        errors.append(f"engine = {engine!r}: must be one of {list(ENGINES)}")
-    quality = data.get("quality", "fast")
-    if quality not in QUALITIES:
-        errors.append(f"quality = {quality!r}: must be one of {list(QUALITIES)}")
-    n_stent = data.get("n_stent_nodes", 10)
-    n_wall = data.get("n_wall_nodes", 40)
-    for k, v in (("n_stent_nodes", n_stent), ("n_wall_nodes", n_wall)):
-        if not (_int(v) and 3 <= v <= MAX_RING_NODES):
-            errors.append(f"{k} = {v!r}: must be an integer in [3, {MAX_RING_NODES}]")
-    n_wall = n_wall if _int(n_wall) else 40
-    t_max = data.get("t_max_s")
-    if t_max is not None and not (_num(t_max) and 0 < t_max <= MAX_TIME_S):
-        errors.append(f"t_max_s = {t_max!r}: must be a number in (0, {MAX_TIME_S:g}] s")
+    top = {k: data.get(k, default) for k, (default, _, _) in _TOP_RULES.items()}
+    errors += [
+        f"{k} = {top[k]!r}: {why}" for k, (_, ok, why) in _TOP_RULES.items() if not ok(top[k])
+    ]
+    name, seed, samples, t_max = top["name"], top["seed"], top["samples"], top["t_max_s"]
+    n_wall = top["n_wall_nodes"] if _int(top["n_wall_nodes"]) else 40
     patients = _patients(data.get("patient"), base, n_wall, errors)
     devices = _devices(data.get("devices"), base, errors)
     unc = _uncertainty(data.get("uncertainty"), errors)
@@ -407,9 +450,9 @@ def plan_from_dict(data: dict[str, Any], *, base_dir: str | Path = ".") -> Plan:
         name=name,
         seed=int(seed),
         samples=int(samples),
-        engine=engine,
-        quality=quality,
-        n_stent_nodes=int(n_stent),
+        engine=top["engine"],
+        quality=top["quality"],
+        n_stent_nodes=int(top["n_stent_nodes"]),
         n_wall_nodes=int(n_wall),
         t_max_s=None if t_max is None else float(t_max),
         patients=tuple(patients),
