@@ -44,49 +44,65 @@ def check_aorta_tissue(a: AortaSpec, errors: list[str]) -> None:
     without ``points_mm`` or of another length, a malformed arc, thrombus without its
     thickness or modulus, a thickness or modulus that is not a positive number.
     """
+    labels = _labels(a, errors)
+    arcs = _arcs(a, errors)
+    for name in ("thrombus_thickness_mm", "thrombus_modulus_kpa"):
+        v = getattr(a, name)
+        if v is not None and not (_is_number(v) and 0 < v <= 1e6):
+            errors.append(f"{name} = {v!r}: must be a number > 0 (and <= 1e6)")
+    if "thrombus" in (labels or ()) or any(arc[0] == "thrombus" for arc in arcs):
+        need_thrombus_numbers(a, errors)
+
+
+def _labels(a: AortaSpec, errors: list[str]) -> tuple | None:
+    """``a.tissue`` checked and stored as a tuple (None: not given or not a list)."""
     labels = a.tissue
-    if labels is not None:
-        if isinstance(labels, str) or not isinstance(labels, (list, tuple)):
-            errors.append(f"tissue = {labels!r}: must be a list of labels, one per point")
-            labels = None
-        else:
-            labels = tuple(labels)
-            bad = sorted({str(t) for t in labels if t not in TISSUES})
-            if bad:
-                errors.append(f"tissue: unknown label(s) {bad}; allowed: {list(TISSUES)}")
-            if a.points_mm is None:
-                errors.append("tissue: given without points_mm (a points file has its column)")
-            elif len(labels) != len(a.points_mm):
-                errors.append(
-                    f"tissue: {len(labels)} labels for {len(a.points_mm)} points_mm; "
-                    "give one label per point"
-                )
-            object.__setattr__(a, "tissue", labels)
+    if labels is None:
+        return None
+    if isinstance(labels, str) or not isinstance(labels, (list, tuple)):
+        errors.append(f"tissue = {labels!r}: must be a list of labels, one per point")
+        return None
+    labels = tuple(labels)
+    bad = sorted({str(t) for t in labels if t not in TISSUES})
+    if bad:
+        errors.append(f"tissue: unknown label(s) {bad}; allowed: {list(TISSUES)}")
+    if a.points_mm is None:
+        errors.append("tissue: given without points_mm (a points file has its column)")
+    elif len(labels) != len(a.points_mm):
+        errors.append(
+            f"tissue: {len(labels)} labels for {len(a.points_mm)} points_mm; "
+            "give one label per point"
+        )
+    object.__setattr__(a, "tissue", labels)
+    return labels
+
+
+def _arcs(a: AortaSpec, errors: list[str]) -> tuple[tuple[str, float, float], ...]:
+    """``a.tissue_arcs`` checked and stored as a tuple of ``(tissue, from, to)``."""
     arcs = a.tissue_arcs
     out = []
     if not isinstance(arcs, (list, tuple)):
         errors.append(f"tissue_arcs = {arcs!r}: must be a list of [tissue, from_deg, to_deg]")
         arcs = ()
     for arc in arcs:
-        ok = isinstance(arc, (list, tuple)) and len(arc) == 3
-        if ok and arc[0] in TISSUES and _is_number(arc[1]) and _is_number(arc[2]):
-            if abs(arc[1]) <= 3600 and abs(arc[2]) <= 3600:
-                out.append((str(arc[0]), float(arc[1]), float(arc[2])))
-                continue
-        errors.append(
-            f"tissue_arcs: {arc!r} must be [tissue, from_deg, to_deg] with tissue one of "
-            f"{list(TISSUES)} and finite angles within +-3600 degrees"
-        )
+        if _is_arc(arc):
+            out.append((str(arc[0]), float(arc[1]), float(arc[2])))
+        else:
+            errors.append(
+                f"tissue_arcs: {arc!r} must be [tissue, from_deg, to_deg] with tissue one of "
+                f"{list(TISSUES)} and finite angles within +-3600 degrees"
+            )
     object.__setattr__(a, "tissue_arcs", tuple(out))
-    for name in ("thrombus_thickness_mm", "thrombus_modulus_kpa"):
-        v = getattr(a, name)
-        if v is not None and not (_is_number(v) and 0 < v <= 1e6):
-            errors.append(f"{name} = {v!r}: must be a number > 0 (and <= 1e6)")
-    has_thrombus = (labels is not None and "thrombus" in labels) or any(
-        arc[0] == "thrombus" for arc in out
+    return tuple(out)
+
+
+def _is_arc(arc: Any) -> bool:
+    return (
+        isinstance(arc, (list, tuple))
+        and len(arc) == 3
+        and arc[0] in TISSUES
+        and all(_is_number(x) and abs(x) <= 3600 for x in arc[1:])
     )
-    if has_thrombus:
-        need_thrombus_numbers(a, errors)
 
 
 def need_thrombus_numbers(a: AortaSpec, errors: list[str]) -> None:
