@@ -40,6 +40,11 @@ def _fixed(ring: Ring) -> np.ndarray:
     return np.zeros(ring.n, dtype=bool) if ring.fixed is None else np.asarray(ring.fixed)
 
 
+def _stack(rings: list[Ring], name: str) -> np.ndarray:
+    """A per-node (or per-edge) array of every ring, one after the other."""
+    return np.concatenate([getattr(r, name) for r in rings])
+
+
 class ParticleSystem:
     """Both rings in one set of arrays: node ``g`` of ring ``r`` is row ``offset[r] + i``.
 
@@ -54,29 +59,22 @@ class ParticleSystem:
         sizes = [r.n for r in rings]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
         self.slices = [slice(o, o + n) for o, n in zip(self.offsets, sizes, strict=True)]
-        self.x0 = np.concatenate([r.init_xy for r in rings])
-        self.mass = np.concatenate([r.mass for r in rings])
+        self.x0 = _stack(rings, "init_xy")
+        self.mass = _stack(rings, "mass")
         self.inv_mass = np.concatenate([np.zeros(r.n) if r.rigid else 1.0 / r.mass for r in rings])
         # Fixed nodes (calcium, engines/tissue.py) have no inverse mass either.
-        self.fixed_rows = np.concatenate(
-            [np.flatnonzero(_fixed(r)) + o for r, o in zip(rings, self.offsets, strict=True)]
-            if any(r.fixed is not None for r in rings)
-            else [np.zeros(0, dtype=int)]
-        ).astype(int)
+        self.fixed_rows = np.flatnonzero(np.concatenate([_fixed(r) for r in rings]))
         self.inv_mass[self.fixed_rows] = 0.0
         idx = [np.arange(n) + o for n, o in zip(sizes, self.offsets, strict=True)]
         self.e_a = np.concatenate(idx)
         self.e_b = np.concatenate([np.roll(i, -1) for i in idx])
         self.prev = np.concatenate([np.roll(i, 1) for i in idx])
-        self.k_e = np.concatenate([r.k_edge for r in rings])
-        self.b_e = np.concatenate([r.b_edge for r in rings])
-        self.L0 = np.concatenate([r.rest_length for r in rings])
-        self.k_a = np.concatenate([r.k_ang for r in rings])
-        self.b_a = np.concatenate([r.b_ang for r in rings])
-        self.turn0 = np.concatenate([r.rest_turn for r in rings])
-        self.k_t = np.concatenate([r.k_tissue for r in rings])
-        self.b_t = np.concatenate([r.b_tissue for r in rings])
-        self.anchor = np.concatenate([r.anchor_xy for r in rings])
+        self.k_e, self.b_e = _stack(rings, "k_edge"), _stack(rings, "b_edge")
+        self.L0 = _stack(rings, "rest_length")
+        self.k_a, self.b_a = _stack(rings, "k_ang"), _stack(rings, "b_ang")
+        self.turn0 = _stack(rings, "rest_turn")
+        self.k_t, self.b_t = _stack(rings, "k_tissue"), _stack(rings, "b_tissue")
+        self.anchor = _stack(rings, "anchor_xy")
         # Nonlinear edge laws (physiological mode) on the edges of their ring.
         self.laws = [
             (sl, r.edge_law) for sl, r in zip(self.slices, rings, strict=True) if r.edge_law
