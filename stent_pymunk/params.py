@@ -374,16 +374,13 @@ def parameter_set(
     if name not in PARAMETER_SETS:
         raise InputError(f"parameter_set = {name!r}: must be one of {list(PARAMETER_SETS)}")
     if name == "report":
-        given = [
-            k
-            for k, v in (
-                ("ep_pa", ep_pa),
-                ("lumen_pressure_mmHg", lumen_pressure_mmHg),
-                ("tissue_support_Pa_per_m", tissue_support_Pa_per_m),
-                ("stent_law_points", stent_law_points),
-            )
-            if v is not None
-        ]
+        calibrated_only = {
+            "ep_pa": ep_pa,
+            "lumen_pressure_mmHg": lumen_pressure_mmHg,
+            "tissue_support_Pa_per_m": tissue_support_Pa_per_m,
+            "stent_law_points": stent_law_points,
+        }
+        given = [k for k, v in calibrated_only.items() if v is not None]
         if given:
             raise InputError(f"parameter_set = 'report': {given} belong to 'calibrated'")
         return ModelParams(**changes)
@@ -601,6 +598,24 @@ def _one_of(names: tuple[str, ...]) -> str:
     return ", ".join(q[:-1]) + " or " + q[-1] if len(q) > 1 else q[0]
 
 
+_TIME = _number(positive=True, maximum=MAX_TIME_S)
+#: field -> check of :class:`SimSettings`, in message order.
+_SIM_CHECKS: dict[str, Check] = {
+    "self_contact": _optional(_check_bool),
+    "engine": _one_in(lambda: ENGINES, _one_of(ENGINES)),
+    "collision_response": _one_in(lambda: COLLISION_RESPONSES),
+    "dt_s": _optional(_number(positive=True, minimum=MIN_DT_S, maximum=MAX_DT_S)),
+    "t_max_s": _TIME,
+    "settle_speed_mm_per_s": _number(positive=True),
+    "settle_hold_s": _number(maximum=MAX_TIME_S),
+    "record_every_s": _optional(_TIME),
+    "stability_check": _one_in(lambda: ("refuse", "force"), "'refuse' or 'force'"),
+    "quality": _one_in(lambda: QUALITIES, _one_of(QUALITIES)),
+    "iterations": lambda errors, name, v: _check_int(errors, name, v, 1, MAX_ITERATIONS),
+    "solver": _one_in(lambda: SOLVERS, _one_of(SOLVERS)),
+}
+
+
 @dataclass(frozen=True)
 class SimSettings:
     """Integration and stopping settings of a run."""
@@ -624,35 +639,7 @@ class SimSettings:
 
     def __post_init__(self) -> None:
         errors: list[str] = []
-        if not (self.self_contact is None or isinstance(self.self_contact, bool)):
-            errors.append(f"self_contact = {self.self_contact!r}: must be true or false")
-        if self.engine not in ENGINES:
-            errors.append(f"engine = {self.engine!r}: must be {_one_of(ENGINES)}")
-        if self.collision_response not in COLLISION_RESPONSES:
-            errors.append(
-                f"collision_response = {self.collision_response!r}: must be one of "
-                f"{list(COLLISION_RESPONSES)}"
-            )
-        if self.dt_s is not None:
-            _check_number(
-                errors, "dt_s", self.dt_s, positive=True, minimum=MIN_DT_S, maximum=MAX_DT_S
-            )
-        _check_number(errors, "t_max_s", self.t_max_s, positive=True, maximum=MAX_TIME_S)
-        _check_number(errors, "settle_speed_mm_per_s", self.settle_speed_mm_per_s, positive=True)
-        _check_number(errors, "settle_hold_s", self.settle_hold_s, maximum=MAX_TIME_S)
-        if self.record_every_s is not None:
-            _check_number(
-                errors, "record_every_s", self.record_every_s, positive=True, maximum=MAX_TIME_S
-            )
-        if self.stability_check not in ("refuse", "force"):
-            errors.append(
-                f"stability_check = {self.stability_check!r}: must be 'refuse' or 'force'"
-            )
-        if self.quality not in QUALITIES:
-            errors.append(f"quality = {self.quality!r}: must be {_one_of(QUALITIES)}")
-        _check_int(errors, "iterations", self.iterations, minimum=1, maximum=MAX_ITERATIONS)
-        if self.solver not in SOLVERS:
-            errors.append(f"solver = {self.solver!r}: must be {_one_of(SOLVERS)}")
+        _check_fields(self, _SIM_CHECKS, errors)
         _raise(errors, "simulation")
 
     def to_dict(self) -> dict:

@@ -18,7 +18,7 @@ repeating the first point. The definitions and the numbers are in ``docs/sealing
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, NamedTuple, cast
 
 import numpy as np
@@ -203,6 +203,19 @@ def _f(x: float | None) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _plain(v: Any, *, include_polygons: bool = False) -> Any:
+    """A record field as JSON: floats by :func:`_f`, tuples as lists, gaps by their dict."""
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (str, int, np.integer)):
+        return v if isinstance(v, str) else int(v)
+    if isinstance(v, tuple):
+        return [_plain(x, include_polygons=include_polygons) for x in v]
+    if isinstance(v, Gap):
+        return v.to_dict(include_polygons=include_polygons)
+    return _f(v)
+
+
 @dataclass(frozen=True)
 class Gap:
     """One leak: a connected region between wall and stent wider than the tolerance.
@@ -246,17 +259,7 @@ class Gap:
 
     def to_dict(self, *, include_polygons: bool = False) -> dict[str, Any]:
         """JSON-safe dict; polygons as nested lists of [x, y] when ``include_polygons``."""
-        d: dict[str, Any] = {
-            "area_mm2": _f(self.area_mm2),
-            "max_gap_mm": _f(self.max_gap_mm),
-            "max_excess_mm": _f(self.max_excess_mm),
-            "centroid_mm": [_f(v) for v in self.centroid_mm],
-            "angle_deg": _f(self.angle_deg),
-            "widest_point_mm": [_f(v) for v in self.widest_point_mm],
-            "widest_angle_deg": _f(self.widest_angle_deg),
-            "angular_extent_deg": _f(self.angular_extent_deg),
-            "encircles_stent": bool(self.encircles_stent),
-        }
+        d = {f.name: _plain(getattr(self, f.name)) for f in fields(self) if f.name != "polygons"}
         if include_polygons:
             d["polygons_mm"] = [[ring.tolist() for ring in poly] for poly in self.polygons]
         return d
@@ -342,32 +345,8 @@ class SealResult:
             Add each gap's polygon coordinates as ``gaps[i]["polygons_mm"]``.
         """
         return {
-            "sealed": bool(self.sealed),
-            "rule": self.rule,
-            "n_gaps": int(self.n_gaps),
-            "gap_area_mm2": _f(self.gap_area_mm2),
-            "max_gap_mm": _f(self.max_gap_mm),
-            "max_excess_mm": _f(self.max_excess_mm),
-            "gaps": [g.to_dict(include_polygons=include_polygons) for g in self.gaps],
-            "apposition": _f(self.apposition),
-            "infolded": bool(self.infolded),
-            "stent_self_intersects": bool(self.stent_self_intersects),
-            "wall_self_intersects": bool(self.wall_self_intersects),
-            "concavity_depth_mm": _f(self.concavity_depth_mm),
-            "reflex_turn_deg": _f(self.reflex_turn_deg),
-            "stent_area_fraction": _f(self.stent_area_fraction),
-            "lumen_area_mm2": _f(self.lumen_area_mm2),
-            "stent_area_mm2": _f(self.stent_area_mm2),
-            "uncovered_area_mm2": _f(self.uncovered_area_mm2),
-            "max_wall_distance_mm": _f(self.max_wall_distance_mm),
-            "contact_tol_mm": _f(self.contact_tol_mm),
-            "chord_sagitta_mm": _f(self.chord_sagitta_mm),
-            "seal_tol_mm": _f(self.seal_tol_mm),
-            "wall_radius_eq_mm": _f(self.wall_radius_eq_mm),
-            "stent_radius_eq_mm": _f(self.stent_radius_eq_mm),
-            "n_stent_nodes": int(self.n_stent_nodes),
-            "n_wall_nodes": int(self.n_wall_nodes),
-            "lumen_centroid_mm": [_f(v) for v in self.lumen_centroid_mm],
+            f.name: _plain(getattr(self, f.name), include_polygons=include_polygons)
+            for f in fields(self)
         }
 
 

@@ -45,33 +45,11 @@ SHAPE_PARAMS: dict[str, tuple[str, ...]] = {
 }
 ENGINES = ("reference", "pymunk")
 QUALITIES = ("fast", "balanced", "accurate")
-_TOP = {
-    "name",
-    "description",
-    "seed",
-    "samples",
-    "engine",
-    "quality",
-    "n_stent_nodes",
-    "n_wall_nodes",
-    "t_max_s",
-    "parameter_set",
-    "patient",
-    "devices",
-    "uncertainty",
-}
-_PATIENT = {
-    "id",
-    "shape",
-    "diameter_mm",
-    "n_points",
-    "section",
-    "mesh",
-    "centerline",
-    "proximal_mm",
-    "reverse_centerline",
-    *(k for ks in SHAPE_PARAMS.values() for k in ks),
-}
+_SHAPE_KEYS = {k for ks in SHAPE_PARAMS.values() for k in ks}
+# fmt: off
+_PATIENT = {"id", "shape", "diameter_mm", "n_points", "section", "mesh", "centerline",
+            "proximal_mm", "reverse_centerline", *_SHAPE_KEYS}
+# fmt: on
 _DEVICES = {"families", "diameters_mm", "catalog", "neighbours"}
 _UNCERTAINTY = {"diameter_sigma_mm", "ep_kPa", "tissue", "params"}
 
@@ -253,7 +231,6 @@ def _mesh_polygon(where: str, pat: dict, base: Path, n_wall: int, errors: list[s
 
 #: The three ways to give a patient's section: key -> reader of (polygon, source) or None.
 _POLYGON_SOURCES = {"shape": _shape_polygon, "section": _section_polygon, "mesh": _mesh_polygon}
-_SHAPE_KEYS = {k for ks in SHAPE_PARAMS.values() for k in ks}
 
 
 def _patients(data, base: Path, n_wall: int, errors: list[str]) -> list[dict]:
@@ -412,6 +389,8 @@ _TOP_RULES: dict[str, tuple[Any, Callable[[Any], bool], str]] = {
         f"must be a number in (0, {MAX_TIME_S:g}] s",
     ),
 }
+
+_TOP = {*_TOP_RULES, "description", "parameter_set", "patient", "devices", "uncertainty"}
 
 
 def plan_from_dict(data: dict[str, Any], *, base_dir: str | Path = ".") -> Plan:
