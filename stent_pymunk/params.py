@@ -93,7 +93,6 @@ def _check_number(
     value,
     *,
     positive=False,
-    allow_zero=True,
     maximum: float = MAX_CONSTANT,
     minimum: float | None = None,
 ):
@@ -105,8 +104,6 @@ def _check_number(
         errors.append(f"{name} = {value!r}: must be finite")
     elif positive and value <= 0:
         errors.append(f"{name} = {value!r}: must be > 0")
-    elif not allow_zero and value == 0:
-        errors.append(f"{name} = {value!r}: must not be 0")
     elif value < 0:
         errors.append(f"{name} = {value!r}: must be >= 0")
     elif value > maximum:
@@ -392,14 +389,12 @@ def parameter_set(
     errors: list[str] = []
     _check_number(errors, "ep_pa", ep, positive=True)
     _raise(errors, "parameter_set")
+    lumen = CALIBRATED_LUMEN_PRESSURE_MMHG if lumen_pressure_mmHg is None else lumen_pressure_mmHg
+    support = tissue_support_Pa_per_m
     values: dict = {
         "aorta_ep_N_per_cm2": pa_to_n_per_cm2(float(ep)),
-        "lumen_pressure_mmHg": CALIBRATED_LUMEN_PRESSURE_MMHG
-        if lumen_pressure_mmHg is None
-        else lumen_pressure_mmHg,
-        "tissue_support_Pa_per_m": DEFAULT_TISSUE_SUPPORT_PA_PER_M
-        if tissue_support_Pa_per_m is None
-        else tissue_support_Pa_per_m,
+        "lumen_pressure_mmHg": lumen,
+        "tissue_support_Pa_per_m": DEFAULT_TISSUE_SUPPORT_PA_PER_M if support is None else support,
         "stent_law": "report" if stent_law_points is None else "points",
         "stent_law_points": stent_law_points,
         "damping": "critical",

@@ -11,11 +11,11 @@ probability. The oversizing penalty is zero in the green band of the one oversiz
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from .errors import InputError
-from .sealing import SealResult, _f
+from .sealing import SealResult, _plain
 from .sizing.verdicts import OVERSIZE_CAUTION_MAX, OVERSIZE_GREEN
 
 __all__ = ["RiskScore", "oversize_penalty", "risk_score"]
@@ -95,18 +95,7 @@ class RiskScore:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict."""
-        return {
-            "value": _f(self.value),
-            "seal_component": _f(self.seal_component),
-            "oversize_component": _f(self.oversize_component),
-            "infold_component": _f(self.infold_component),
-            "dominant": self.dominant,
-            "sealed": bool(self.sealed),
-            "gap_area_mm2": _f(self.gap_area_mm2),
-            "max_gap_mm": _f(self.max_gap_mm),
-            "infolded": bool(self.infolded),
-            "oversize_fraction": _f(self.oversize_fraction),
-        }
+        return {f.name: _plain(getattr(self, f.name)) for f in fields(self)}
 
 
 def risk_score(seal: SealResult, oversize_fraction: float | None) -> RiskScore:
