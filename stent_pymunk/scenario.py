@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -25,81 +26,11 @@ _SECTIONS = {
     "simulation": SimSettings,
 }
 
-#: Built-in scenes. Values not given are the record defaults (report Table 5.1 tuning).
-BUILTIN_SCENES: dict[str, dict[str, Any]] = {
-    "round": {
-        "name": "round",
-        "description": "Round aorta (96 mm circumference), 100 mm stent (4 % oversize in "
-        "circumference), the report's symmetric pre-shaped aorta (5.1.1).",
-        "aorta": {"shape": "round", "circumference_mm": 96.0, "n_nodes": 40},
-        "stent": {"circumference_mm": 100.0, "n_nodes": 10},
-    },
-    "asymmetric": {
-        "name": "asymmetric",
-        "description": "Egg-shaped (off-centre) aorta, 96 mm, 100 mm stent: the report's "
-        "asymmetric pre-shaped aorta (5.1.1).",
-        "aorta": {"shape": "egg", "circumference_mm": 96.0, "n_nodes": 40, "asymmetry": 0.25},
-        "stent": {"circumference_mm": 100.0, "n_nodes": 10},
-    },
-    "blob": {
-        "name": "blob",
-        "description": "Aorta of 96 mm circumference with an inward blob (thrombus), 100 mm "
-        "stent with 10 nodes: the experiment of report figure 5.3.",
-        "aorta": {
-            "shape": "blob",
-            "circumference_mm": 96.0,
-            "n_nodes": 40,
-            "blob_height_mm": 5.0,
-            "blob_width_mm": 14.0,
-            "blob_angle_deg": 90.0,
-        },
-        "stent": {"circumference_mm": 100.0, "n_nodes": 10},
-    },
-    "calcified_nodule": {
-        "name": "calcified_nodule",
-        "description": "Round 24 mm neck (75.4 mm circumference) with a 3 mm calcified nodule "
-        "(rigid, held in place: docs/tissue.md), 15 % oversized stent (86.7 mm).",
-        "aorta": {
-            "shape": "blob",
-            "circumference_mm": 75.4,
-            "n_nodes": 40,
-            "blob_height_mm": 3.0,
-            "blob_width_mm": 12.0,
-            "blob_angle_deg": 90.0,
-            "tissue_arcs": [["calcium", 60.0, 120.0]],
-        },
-        "stent": {"circumference_mm": 86.7, "n_nodes": 10},
-    },
-    "eccentric_thrombus": {
-        "name": "eccentric_thrombus",
-        "description": "Rigid round 24 mm neck (75.4 mm circumference) lined over 210 degrees "
-        "by a 4 mm thrombus layer (compressible; modulus of retrieved human thrombi "
-        "[Boodt2021], docs/tissue.md), 15 % oversized stent (86.7 mm).",
-        "aorta": {
-            "shape": "round",
-            "circumference_mm": 75.4,
-            "n_nodes": 40,
-            "rigid": True,
-            "tissue_arcs": [["thrombus", -15.0, 195.0]],
-            "thrombus_thickness_mm": 4.0,
-            "thrombus_modulus_kpa": 560.0,
-        },
-        "stent": {"circumference_mm": 86.7, "n_nodes": 10},
-    },
-    "triangle": {
-        "name": "triangle",
-        "description": "The report's pre-shaped pair of two triangles (5.1.1): a triangular "
-        "stent in a triangular aorta.",
-        "aorta": {"shape": "triangle", "circumference_mm": 96.0, "n_nodes": 30},
-        "stent": {"shape": "triangle", "circumference_mm": 100.0, "n_nodes": 12},
-    },
-    "rectangle": {
-        "name": "rectangle",
-        "description": "The report's pre-shaped pair of two rectangular boxes (5.1.1).",
-        "aorta": {"shape": "rectangle", "circumference_mm": 96.0, "n_nodes": 40},
-        "stent": {"shape": "rectangle", "circumference_mm": 100.0, "n_nodes": 12},
-    },
-}
+#: Built-in scenes, read from ``data/scenes.toml``. Values not given are the record defaults
+#: (report Table 5.1 tuning).
+BUILTIN_SCENES: dict[str, dict[str, Any]] = tomllib.loads(
+    (Path(__file__).resolve().parent / "data" / "scenes.toml").read_text(encoding="utf-8")
+)
 
 
 def builtin_names() -> list[str]:
