@@ -48,18 +48,24 @@ def round_tube_scene(
 
     ``params`` go to :func:`~stent_pymunk.params.parameter_set` (e.g. ``tissue_support_Pa_per_m``).
     """
+    aorta = AortaSpec(shape="round", circumference_mm=math.pi * CHECK_DIAMETER_MM, n_nodes=n_wall)
+    params_ = parameter_set("calibrated", ep_pa=ep_pa, **params)
+    return _check_scene("round-tube-check", aorta, oversize, 0.9, n_stent, params_, engine, solver)
+
+
+def _check_scene(name, aorta, oversize, crimp, n_stent, params, engine, solver) -> Scene:
+    """A check's scene: a stent ``oversize`` larger than the neck, crimped to ``crimp`` d0.
+
+    ``d0`` is :data:`CHECK_DIAMETER_MM`; the run is 60 s at the fast quality.
+    """
     d0 = CHECK_DIAMETER_MM
-    return Scene(
-        name="round-tube-check",
-        aorta=AortaSpec(shape="round", circumference_mm=math.pi * d0, n_nodes=n_wall),
-        stent=StentSpec(
-            circumference_mm=math.pi * d0 * (1 + oversize),
-            n_nodes=n_stent,
-            crimped_diameter_mm=0.9 * d0,
-        ),
-        params=parameter_set("calibrated", ep_pa=ep_pa, **params),
-        simulation=SimSettings(engine=engine, solver=solver, quality="fast", t_max_s=60.0),
+    stent = StentSpec(
+        circumference_mm=math.pi * d0 * (1 + oversize),
+        n_nodes=n_stent,
+        crimped_diameter_mm=crimp * d0,
     )
+    sim = SimSettings(engine=engine, solver=solver, quality="fast", t_max_s=60.0)
+    return Scene(name=name, aorta=aorta, stent=stent, params=params, simulation=sim)
 
 
 @dataclass(frozen=True)
@@ -132,20 +138,14 @@ def ellipse_scene(
     path; the quasi-static solve of this case can end on another (folded) equilibrium or not
     converge (``docs/calibration.md``).
     """
-    d0 = CHECK_DIAMETER_MM
-    return Scene(
-        name="ellipse-support",
-        aorta=AortaSpec(
-            shape="ellipse", axis_ratio=axis_ratio, circumference_mm=math.pi * d0, n_nodes=n_wall
-        ),
-        stent=StentSpec(
-            circumference_mm=math.pi * d0 * (1 + oversize),
-            n_nodes=n_stent,
-            crimped_diameter_mm=0.8 * d0,
-        ),
-        params=parameter_set("calibrated", tissue_support_Pa_per_m=k_s_pa_per_m),
-        simulation=SimSettings(engine=engine, solver=solver, quality="fast", t_max_s=60.0),
+    aorta = AortaSpec(
+        shape="ellipse",
+        axis_ratio=axis_ratio,
+        circumference_mm=math.pi * CHECK_DIAMETER_MM,
+        n_nodes=n_wall,
     )
+    params = parameter_set("calibrated", tissue_support_Pa_per_m=k_s_pa_per_m)
+    return _check_scene("ellipse-support", aorta, oversize, 0.8, n_stent, params, engine, solver)
 
 
 def ellipse_final_ratio(scene: Scene) -> tuple[float, float, str, dict | None]:

@@ -486,13 +486,11 @@ def analyse_seal(
     uncovered = _polygonal(lumen.difference(stent_poly)) if stent_poly.area else lumen
     gaps = _gaps(w, lumen, stent_poly, uncovered, c, centre) if np.any(w.excess > c) else []
     depth, reflex, r_stent = _infolding(stent)
-    if not stent_simple:
-        sealed, rule = False, "stent_self_intersects"
-    else:
-        sealed, rule = (False, "gap_exceeds_tolerance") if gaps else _SEALED
+    rule = "gap_exceeds_tolerance" if gaps else "no_gap_beyond_tolerance"
+    rule = rule if stent_simple else "stent_self_intersects"
     outside = w.dist[~w.inside] if w.inside is not None else w.dist
     return SealResult(
-        sealed=sealed,
+        sealed=rule == "no_gap_beyond_tolerance",
         rule=rule,
         n_gaps=len(gaps),
         gap_area_mm2=float(sum(g.area_mm2 for g in gaps)),
@@ -521,9 +519,6 @@ def analyse_seal(
     )
 
 
-_SEALED = (True, "no_gap_beyond_tolerance")
-
-
 class _WallSamples(NamedTuple):
     """The densified wall of :func:`analyse_seal` and each point's distance to the stent."""
 
@@ -550,14 +545,7 @@ def _wall_samples(
     return _WallSamples(wpts, 0.5 * (seg + np.roll(seg, 1)), dist, excess, inside)
 
 
-def _gaps(
-    w: _WallSamples,
-    lumen: _Polygonal,
-    stent_poly: _Polygonal,
-    uncovered: _Polygonal,
-    c: float,
-    centre: np.ndarray,
-) -> list[Gap]:
+def _gaps(w: _WallSamples, lumen, stent_poly, uncovered, c: float, centre) -> list[Gap]:
     """The leak regions, largest first.
 
     A region is a part of the lumen beyond the band ``c`` round the stent that holds a wall
@@ -577,9 +565,7 @@ def _gaps(
     return sorted(gaps, key=lambda g: -g.area_mm2)
 
 
-def _gap(
-    w: _WallSamples, region: _Polygonal, idx: np.ndarray, stent_poly: _Polygonal, centre
-) -> Gap:
+def _gap(w: _WallSamples, region, idx: np.ndarray, stent_poly, centre) -> Gap:
     """One leak region with its wall points ``idx``."""
     k = idx[np.argmax(w.dist[idx])]
     wide = w.pts[k]
