@@ -118,6 +118,15 @@ def _check_bool(errors: list[str], name: str, value) -> None:
         errors.append(f"{name} = {value!r}: must be true or false (a boolean, not a string)")
 
 
+def _lists(v):
+    return [_lists(x) for x in v] if isinstance(v, tuple) else v
+
+
+def _plain(record, drop: tuple = ()) -> dict:
+    """A record as a TOML/JSON-safe dict: tuples as lists, ``None`` and ``drop`` entries out."""
+    return {k: _lists(v) for k, v in asdict(record).items() if v is not None and (k, v) not in drop}
+
+
 def _raise(errors: list[str], where: str) -> None:
     if errors:
         raise InputError(f"{where}: " + "; ".join(errors))
@@ -300,13 +309,7 @@ class ModelParams:
 
     def to_dict(self) -> dict:
         """Plain dict (JSON/TOML-safe), ``None`` entries and unset calibrated fields dropped."""
-        d = {k: v for k, v in asdict(self).items() if v is not None}
-        for k, default in (("damping", "tuned"), ("parameter_set", "report")):
-            if d.get(k) == default:
-                del d[k]
-        if self.stent_law_points is not None:
-            d["stent_law_points"] = [list(p) for p in self.stent_law_points]
-        return d
+        return _plain(self, drop=(("damping", "tuned"), ("parameter_set", "report")))
 
 
 def _law_points(v, errors: list[str]) -> tuple[tuple[float, float], ...] | None:
@@ -460,17 +463,8 @@ class AortaSpec:
         _raise(errors, "aorta")
 
     def to_dict(self) -> dict:
-        """Plain dict, ``None`` entries dropped (``points_mm`` as a list of [x, y])."""
-        d = {k: v for k, v in asdict(self).items() if v is not None}
-        if self.points_mm is not None:
-            d["points_mm"] = [list(p) for p in self.points_mm]
-        if self.tissue is not None:
-            d["tissue"] = list(self.tissue)
-        if self.tissue_arcs:
-            d["tissue_arcs"] = [list(a) for a in self.tissue_arcs]
-        else:
-            d.pop("tissue_arcs", None)
-        return d
+        """Plain dict, ``None`` entries and no arcs dropped (``points_mm`` as lists of [x, y])."""
+        return _plain(self, drop=(("tissue_arcs", ()),))
 
 
 def _pairs(
@@ -582,9 +576,7 @@ class StentSpec:
 
     def to_dict(self) -> dict:
         """Plain dict."""
-        d = asdict(self)
-        d["center_mm"] = list(self.center_mm)
-        return d
+        return _plain(self)
 
 
 def _one_of(names: tuple[str, ...]) -> str:
@@ -639,7 +631,7 @@ class SimSettings:
 
     def to_dict(self) -> dict:
         """Plain dict, ``None`` entries dropped."""
-        return {k: v for k, v in asdict(self).items() if v is not None}
+        return _plain(self)
 
 
 @dataclass(frozen=True)
