@@ -1,0 +1,203 @@
+"""3D Slicer markups (``.mrk.json``): curves, landmark points and planes, in and out.
+
+Slicer's markups JSON [Slicer-markups] holds a list of markups, each of a ``type``
+(``Fiducial`` point lists, ``Curve``/``ClosedCurve``, ``Plane``, ...) whose control points are
+given in a ``coordinateSystem`` (``LPS`` or ``RAS``) and ``coordinateUnits`` (``mm`` or
+``um``). The tool works in the LPS world frame, mm (:mod:`stent_pymunk.anatomy.mesh_io`):
+reading converts RAS to LPS and um to mm; writing states ``LPS`` and ``mm``, so Slicer loads
+the planes and landmarks onto the patient's surface.
+
+>>> import tempfile, pathlib
+>>> d = pathlib.Path(tempfile.mkdtemp())
+>>> mk = Markups(points={"lowest renal": (1.0, 2.0, 3.0)},
+...              planes={"proximal": ((0.0, 0.0, 30.0), (0.0, 0.0, 1.0))})
+>>> p = write_markups(d / "landmarks.mrk.json", mk)
+>>> back = read_markups(p)
+>>> back.points["lowest renal"], back.planes["proximal"][1]
+((1.0, 2.0, 3.0), (0.0, 0.0, 1.0))
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stent_pymunk import _io
+from stent_pymunk.errors import InputError
+
+__all__ = ["Markups", "read_markups", "write_markups", "SCHEMA"]
+
+#: The schema URL Slicer writes (version 1.0.3 of the markups schema).
+SCHEMA = (
+    "https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/"
+    "Resources/Schema/markups-schema-v1.0.3.json#"
+)
+#: Largest markups file read, bytes (a planning file is a few kB).
+MAX_MARKUPS_BYTES = 16 << 20
+#: Most control points of one markup.
+MAX_CONTROL_POINTS = 100_000
+
+#: Sign of each axis from the file's frame to LPS.
+_TO_LPS = {"LPS": np.array([1.0, 1.0, 1.0]), "RAS": np.array([-1.0, -1.0, 1.0])}
+_TO_MM = {"mm": 1.0, "um": 1e-3}
+
+Vec = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Markups:
+    """What the tool reads from or writes to a markups file, LPS world frame, mm.
+
+    Attributes
+    ----------
+    points : dict[str, tuple]
+        Landmarks by label (every control point of every ``Fiducial`` markup).
+    curves : dict[str, numpy.ndarray]
+        ``(n, 3)`` polylines by markup name (``Curve`` and ``ClosedCurve``).
+    planes : dict[str, tuple]
+        ``(centre, unit normal)`` by markup name (``Plane``).
+    """
+
+    points: dict[str, Vec] = field(default_factory=dict)
+    curves: dict[str, np.ndarray] = field(default_factory=dict)
+    planes: dict[str, tuple[Vec, Vec]] = field(default_factory=dict)
+
+
+def _vec(value: Any, where: str) -> np.ndarray:
+    ok = isinstance(value, list) and len(value) == 3
+    ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in value)
+    v = np.asarray(value, dtype=float) if ok else np.full(3, np.nan)
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"{where} = {value!r:.80}: must be three finite numbers")
+    return v
+
+
+def _frame(mk: dict, where: str) -> tuple[np.ndarray, float]:
+    system = mk.get("coordinateSystem", "LPS")
+    units = mk.get("coordinateUnits", "mm")
+    if isinstance(units, list) and units:  # the DICOM code triple ["mm", "UCUM", ...]
+        units = units[0]
+    if system not in _TO_LPS:
+        raise InputError(f"{where}.coordinateSystem = {system!r}: must be one of LPS, RAS")
+    if units not in _TO_MM:
+        raise InputError(f"{where}.coordinateUnits = {units!r}: must be one of mm, um")
+    return _TO_LPS[system], _TO_MM[units]
+
+
+def _control_points(mk: dict, where: str) -> list[tuple[str, np.ndarray]]:
+    cps = mk.get("controlPoints", [])
+    if not isinstance(cps, list) or len(cps) > MAX_CONTROL_POINTS:
+        raise InputError(f"{where}.controlPoints: must be a list of at most {MAX_CONTROL_POINTS}")
+    sign, scale = _frame(mk, where)
+    out = []
+    for i, cp in enumerate(cps):
+        if not isinstance(cp, dict) or cp.get("positionStatus", "defined") != "defined":
+            continue  # an unplaced point (Slicer's "undefined"/"missing") carries no position
+        pos = _vec(cp.get("position"), f"{where}.controlPoints[{i}].position")
+        out.append((str(cp.get("label", f"{mk.get('name', 'point')}-{i + 1}")), pos * sign * scale))
+    return out
+
+
+def _tuple(v: np.ndarray) -> Vec:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def _plane(mk: dict, where: str) -> tuple[Vec, Vec]:
+    sign, scale = _frame(mk, where)
+    cps = _control_points(mk, where)
+    if "center" in mk:
+        centre = _vec(mk["center"], f"{where}.center") * sign * scale
+    elif cps:
+        centre = cps[0][1]
+    else:
+        raise InputError(f"{where}: a plane needs a center or a control point")
+    normal = _vec(mk.get("normal"), f"{where}.normal") * sign
+    length = float(np.linalg.norm(normal))
+    if length == 0.0:
+        raise InputError(f"{where}.normal: is zero; must be a direction")
+    return _tuple(centre), _tuple(normal / length)
+
+
+def read_markups(path: str | Path) -> Markups:
+    """Read a Slicer ``.mrk.json`` file: landmarks, curves and planes in LPS mm.
+
+    Markup types the tool does not use (``Line``, ``Angle``, ``ROI``) are skipped.
+
+    Raises
+    ------
+    InputError
+        Not JSON, not a markups file, a position that is not three finite numbers, an
+        unknown coordinate system or unit, a plane without a normal.
+    """
+    p = Path(path)
+    try:
+        if p.stat().st_size > MAX_MARKUPS_BYTES:
+            raise InputError(f"{p}: larger than {MAX_MARKUPS_BYTES} bytes; not a markups file")
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{p}: cannot be read as markups JSON ({exc})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("markups"), list):
+        raise InputError(f"{p}: no 'markups' list: not a Slicer .mrk.json file")
+    out = Markups()
+    for k, mk in enumerate(doc["markups"]):
+        if not isinstance(mk, dict):
+            raise InputError(f"{p}: markups[{k}] must be an object")
+        where, kind = f"{p.name}: markups[{k}]", mk.get("type")
+        name = str(mk.get("name") or f"{kind}-{k + 1}")
+        if kind == "Fiducial":
+            out.points.update((label, _tuple(v)) for label, v in _control_points(mk, where))
+        elif kind in ("Curve", "ClosedCurve"):
+            pts = [v for _, v in _control_points(mk, where)]
+            if len(pts) < 2:
+                raise InputError(f"{where}: a curve needs at least 2 control points")
+            out.curves[name] = np.array(pts)
+        elif kind == "Plane":
+            out.planes[name] = _plane(mk, where)
+    return out
+
+
+def _cp(label: str, v) -> dict:
+    return {"label": label, "position": [float(x) for x in v], "positionStatus": "defined"}
+
+
+def _plane_record(name: str, centre, normal) -> dict:
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    # an orthonormal frame with the normal as its z axis (Slicer's objectToBase rotation)
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(n, a)
+    u /= np.linalg.norm(u)
+    w = np.cross(n, u)
+    obj = np.eye(4)
+    obj[:3, 0], obj[:3, 1], obj[:3, 2], obj[:3, 3] = u, w, n, centre
+    return {
+        "type": "Plane",
+        "name": name,
+        "planeType": "PointNormal",
+        "center": [float(x) for x in centre],
+        "normal": [float(x) for x in n],
+        "objectToBase": [float(x) for x in obj.ravel()],
+        "controlPoints": [_cp(name, centre)],
+    }
+
+
+def write_markups(path: str | Path, markups: Markups, *, root: str | Path | None = None) -> Path:
+    """Write ``markups`` as one Slicer ``.mrk.json`` file (LPS, mm), atomically.
+
+    The landmarks become one ``Fiducial`` list named "landmarks", each curve a ``Curve`` and
+    each plane a ``PointNormal`` ``Plane``.
+    """
+    frame = {"coordinateSystem": "LPS", "coordinateUnits": "mm"}
+    items: list[dict] = []
+    if markups.points:
+        cps = [_cp(label, v) for label, v in markups.points.items()]
+        items.append({"type": "Fiducial", "name": "landmarks", "controlPoints": cps})
+    for name, pts in markups.curves.items():
+        cps = [_cp(f"{name}-{i + 1}", v) for i, v in enumerate(np.asarray(pts, float))]
+        items.append({"type": "Curve", "name": name, "controlPoints": cps})
+    items += [_plane_record(name, c, n) for name, (c, n) in markups.planes.items()]
+    doc = {"@schema": SCHEMA, "markups": [{**frame, **it} for it in items]}
+    return _io.write_json(path, doc, root=root)
