@@ -112,7 +112,8 @@ def test_select_stores_the_start_spread_and_shows_the_column(probed):
     assert res.runs
     for r in res.runs:
         p = r.probe
-        assert p is not None and p.extra_runs == 2 and len(p.starts) == 3
+        assert p is not None and p.extra_runs == len(p.starts) - 1
+        assert len(p.starts) == 3 or not p.agree  # all starts, or up to the first disagreement
         assert p.starts[0]["status"] == r.status
         assert p.agree == (len(set(p.verdicts)) == 1)
         assert p.spread_pct is not None and 0.0 <= p.spread_pct < 50.0
@@ -121,7 +122,7 @@ def test_select_stores_the_start_spread_and_shows_the_column(probed):
     assert "ST*" in format_selection_table(res)
     d = res.to_dict()
     sim = next(c["simulation"] for c in d["candidates"] if c["simulation"])
-    assert sim["start_spread"]["extra_runs"] == 2
+    assert sim["start_spread"]["extra_runs"] in (1, 2)
     assert any(x["criterion"] == "start" for c in d["candidates"] for x in c["lights"])
     json.dumps(d, allow_nan=False)
     # off: no probe, no column
@@ -165,3 +166,86 @@ def test_a_neck_whose_verdict_depends_on_the_start_gets_the_amber_light():
     light = p.light()
     assert light.colour == "amber" and "verdict depends on the start" in light.reason
     assert p.spread_pct is not None and p.spread_pct > 1.0
+
+
+def test_probes_stop_at_the_first_disagreeing_start():
+    # Stub runner: the probes of the 26 mm run disagree at the first start, the 28 mm run's
+    # never. The 26 mm run is amber after one extra run; the 28 mm one runs every start;
+    # each round is one batch.
+    from stent_pymunk.selection.records import SimRun
+
+    runs = [SimRun("proximal", 26.0, "sealed"), SimRun("proximal", 28.0, "sealed")]
+    batches = []
+
+    def run_tasks(tasks):
+        batches.append([t["diameter"] for t in tasks])
+        return [
+            {"status": "not sealed" if t["diameter"] == 26.0 else "sealed", "wall_time_s": 0.1}
+            for t in tasks
+        ]
+
+    kw = {"engine": "pymunk", "quality": "fast", "n_stent_nodes": 10, "n_wall_nodes": 40}
+    out = probes.probe_runs(_ellipse(12.0, 10.5), runs, run_tasks=run_tasks, **kw)
+    assert batches == [[26.0, 28.0], [28.0], [28.0]]
+    a, b = (r.probe for r in out)
+    assert (a.extra_runs, a.agree, a.verdicts) == (1, False, ("sealed", "not sealed"))
+    assert a.light().colour == "amber"
+    assert (b.extra_runs, b.agree, len(b.starts)) == (3, True, 4)
+    assert b.light().colour == "grey"
+
+
+def test_a_clear_leak_is_not_probed_and_says_why():
+    from stent_pymunk.selection.records import SimRun
+
+    def run(status, excess, tol=0.5):
+        return SimRun(
+            "proximal", 26.0, status, seal={"max_excess_mm": excess, "contact_tol_mm": tol}
+        )
+
+    clear = run("not sealed", 0.5 + probes.LEAK_MARGIN_MM + 0.01)
+    edge = run("not sealed", 0.5 + probes.LEAK_MARGIN_MM - 0.01)
+    assert "fabric allowance" in probes.needs_probe(clear)
+    assert probes.needs_probe(edge) == ""
+    assert probes.needs_probe(run("sealed", 0.0)) == ""  # sealed runs are always probed
+    calls = []
+    out = probes.probe_runs(
+        _ellipse(12.0, 10.5),
+        [clear, edge],
+        run_tasks=lambda tasks: (
+            calls.append(len(tasks)) or [{"status": "not sealed", "wall_time_s": 0.0}] * len(tasks)
+        ),
+        engine="pymunk",
+        quality="fast",
+        n_stent_nodes=10,
+        n_wall_nodes=40,
+    )
+    assert calls == [1, 1, 1]  # only the edge case, one start per round
+    light = out[0].probe.light()
+    assert light.colour == "grey" and light.reason.startswith("not probed")
+    assert out[0].probe.to_dict()["skipped"] and out[0].probe.extra_runs == 0
+
+
+@pytest.mark.slow  # 12 quasi-static runs of the robustness suite's cases
+@pytest.mark.parametrize(
+    ("shape", "oversize", "tissue", "amber"),
+    [
+        ("two-nodules", 0.30, "hard", True),  # "not sealed" by 0.01 mm: start-dependent
+        ("flattened", 0.20, "soft", True),  # sealed, start-dependent
+        ("noise-2mm", 0.10, "hard", False),  # a 3 mm leak: not probed, and no start seals it
+    ],
+)
+def test_the_probe_rule_keeps_the_suites_amber_lights(shape, oversize, tissue, amber):
+    # benchmarks/probe_gate.py runs this on all 108 cases; here three of its rows.
+    import test_robustness as T
+
+    from stent_pymunk.selection.records import SimRun
+    from stent_pymunk.simulation import simulate
+
+    case = T.Case(shape, oversize, tissue)
+    runs = []
+    for s in [None, *probes.probe_starts(case.polygon, T.N_STENT)]:
+        res = simulate(T.scene(case, "pymunk", "fast", "quasi_static", start=s))
+        status = "sealed" if res.seal.sealed else "not sealed"
+        runs.append(SimRun("case", case.diameter_mm, status, seal=res.seal.to_dict()))
+    assert (len({r.status for r in runs}) > 1) == amber  # the light of all starts
+    assert (probes.needs_probe(runs[0]) == "") == amber  # the rule probes exactly these
