@@ -37,10 +37,12 @@ from stent_pymunk.errors import InputError
 __all__ = [
     "OpenEnd",
     "open_ends",
+    "open_closed_surface",
     "compute_centerlines",
     "compute_centerline",
     "resolve_centerline",
     "resolve_network",
+    "check_frame",
     "vmtk_available",
 ]
 
@@ -96,6 +98,52 @@ def open_ends(mesh: SurfaceMesh) -> list[OpenEnd]:
     return sorted(ends, key=lambda e: -e.radius_mm)
 
 
+#: A surface with fewer than two open ends (a label map's lumen inside the volume) is cut open
+#: this fraction of its extent inside each extreme along its principal axis (judgement: past a
+#: rounded or blurred vessel end, short of the vessel's course).
+EXTREME_CUT_FRACTION = 0.05
+
+
+def _clip(mesh: SurfaceMesh, planes) -> SurfaceMesh:
+    """``mesh`` with the side of each ``(origin, normal)`` plane the normal points away from cut."""
+    v = _vtk()
+    out = _to_vtk_polydata(mesh.points, polys=mesh.triangles)
+    for origin, normal in planes:
+        plane = v.vtkPlane()
+        plane.SetOrigin(*map(float, origin))
+        plane.SetNormal(*map(float, normal))
+        clip = v.vtkClipPolyData()
+        clip.SetInputData(out)
+        clip.SetClipFunction(plane)
+        _run_vtk(clip, f"centerline: opening {mesh.source or 'the surface'}")
+        out = clip.GetOutput()
+    rec = _to_polydata_record(v, out)
+    tris = np.array(rec.polys, np.int64).reshape(-1, 3)
+    return SurfaceMesh(rec.points, tris, source=mesh.source)
+
+
+def open_closed_surface(mesh: SurfaceMesh) -> SurfaceMesh:
+    """``mesh`` if it has two open ends or more, else cut open at its principal axis' extremes.
+
+    A label map's lumen that stays inside the volume meshes to a closed surface; VMTK's seeds
+    are open ends, so it is cut by planes normal to the principal axis (of its points)
+    :data:`EXTREME_CUT_FRACTION` of its extent inside each extreme (only the extreme away from
+    its one open end, if it has one). A label map's lumen that leaves the volume is open there
+    already (:func:`~stent_pymunk.anatomy.label_map.surface_from_label`).
+    """
+    ends = open_ends(mesh)
+    if len(ends) >= 2:
+        return mesh
+    c = mesh.points.mean(axis=0)
+    axis = np.linalg.svd(mesh.points - c, full_matrices=False)[2][0]
+    t = (mesh.points - c) @ axis
+    cut = EXTREME_CUT_FRACTION * float(t.max() - t.min())
+    planes = [(c + axis * (t.min() + cut), axis), (c + axis * (t.max() - cut), -axis)]
+    if ends:  # keep the open end; cut the far extreme
+        planes = [planes[int(float((ends[0].center_mm - c) @ axis) < 0)]]
+    return _clip(mesh, planes)
+
+
 def vmtk_available() -> bool:
     """Whether the optional ``vmtk`` package can be imported."""
     try:
@@ -141,7 +189,8 @@ def compute_centerlines(
     Parameters
     ----------
     mesh : SurfaceMesh
-        The lumen surface, open at the vessel's ends (at least two open ends).
+        The lumen surface, open at the vessel's ends; a closed one is opened by
+        :func:`open_closed_surface`.
     source_point : array_like, optional
         (3,) a point near the open end where the centerlines start (arc length 0). Default:
         the widest open end.
@@ -165,6 +214,7 @@ def compute_centerlines(
     vmtkscripts, vtkvmtk = _import_vmtk()
     if not (np.isfinite(step_mm) and 0.05 <= step_mm <= 10.0):
         raise InputError(f"step_mm = {step_mm}: must be in [0.05, 10] mm")
+    mesh = open_closed_surface(mesh)
     ends = open_ends(mesh)
     if len(ends) < 2:
         raise InputError(
@@ -272,6 +322,60 @@ def resolve_centerline(
     return resolve_network(mesh, path, branch=branch, reverse=reverse)[0]
 
 
+#: A given centerline must lie this much inside the surface's bounding box (grown by
+#: :data:`FRAME_MARGIN_MM`), as a fraction of its points, to be taken as in the surface's frame.
+FRAME_INSIDE_FRACTION = 0.9
+FRAME_MARGIN_MM = 5.0
+#: The usual other frames a centerline comes in, and what to do about each.
+_OTHER_FRAMES = (
+    (
+        np.array([-1.0, -1.0, 1.0]),
+        1.0,
+        "with x and y negated it fits: it is in RAS, the surface in LPS",
+    ),
+    (np.ones(3), 1000.0, "scaled by 1000 it fits: it is in metres, the surface in mm"),
+)
+
+
+def check_frame(mesh: SurfaceMesh, cl: Centerline) -> None:
+    """Refuse a centerline that lies outside the surface (another frame, units or patient)."""
+    lo = mesh.points.min(axis=0) - FRAME_MARGIN_MM
+    hi = mesh.points.max(axis=0) + FRAME_MARGIN_MM
+
+    def inside(pts) -> float:
+        return float(np.mean(np.all((pts >= lo) & (pts <= hi), axis=1)))
+
+    share = inside(cl.points)
+    if share >= FRAME_INSIDE_FRACTION:
+        return
+    hint = next(
+        (
+            why
+            for sign, k, why in _OTHER_FRAMES
+            if inside(cl.points * sign * k) >= FRAME_INSIDE_FRACTION
+        ),
+        "it is in another frame than the surface, or of another patient",
+    )
+    raise InputError(
+        f"centerline {cl.source or ''}: {100 * (1 - share):.0f}% of its points lie outside the "
+        f"surface's box {np.round(lo, 1).tolist()}..{np.round(hi, 1).tolist()} mm; {hint}"
+    )
+
+
+def _read_markups_curve(path: str | Path, *, cell: int = 0, reverse: bool = False) -> Centerline:
+    """Curve ``cell`` (in file order) of a Slicer ``.mrk.json`` file as a centerline (LPS mm)."""
+    from stent_pymunk.anatomy.markups import read_markups
+
+    curves = list(read_markups(path).curves.values())
+    if not 0 <= cell < len(curves):
+        raise InputError(
+            f"--centerline {path}: curve {cell} asked, the file has {len(curves)} curve(s); "
+            "a Slicer centerline is a Curve markup"
+        )
+    pts = curves[cell][::-1] if reverse else curves[cell]
+    return Centerline(pts, None, source=str(path))
+
+
 def resolve_network(
     mesh: SurfaceMesh, path: str | Path | None, *, branch: int = 0, reverse: bool = False
 ) -> tuple[Centerline, list[Centerline]]:
@@ -281,11 +385,13 @@ def resolve_network(
     a reversed centerline has none (the landmarks need the paths from the aortic inlet).
     """
     if path is not None:
-        chosen = read_centerline(path, cell=branch, reverse=reverse)
+        read = _read_markups_curve if str(path).lower().endswith(".mrk.json") else read_centerline
+        chosen = read(path, cell=branch, reverse=reverse)
+        check_frame(mesh, chosen)
         lines: list[Centerline] = []
         while not reverse and len(lines) < 64:
             try:
-                lines.append(read_centerline(path, cell=len(lines)))
+                lines.append(read(path, cell=len(lines)))
             except InputError:
                 break
         return chosen, lines

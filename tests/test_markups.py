@@ -89,3 +89,76 @@ def test_non_utf8_file_is_an_input_error(tmp_path):
     p.write_bytes(b'{"markups": [{"name": "\xe9"}]}')
     with pytest.raises(InputError, match="cannot be read"):
         read_markups(p)
+
+
+# ------------------------------------------------------------------------------------------
+# select --landmarks, a curve as --centerline, planes.mrk.json (issue 29 item 3)
+# ------------------------------------------------------------------------------------------
+
+
+def _neck_case(tmp_path):
+    from stent_pymunk.anatomy.mesh_io import write_centerline, write_surface
+    from stent_pymunk.anatomy.synthetic import aaa_neck
+
+    neck = aaa_neck(11.0, 20.0, ring_step_mm=1.0, n_around=48)
+    mesh = write_surface(tmp_path / "neck.vtp", neck.mesh)
+    cl = write_centerline(tmp_path / "cl.vtp", neck.centerline)
+    return mesh, cl, neck.centerline
+
+
+def _select(tmp_path, out, *extra):
+    from stent_pymunk.cli import main
+
+    mesh, cl, _ = _neck_case(tmp_path)
+    args = ["select", "--mesh", str(mesh), "--engine", "none", "--no-picture", "--quiet"]
+    code = main([*args, "--centerline", str(cl), *extra, "--out", str(tmp_path / out)])
+    assert code == 0
+    return json.loads((tmp_path / out / "selection.json").read_text()), tmp_path / out
+
+
+def _point_at(cl, s):
+    return tuple(float(np.interp(s, cl.arc_length_mm, cl.points[:, k])) for k in range(3))
+
+
+def test_select_landmarks_give_the_proximal_plane_and_planes_round_trip(tmp_path, capsys):
+    _, _, cl = _neck_case(tmp_path)
+    renal = np.array(_point_at(cl, 6.0)) + (3.0, 0.0, 0.0)  # on the wall beside s = 6
+    marks = Markups(points={"Lowest  RENAL": tuple(renal), "aortic bifurcation": _point_at(cl, 30)})
+    f = write_markups(tmp_path / "marks.mrk.json", marks)
+    sel, out = _select(tmp_path, "o", "--landmarks", str(f))
+    assert sel["input"]["proximal_s_mm"] == pytest.approx(6.0, abs=0.05)
+    given = sel["landmarks_given"]
+    assert given["lowest renal"]["distance_mm"] == pytest.approx(3.0, abs=0.05)
+    back = read_markups(out / "planes.mrk.json")
+    for name, plane in sel["input"]["planes"].items():
+        centre, normal = back.planes[name]
+        np.testing.assert_allclose(centre, plane["origin_mm"], atol=1e-9)
+        np.testing.assert_allclose(normal, plane["normal"], atol=1e-9)
+    np.testing.assert_allclose(back.points["lowest renal (given)"], _point_at(cl, 6.0), atol=0.05)
+    assert "neck end" in back.points
+    # --proximal wins over the file
+    sel, _ = _select(tmp_path, "o2", "--landmarks", str(f), "--proximal", "4")
+    assert sel["input"]["proximal_s_mm"] == 4.0
+
+
+def test_select_landmarks_refusals_are_one_line(tmp_path, capsys):
+    from stent_pymunk.cli import main
+
+    mesh, cl, line = _neck_case(tmp_path)
+    far = write_markups(tmp_path / "far.mrk.json", Markups(points={"lowest renal": (0, 0, 900)}))
+    other = write_markups(tmp_path / "o.mrk.json", Markups(points={"renal?": (0, 0, 0)}))
+    for f, needle in ((far, "from the centerline; at most 30 mm"), (other, "no fiducial labelled")):
+        args = ["select", "--mesh", str(mesh), "--centerline", str(cl), "--landmarks", str(f)]
+        assert main([*args, "--engine", "none", "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0], err
+
+
+def test_a_markups_curve_is_a_centerline(tmp_path):
+    _, _, line = _neck_case(tmp_path)
+    curve = write_markups(tmp_path / "cl.mrk.json", Markups(curves={"centerline": line.points}))
+    a, _ = _select(tmp_path, "a", "--proximal", "5")
+    b, _ = _select(tmp_path, "b", "--proximal", "5", "--centerline", str(curve))
+    pa, pb = a["input"]["planes"]["proximal"], b["input"]["planes"]["proximal"]
+    np.testing.assert_allclose(pa["origin_mm"], pb["origin_mm"], atol=1e-9)
+    assert b["input"]["centerline"].endswith("cl.mrk.json")

@@ -218,7 +218,8 @@ def surface_from_label(
     Returns
     -------
     SurfaceMesh
-        A closed triangle surface (open only where the label touches the volume's edge).
+        A closed triangle surface, open where the label leaves the volume through its top or
+        bottom face (cut at the border voxels' centres): a vessel's ends, for the centerline.
     """
     if label is None:
         mask = labels.data != 0
@@ -248,7 +249,21 @@ def surface_from_label(
         any_ax = np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax)))
         lo.append(int(any_ax[0]))
         crop.append(slice(any_ax[0], any_ax[-1] + 1))
-    sub = np.pad(mask[tuple(crop)].astype(np.float32), pad)
+    sub = mask[tuple(crop)].astype(np.float32)
+    # where the lumen leaves the volume it continues past the border (edge padding), and the
+    # surface is cut there, at the border voxels' centres: open ends, not a cap
+    cuts = [
+        (side, float(lo[axial] + (0 if side < 0 else sub.shape[axial] - 1))) for side in (-1, 1)
+    ]
+    cuts = [(side, k) for side, k in cuts if k in (0, mask.shape[axial] - 1)]
+    widths = [(pad, pad)] * 3
+    sub = np.pad(sub, widths, mode="constant")
+    for side, _ in cuts:
+        edge = [slice(None)] * 3
+        edge[axial] = slice(pad, pad + 1) if side < 0 else slice(-pad - 1, -pad)
+        fill = [slice(None)] * 3
+        fill[axial] = slice(0, pad) if side < 0 else slice(-pad, None)
+        sub[tuple(fill)] = sub[tuple(edge)]
     v = _vtk()
     img = v.vtkImageData()
     img.SetDimensions(*sub.shape)
@@ -270,7 +285,21 @@ def surface_from_label(
     fe.ComputeGradientsOff()
     fe.ComputeScalarsOff()
     _run_vtk(fe, source)
-    rec = _to_polydata_record(v, fe.GetOutput())
+    out = fe.GetOutput()
+    for side, k in cuts:  # keep the side of the border voxels' centre plane inside the volume
+        clip = v.vtkClipPolyData()
+        plane = v.vtkPlane()
+        origin = [0.0, 0.0, 0.0]
+        origin[axial] = k - lo[axial] + pad
+        normal = [0.0, 0.0, 0.0]
+        normal[axial] = -float(side)
+        plane.SetOrigin(*origin)
+        plane.SetNormal(*normal)
+        clip.SetInputData(out)
+        clip.SetClipFunction(plane)
+        _run_vtk(clip, source)
+        out = clip.GetOutput()
+    rec = _to_polydata_record(v, out)
     ijk = rec.points + (np.array(lo, float) - pad)
     world = ijk @ labels.affine[:3, :3].T + labels.affine[:3, 3]
     tris = np.array(rec.polys, np.int64).reshape(-1, 3)

@@ -29,7 +29,15 @@ import numpy as np
 from stent_pymunk import _io
 from stent_pymunk.errors import InputError
 
-__all__ = ["Markups", "read_markups", "write_markups", "SCHEMA"]
+__all__ = [
+    "Markups",
+    "read_markups",
+    "write_markups",
+    "SCHEMA",
+    "LANDMARK_LABELS",
+    "landmarks_on_centerline",
+    "plan_markups",
+]
 
 #: The schema URL Slicer writes (version 1.0.3 of the markups schema).
 SCHEMA = (
@@ -201,3 +209,74 @@ def write_markups(path: str | Path, markups: Markups, *, root: str | Path | None
     items += [_plane_record(name, c, n) for name, (c, n) in markups.planes.items()]
     doc = {"@schema": SCHEMA, "markups": [{**frame, **it} for it in items]}
     return _io.write_json(path, doc, root=root)
+
+
+#: Fiducial labels ``select --landmarks`` uses (case and repeated spaces ignored) -> landmark.
+#: The lowest renal point is placed at the lowest renal artery's inferior edge on the aortic
+#: wall: its arc length on the centerline is the proximal (neck) plane.
+LANDMARK_LABELS = {
+    "lowest renal": "lowest renal",
+    "lowest renal artery": "lowest renal",
+    "bifurcation": "aortic bifurcation",
+    "aortic bifurcation": "aortic bifurcation",
+}
+#: A landmark farther than this from the centerline is refused (another frame, or patient).
+MAX_LANDMARK_DISTANCE_MM = 30.0
+
+
+def _on_polyline(points: np.ndarray, s: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+    """(arc length, distance) of the point of the polyline nearest ``p``."""
+    a, d = points[:-1], np.diff(points, axis=0)
+    t = np.clip(
+        np.einsum("ij,ij->i", p - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1
+    )
+    gap = np.linalg.norm(a + t[:, None] * d - p, axis=1)
+    i = int(np.argmin(gap))
+    return float(s[i] + t[i] * (s[i + 1] - s[i])), float(gap[i])
+
+
+def landmarks_on_centerline(path: str | Path, cl) -> dict[str, dict]:
+    """The landmarks of a markups file (:data:`LANDMARK_LABELS`) placed on the centerline.
+
+    Returns
+    -------
+    dict
+        Landmark name -> ``{"label", "point_mm", "s_mm", "distance_mm"}`` (the arc length of
+        the centerline's point nearest the fiducial, and how far it is).
+
+    Raises
+    ------
+    InputError
+        No fiducial with an accepted label, or one farther than
+        :data:`MAX_LANDMARK_DISTANCE_MM` from the centerline.
+    """
+    mk = read_markups(path)
+    found: dict[str, dict] = {}
+    for label, pos in mk.points.items():
+        name = LANDMARK_LABELS.get(" ".join(label.lower().split()))
+        if name is None:
+            continue
+        s, gap = _on_polyline(cl.points, cl.arc_length_mm, np.asarray(pos))
+        if gap > MAX_LANDMARK_DISTANCE_MM:
+            raise InputError(
+                f"--landmarks {path}: {label!r} at {np.round(pos, 1).tolist()} lies {gap:.1f} mm "
+                f"from the centerline; at most {MAX_LANDMARK_DISTANCE_MM:g} mm (another frame?)"
+            )
+        found[name] = {"label": label, "point_mm": list(pos), "s_mm": s, "distance_mm": gap}
+    if not found:
+        raise InputError(
+            f"--landmarks {path}: no fiducial labelled one of {sorted(LANDMARK_LABELS)} (case "
+            f"ignored); labels found: {sorted(mk.points) or 'none'}"
+        )
+    return found
+
+
+def plan_markups(cl, planes: dict, marks: dict[str, float]) -> Markups:
+    """The section planes and the landmarks (name -> arc length on ``cl``) as markups."""
+    from stent_pymunk.anatomy.landmarks import _point
+
+    points = {name: _tuple(_point(cl, s)) for name, s in marks.items()}
+    return Markups(
+        points=points,
+        planes={k: (_tuple(pl.origin), _tuple(pl.normal)) for k, pl in planes.items()},
+    )

@@ -82,6 +82,11 @@ def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     )
     g.add_argument("--distal", type=float, help="arc length of the distal (iliac) plane, mm")
     g.add_argument(
+        "--landmarks",
+        help="Slicer .mrk.json fiducials 'lowest renal', 'bifurcation' (docs/input.md); the "
+        "lowest renal gives the proximal plane when --proximal is not given",
+    )
+    g.add_argument(
         "--reverse-centerline", action="store_true", help="arc length 0 at the other end"
     )
     f = parser.add_argument_group("landing zone from section files")
@@ -251,6 +256,33 @@ def _neck_morphology(args: argparse.Namespace, mesh, cl):
     return neck_morphology(mesh, cl, args.proximal, step_mm=step, distal_s_mm=args.neck_end)
 
 
+def _given_landmarks(args: argparse.Namespace, cl, extra: dict) -> bool:
+    """Read ``--landmarks`` into ``extra``; whether its lowest renal gave ``args.proximal``."""
+    if args.landmarks is None:
+        return False
+    from ..anatomy.markups import landmarks_on_centerline
+
+    given = landmarks_on_centerline(_require_file("--landmarks", args.landmarks), cl)
+    extra["landmarks_given"] = given
+    if args.proximal is not None or "lowest renal" not in given:
+        return False
+    args.proximal = given["lowest renal"]["s_mm"]
+    return True
+
+
+def _write_plan_markups(out: Path, cl, sections: dict, extra: dict, morphology) -> Path:
+    """``planes.mrk.json``: the section planes, the landmarks and the neck end (LPS, mm)."""
+    from ..anatomy.landmarks import landmark_marks
+    from ..anatomy.markups import plan_markups, write_markups
+
+    marks = landmark_marks(extra.get("landmarks"))
+    marks |= {f"{k} (given)": v["s_mm"] for k, v in extra.get("landmarks_given", {}).items()}
+    if morphology is not None and morphology.neck_end_s_mm is not None:
+        marks["neck end"] = morphology.neck_end_s_mm
+    planes = {k: sec.plane for k, sec in sections.items()}
+    return write_markups(out / "planes.mrk.json", plan_markups(cl, planes, marks))
+
+
 def _with_morphology(anatomy: PatientAnatomy, morphology) -> PatientAnatomy:
     """Fill the anatomy fields that no flag gave from the mesh's neck morphology.
 
@@ -314,7 +346,9 @@ def run_select_command(args: argparse.Namespace) -> int:
         write_selection_json,
     )
 
-    mesh_mode = any(getattr(args, k) is not None for k in ("mesh", "centerline", "proximal"))
+    mesh_mode = any(
+        getattr(args, k) is not None for k in ("mesh", "centerline", "proximal", "landmarks")
+    )
     file_mode = args.section is not None or args.distal_section is not None
     if mesh_mode and file_mode:
         raise InputError(
@@ -351,7 +385,10 @@ def run_select_command(args: argparse.Namespace) -> int:
             reverse=args.reverse_centerline,
         )
         network = network if args.centerline_branch == 0 else [cl]  # landmarks: on branch 0
+        from_file = _given_landmarks(args, cl, extra)
         args.proximal, extra["landmarks"], lengths = resolve_landmarks(mesh, network, args.proximal)
+        if from_file and extra["landmarks"]:
+            extra["landmarks"]["proximal_from"] = "--landmarks"
         marks = {"proximal": args.proximal}
         if args.distal is not None:
             marks["distal"] = args.distal
@@ -449,6 +486,8 @@ def run_select_command(args: argparse.Namespace) -> int:
         print(planning_text(result.extra["planning"]), file=_stream(args))
     sys.stdout.flush()
     paths = {"selection": write_selection_json(result, out)}
+    if cl is not None:
+        paths["planes"] = _write_plan_markups(out, cl, sections, extra, morphology)
     if not args.no_picture:
         png = write_candidates_png(result, out)
         if png is not None:
