@@ -324,7 +324,7 @@ def resolve_centerline(
 
 #: A given centerline must lie this much inside the surface's bounding box (grown by
 #: :data:`FRAME_MARGIN_MM`), as a fraction of its points, to be taken as in the surface's frame.
-FRAME_INSIDE_FRACTION = 0.9
+FRAME_INSIDE_FRACTION = 0.5
 FRAME_MARGIN_MM = 5.0
 #: The usual other frames a centerline comes in, and what to do about each.
 _OTHER_FRAMES = (

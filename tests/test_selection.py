@@ -161,10 +161,12 @@ def tube_files(tmp_path_factory):
     pts = synthetic.straight_centerline(60.0).points
     lines = ["x_mm,y_mm,z_mm"] + [f"{x!r},{y!r},{z!r}" for x, y, z in pts.tolist()]
     (d / "cl.csv").write_text("\n".join(lines) + "\n")
-    # a centerline beside the tube: its planes cut the tube but enclose no centerline point
-    (d / "beside.csv").write_text(
-        "x_mm,y_mm,z_mm\n" + "\n".join(f"40.0,0.0,{z:.1f}" for z in range(61)) + "\n"
-    )
+    # a centerline just beside the tube (inside its box): its planes cut the tube but enclose
+    # no centerline point; one far beside it is in another frame (centerline.check_frame)
+    for name, x in (("beside.csv", 14.0), ("far.csv", 40.0)):
+        (d / name).write_text(
+            "x_mm,y_mm,z_mm\n" + "\n".join(f"{x},0.0,{z:.1f}" for z in range(61)) + "\n"
+        )
     # a longer centerline: beyond z = 60 the plane misses the mesh
     (d / "long.csv").write_text(
         "x_mm,y_mm,z_mm\n" + "\n".join(f"0.0,0.0,{z:.1f}" for z in range(101)) + "\n"
@@ -179,6 +181,7 @@ def tube_files(tmp_path_factory):
         (["--proximal", "-5"], "beyond the centerline"),
         (["--proximal", "80", "--centerline", "long.csv"], "misses the mesh"),
         (["--proximal", "30", "--centerline", "beside.csv"], "no closed loop"),
+        (["--proximal", "30", "--centerline", "far.csv"], "outside the surface's box"),
         (["--proximal", "30", "--mesh", "missing.stl"], "no such file"),
         (["--proximal", "30", "--section", "x.csv"], "not both"),
     ],
