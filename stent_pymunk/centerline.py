@@ -20,6 +20,7 @@ import numpy as np
 
 from stent_pymunk._centerline_cli import RESAMPLING_STEP_MM as RESAMPLING_STEP_MM
 from stent_pymunk._centerline_cli import add_centerline_arguments as add_centerline_arguments
+from stent_pymunk.anatomy.label_map import clip_by_planes
 from stent_pymunk.anatomy.mesh_io import (
     VMTK_RADIUS_ARRAY,
     Centerline,
@@ -105,19 +106,9 @@ EXTREME_CUT_FRACTION = 0.05
 
 
 def _clip(mesh: SurfaceMesh, planes) -> SurfaceMesh:
-    """``mesh`` with the side of each ``(origin, normal)`` plane the normal points away from cut."""
-    v = _vtk()
-    out = _to_vtk_polydata(mesh.points, polys=mesh.triangles)
-    for origin, normal in planes:
-        plane = v.vtkPlane()
-        plane.SetOrigin(*map(float, origin))
-        plane.SetNormal(*map(float, normal))
-        clip = v.vtkClipPolyData()
-        clip.SetInputData(out)
-        clip.SetClipFunction(plane)
-        _run_vtk(clip, f"centerline: opening {mesh.source or 'the surface'}")
-        out = clip.GetOutput()
-    rec = _to_polydata_record(v, out)
+    """``mesh`` cut by each ``(origin, normal)`` plane, keeping the side the normal points to."""
+    pd = _to_vtk_polydata(mesh.points, polys=mesh.triangles)
+    rec = _to_polydata_record(_vtk(), clip_by_planes(pd, planes, "centerline: opening it"))
     tris = np.array(rec.polys, np.int64).reshape(-1, 3)
     return SurfaceMesh(rec.points, tris, source=mesh.source)
 

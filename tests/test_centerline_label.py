@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import SAITTA_DIR
 
-from stent_pymunk.anatomy import write_stl
+from stent_pymunk.anatomy import read_centerline, write_stl
 from stent_pymunk.anatomy.label_map import surface_from_label
 from stent_pymunk.anatomy.mesh import LabelMap
 from stent_pymunk.anatomy.mesh_io import Centerline, write_vtp
@@ -97,10 +97,22 @@ def test_saitta_label_map_centerline_command(tmp_path, capsys):
     f = SAITTA_DIR / "label_aorta_0001.nii.gz"
     if not f.is_file():
         pytest.skip(f"real data absent: {f}")
+    import nibabel
+
+    # its lowest 81 slices (the descending aorta, one lumen leaving at both faces): the whole
+    # map takes VMTK about 2 minutes here
+    img = nibabel.load(str(f))
+    crop = img.slicer[:, :, :81]
+    nibabel.save(
+        nibabel.Nifti1Image(np.asanyarray(crop.dataobj), crop.affine), tmp_path / "d.nii.gz"
+    )
     out = tmp_path / "cl.vtp"
-    assert main(["centerline", str(f), "--out", str(out)]) == 0
-    printed = capsys.readouterr().out
-    assert "branch 0: " in printed and "branch(es)" in printed
+    assert main(["centerline", str(tmp_path / "d.nii.gz"), "--out", str(out)]) == 0
+    assert "1 branch(es)" in capsys.readouterr().out
+    cl = read_centerline(out)
+    assert 75.0 < cl.length_mm < 110.0  # 80 mm between the faces, the aorta a little oblique
+    assert abs(cl.points[0, 2] - cl.points[-1, 2]) == pytest.approx(80.0, abs=1.0)
+    assert 8.0 < float(np.median(cl.radius_mm)) < 16.0  # a descending aorta's radius, mm
 
 
 def test_centerline_in_another_frame_is_named(tmp_path):

@@ -197,6 +197,42 @@ def read_label_map(path: str | Path) -> LabelMap:
     return lm
 
 
+def clip_by_planes(pd, planes, what: str):
+    """``pd`` (vtkPolyData) cut by each ``(origin, normal)`` plane, keeping the normal's side."""
+    v = _vtk()
+    for origin, normal in planes:
+        plane = v.vtkPlane()
+        plane.SetOrigin(*map(float, origin))
+        plane.SetNormal(*map(float, normal))
+        clip = v.vtkClipPolyData()
+        clip.SetInputData(pd)
+        clip.SetClipFunction(plane)
+        _run_vtk(clip, what)
+        pd = clip.GetOutput()
+    return pd
+
+
+def _padded_open(sub: np.ndarray, pad: int, touches: list[int], axial: int) -> tuple:
+    """``sub`` padded by ``pad`` zeros, continued across the faces the lumen leaves by.
+
+    Across each face of voxel axis ``axial`` in ``touches`` (-1 low, +1 high) the padding repeats
+    the border slice; the planes returned (padded voxel coordinates, at those border voxels'
+    centres) cut the surface open there.
+    """
+    out = np.pad(sub, pad)
+    planes = []
+    for side in touches:
+        edge, fill = [slice(None)] * 3, [slice(None)] * 3
+        edge[axial] = slice(pad, pad + 1) if side < 0 else slice(-pad - 1, -pad)
+        fill[axial] = slice(0, pad) if side < 0 else slice(-pad, None)
+        out[tuple(fill)] = out[tuple(edge)]
+        origin, normal = np.zeros(3), np.zeros(3)
+        origin[axial] = pad if side < 0 else out.shape[axial] - pad - 1
+        normal[axial] = -side
+        planes.append((origin, normal))
+    return out, planes
+
+
 def surface_from_label(
     labels: LabelMap, *, label: int | None = None, smooth_sigma_vox: float = 1.0
 ) -> SurfaceMesh:
@@ -249,21 +285,9 @@ def surface_from_label(
         any_ax = np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax)))
         lo.append(int(any_ax[0]))
         crop.append(slice(any_ax[0], any_ax[-1] + 1))
-    sub = mask[tuple(crop)].astype(np.float32)
-    # where the lumen leaves the volume it continues past the border (edge padding), and the
-    # surface is cut there, at the border voxels' centres: open ends, not a cap
-    cuts = [
-        (side, float(lo[axial] + (0 if side < 0 else sub.shape[axial] - 1))) for side in (-1, 1)
-    ]
-    cuts = [(side, k) for side, k in cuts if k in (0, mask.shape[axial] - 1)]
-    widths = [(pad, pad)] * 3
-    sub = np.pad(sub, widths, mode="constant")
-    for side, _ in cuts:
-        edge = [slice(None)] * 3
-        edge[axial] = slice(pad, pad + 1) if side < 0 else slice(-pad - 1, -pad)
-        fill = [slice(None)] * 3
-        fill[axial] = slice(0, pad) if side < 0 else slice(-pad, None)
-        sub[tuple(fill)] = sub[tuple(edge)]
+    # where the lumen leaves the volume (top or bottom face) it is open: not a cap
+    touches = [side for side, face in ((-1, 0), (1, -1)) if np.take(mask, face, axis=axial).any()]
+    sub, cuts = _padded_open(mask[tuple(crop)].astype(np.float32), pad, touches, axial)
     v = _vtk()
     img = v.vtkImageData()
     img.SetDimensions(*sub.shape)
@@ -285,20 +309,7 @@ def surface_from_label(
     fe.ComputeGradientsOff()
     fe.ComputeScalarsOff()
     _run_vtk(fe, source)
-    out = fe.GetOutput()
-    for side, k in cuts:  # keep the side of the border voxels' centre plane inside the volume
-        clip = v.vtkClipPolyData()
-        plane = v.vtkPlane()
-        origin = [0.0, 0.0, 0.0]
-        origin[axial] = k - lo[axial] + pad
-        normal = [0.0, 0.0, 0.0]
-        normal[axial] = -float(side)
-        plane.SetOrigin(*origin)
-        plane.SetNormal(*normal)
-        clip.SetInputData(out)
-        clip.SetClipFunction(plane)
-        _run_vtk(clip, source)
-        out = clip.GetOutput()
+    out = clip_by_planes(fe.GetOutput(), cuts, source)
     rec = _to_polydata_record(v, out)
     ijk = rec.points + (np.array(lo, float) - pad)
     world = ijk @ labels.affine[:3, :3].T + labels.affine[:3, 3]

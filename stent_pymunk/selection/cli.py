@@ -256,31 +256,43 @@ def _neck_morphology(args: argparse.Namespace, mesh, cl):
     return neck_morphology(mesh, cl, args.proximal, step_mm=step, distal_s_mm=args.neck_end)
 
 
-def _given_landmarks(args: argparse.Namespace, cl, extra: dict) -> bool:
-    """Read ``--landmarks`` into ``extra``; whether its lowest renal gave ``args.proximal``."""
-    if args.landmarks is None:
-        return False
-    from ..anatomy.markups import landmarks_on_centerline
+def _landmarks(args: argparse.Namespace, mesh, cl, network: list, extra: dict):
+    """Set ``args.proximal`` and put the landmark records into ``extra``; the tree's lengths.
 
-    given = landmarks_on_centerline(_require_file("--landmarks", args.landmarks), cl)
-    extra["landmarks_given"] = given
-    if args.proximal is not None or "lowest renal" not in given:
-        return False
-    args.proximal = given["lowest renal"]["s_mm"]
-    return True
+    The proximal plane: ``--proximal``, else ``--landmarks``' lowest renal, else the tree's.
+    """
+    from ..anatomy.landmarks import resolve_landmarks
+
+    from_file = False
+    if args.landmarks is not None:
+        from ..anatomy.markups import landmarks_on_centerline
+
+        given = landmarks_on_centerline(_require_file("--landmarks", args.landmarks), cl)
+        extra["landmarks_given"] = given
+        if args.proximal is None and "lowest renal" in given:
+            args.proximal, from_file = given["lowest renal"]["s_mm"], True
+    args.proximal, extra["landmarks"], lengths = resolve_landmarks(mesh, network, args.proximal)
+    if from_file and extra["landmarks"]:
+        extra["landmarks"]["proximal_from"] = "--landmarks"
+    return lengths
 
 
-def _write_plan_markups(out: Path, cl, sections: dict, extra: dict, morphology) -> Path:
-    """``planes.mrk.json``: the section planes, the landmarks and the neck end (LPS, mm)."""
+def _write_plan_markups(out: Path, cl, sections: dict, extra: dict, morphology) -> dict:
+    """``planes.mrk.json``: the section planes, the landmarks and the neck end (LPS, mm).
+
+    Returns ``{"planes": path}``, or nothing without a centerline (section-file mode).
+    """
     from ..anatomy.landmarks import landmark_marks
     from ..anatomy.markups import plan_markups, write_markups
 
+    if cl is None:
+        return {}
     marks = landmark_marks(extra.get("landmarks"))
     marks |= {f"{k} (given)": v["s_mm"] for k, v in extra.get("landmarks_given", {}).items()}
     if morphology is not None and morphology.neck_end_s_mm is not None:
         marks["neck end"] = morphology.neck_end_s_mm
     planes = {k: sec.plane for k, sec in sections.items()}
-    return write_markups(out / "planes.mrk.json", plan_markups(cl, planes, marks))
+    return {"planes": write_markups(out / "planes.mrk.json", plan_markups(cl, planes, marks))}
 
 
 def _with_morphology(anatomy: PatientAnatomy, morphology) -> PatientAnatomy:
@@ -371,7 +383,6 @@ def run_select_command(args: argparse.Namespace) -> int:
         if args.mesh is None:
             raise InputError("select: mesh input needs --mesh as well")
         from ..anatomy import read_surface, section_at
-        from ..anatomy.landmarks import resolve_landmarks
         from ..centerline import resolve_network
 
         mesh = read_surface(_require_file("--mesh", args.mesh))
@@ -385,10 +396,7 @@ def run_select_command(args: argparse.Namespace) -> int:
             reverse=args.reverse_centerline,
         )
         network = network if args.centerline_branch == 0 else [cl]  # landmarks: on branch 0
-        from_file = _given_landmarks(args, cl, extra)
-        args.proximal, extra["landmarks"], lengths = resolve_landmarks(mesh, network, args.proximal)
-        if from_file and extra["landmarks"]:
-            extra["landmarks"]["proximal_from"] = "--landmarks"
+        lengths = _landmarks(args, mesh, cl, network, extra)
         marks = {"proximal": args.proximal}
         if args.distal is not None:
             marks["distal"] = args.distal
@@ -486,8 +494,7 @@ def run_select_command(args: argparse.Namespace) -> int:
         print(planning_text(result.extra["planning"]), file=_stream(args))
     sys.stdout.flush()
     paths = {"selection": write_selection_json(result, out)}
-    if cl is not None:
-        paths["planes"] = _write_plan_markups(out, cl, sections, extra, morphology)
+    paths |= _write_plan_markups(out, cl, sections, extra, morphology)
     if not args.no_picture:
         png = write_candidates_png(result, out)
         if png is not None:
