@@ -6,7 +6,7 @@ runs from the *source* end to each *target* end along the path of maximal inscri
 target, so for an aorta it is the main vessel, not a side branch.
 
 VMTK is an optional extra (``pip install -e ".[centerline]"``, wheels for Python 3.12); without
-it :func:`compute_centerline` raises one :class:`InputError` line saying so. VMTK is imported
+it :func:`compute_centerlines` raises one :class:`InputError` line saying so. VMTK is imported
 only here, so everything else works without it.
 """
 
@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from stent_pymunk._centerline_cli import RESAMPLING_STEP_MM as RESAMPLING_STEP_MM
 from stent_pymunk._centerline_cli import add_centerline_arguments as add_centerline_arguments
@@ -40,8 +42,6 @@ __all__ = [
     "open_ends",
     "open_closed_surface",
     "compute_centerlines",
-    "compute_centerline",
-    "resolve_centerline",
     "resolve_network",
     "check_frame",
     "vmtk_available",
@@ -75,22 +75,11 @@ def open_ends(mesh: SurfaceMesh) -> list[OpenEnd]:
     boundary = uniq[counts == 1]
     if len(boundary) == 0:
         return []
-    # connected components of the boundary edges (union-find on their points)
+    # connected components of the boundary edges: one loop each
     nodes, inv = np.unique(boundary, return_inverse=True)
     inv = inv.reshape(-1, 2)
-    parent = np.arange(len(nodes))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for a, b in inv:
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(i) for i in range(len(nodes))])
+    graph = coo_matrix((np.ones(len(inv)), (inv[:, 0], inv[:, 1])), shape=(len(nodes),) * 2)
+    roots = connected_components(graph, directed=False)[1]
     ends = []
     for r in np.unique(roots):
         pts = mesh.points[nodes[roots == r]]
@@ -275,14 +264,6 @@ def compute_centerlines(
     return [lines[i] for i in np.argsort(radius_at_end, kind="stable")]
 
 
-def compute_centerline(mesh: SurfaceMesh, *, branch: int = 0, **kwargs) -> Centerline:
-    """One branch of :func:`compute_centerlines` (0: to the widest target end)."""
-    lines = compute_centerlines(mesh, **kwargs)
-    if not 0 <= branch < len(lines):
-        raise InputError(f"branch = {branch}: must be in [0, {len(lines) - 1}]")
-    return lines[branch]
-
-
 def write_centerlines(path: str | Path, lines: list[Centerline]) -> Path:
     """Write centerlines as one ``.vtp`` with one line cell per branch (atomically)."""
     pts = np.concatenate([cl.points for cl in lines])
@@ -292,25 +273,6 @@ def write_centerlines(path: str | Path, lines: list[Centerline]) -> Path:
     if all(cl.radius_mm is not None for cl in lines):
         data[VMTK_RADIUS_ARRAY] = np.concatenate([cl.radius_mm for cl in lines])
     return write_vtp(path, pts, lines=cells, point_data=data)
-
-
-def resolve_centerline(
-    mesh: SurfaceMesh, path: str | Path | None, *, branch: int = 0, reverse: bool = False
-) -> Centerline:
-    """The centerline ``select --mesh`` uses: read from ``path``, or computed with VMTK.
-
-    Parameters
-    ----------
-    mesh : SurfaceMesh
-        The surface (used only when ``path`` is None).
-    path : str or Path or None
-        A centerline file, or None to compute one from the surface's open ends.
-    branch : int
-        Which line cell (branch) of the file or of the computed centerlines.
-    reverse : bool
-        Run the centerline the other way (arc length 0 at the other end).
-    """
-    return resolve_network(mesh, path, branch=branch, reverse=reverse)[0]
 
 
 #: A given centerline must lie this much inside the surface's bounding box (grown by
@@ -370,7 +332,12 @@ def _read_markups_curve(path: str | Path, *, cell: int = 0, reverse: bool = Fals
 def resolve_network(
     mesh: SurfaceMesh, path: str | Path | None, *, branch: int = 0, reverse: bool = False
 ) -> tuple[Centerline, list[Centerline]]:
-    """:func:`resolve_centerline` and every path of the network, for the landmarks.
+    """The centerline ``select --mesh`` uses, and every path of the network, for the landmarks.
+
+    ``path``: a centerline file (``.vtp``, ``.vtk``, ``.csv``, or a Slicer ``.mrk.json`` curve),
+    checked against the surface's frame (:func:`check_frame`); None: computed with VMTK from the
+    surface's open ends. ``branch``: which line cell (branch); ``reverse``: arc length 0 at the
+    other end.
 
     The network is every line cell of the file, or every VMTK path from the widest open end;
     a reversed centerline has none (the landmarks need the paths from the aortic inlet).
@@ -411,9 +378,7 @@ def run_centerline_command(args) -> int:
     lines = compute_centerlines(
         mesh,
         source_point=args.source,
-        target_points=None
-        if not args.target
-        else [args.target[i] for i in range(len(args.target))],
+        target_points=args.target or None,
         step_mm=args.step,
     )
     wall = time.perf_counter() - t0

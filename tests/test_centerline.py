@@ -12,10 +12,9 @@ from stent_pymunk.anatomy import read_centerline, read_surface, section_at, writ
 from stent_pymunk.anatomy.mesh_io import SurfaceMesh
 from stent_pymunk.anatomy.synthetic import straight_centerline, straight_tube
 from stent_pymunk.centerline import (
-    compute_centerline,
     compute_centerlines,
     open_ends,
-    resolve_centerline,
+    resolve_network,
     vmtk_available,
 )
 from stent_pymunk.cli import main
@@ -58,12 +57,12 @@ def test_missing_vmtk_is_one_clear_error(tube, monkeypatch):
 
     monkeypatch.setattr(builtins, "__import__", no_vmtk)
     with pytest.raises(InputError, match=r"needs VMTK, which is not installed: pip install"):
-        compute_centerline(tube)
+        compute_centerlines(tube)
 
 
 @needs_vmtk
 def test_tube_centerline_is_the_axis(tube):
-    cl = compute_centerline(tube, source_point=(0, 0, 80))
+    cl = compute_centerlines(tube, source_point=(0, 0, 80))[0]
     assert cl.points[0, 2] == pytest.approx(80.0, abs=0.5)  # starts at the chosen end
     assert cl.length_mm == pytest.approx(80.0, abs=1.0)
     assert np.abs(cl.points[:, :2]).max() < 0.3
@@ -95,7 +94,7 @@ def test_centerline_command_and_select_without_centerline(tube, tmp_path, capsys
     assert cl.radius_mm is not None
     # select --mesh without --centerline computes the same one (start: the widest end, a tie
     # here, so compare lengths, not directions)
-    auto = resolve_centerline(read_surface(surf), None)
+    auto = resolve_network(read_surface(surf), None)[0]
     assert auto.length_mm == pytest.approx(cl.length_mm, abs=1e-3)
 
 

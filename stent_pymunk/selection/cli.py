@@ -282,11 +282,11 @@ def _write_plan_markups(out: Path, cl, sections: dict, extra: dict, morphology) 
 
     Returns ``{"planes": path}``, or nothing without a centerline (section-file mode).
     """
+    if cl is None:
+        return {}
     from ..anatomy.landmarks import landmark_marks
     from ..anatomy.markups import plan_markups, write_markups
 
-    if cl is None:
-        return {}
     marks = landmark_marks(extra.get("landmarks"))
     marks |= {f"{k} (given)": v["s_mm"] for k, v in extra.get("landmarks_given", {}).items()}
     if morphology is not None and morphology.neck_end_s_mm is not None:
