@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from conftest import SAITTA_DIR
@@ -76,6 +78,16 @@ def test_label_map_centerline_is_the_axis(tmp_path):
     assert p[0, 2] == pytest.approx(49.0, abs=0.5) and p[-1, 2] == pytest.approx(0.0, abs=0.5)
     assert np.abs(p[:, 0] - axis_x(p[:, 2])).max() < AXIS_TOL_MM
     assert np.abs(p[:, 1] - 19.5).max() < AXIS_TOL_MM
+    # select --mesh LABEL without --centerline: the same centerline, from the label map's file
+    import nibabel
+
+    f = tmp_path / "tube.nii.gz"
+    nibabel.save(nibabel.Nifti1Image(lm.data, np.diag([-1.0, -1.0, 1.0, 1.0])), f)  # RAS = LPS
+    args = ["select", "--mesh", str(f), "--proximal", "10", "--engine", "none", "--no-picture"]
+    assert main([*args, "--quiet", "--out", str(tmp_path / "o")]) == 0
+    sel = json.loads((tmp_path / "o" / "selection.json").read_text())
+    assert sel["input"]["centerline_length_mm"] == pytest.approx(cl.length_mm, abs=0.5)
+    assert (tmp_path / "o" / "planes.mrk.json").is_file()
 
 
 @needs_vmtk
