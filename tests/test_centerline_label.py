@@ -67,6 +67,14 @@ def test_label_surface_is_open_where_the_lumen_leaves_the_volume():
     assert len(opened) == 2
     for e in opened:
         assert abs(np.hypot(e.center_mm[0], e.center_mm[2]) - 30.0) < 6.0
+    # open at the bottom face only: the far (top) extreme is cut, the open end kept
+    lm, _ = _wavy_tube()
+    lm.data[:, :, 40:] = 0
+    ends = open_ends(open_closed_surface(surface_from_label(lm)))
+    z = sorted(float(e.center_mm[2]) for e in ends)
+    # the top of the surface lies about 39.6 (the last voxel's centre 39, half a voxel and the
+    # blur); the cut 5 % of the 39.6 mm extent below it
+    assert z[0] == pytest.approx(0.0, abs=1e-6) and z[1] == pytest.approx(37.6, abs=0.5)
 
 
 @needs_vmtk
