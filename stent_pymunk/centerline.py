@@ -6,7 +6,7 @@ runs from the *source* end to each *target* end along the path of maximal inscri
 target, so for an aorta it is the main vessel, not a side branch.
 
 VMTK is an optional extra (``pip install -e ".[centerline]"``, wheels for Python 3.12); without
-it :func:`compute_centerline` raises one :class:`InputError` line saying so. VMTK is imported
+it :func:`compute_centerlines` raises one :class:`InputError` line saying so. VMTK is imported
 only here, so everything else works without it.
 """
 
@@ -17,9 +17,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from stent_pymunk._centerline_cli import RESAMPLING_STEP_MM as RESAMPLING_STEP_MM
 from stent_pymunk._centerline_cli import add_centerline_arguments as add_centerline_arguments
+from stent_pymunk.anatomy.label_map import clip_by_planes
 from stent_pymunk.anatomy.mesh_io import (
     VMTK_RADIUS_ARRAY,
     Centerline,
@@ -37,10 +40,10 @@ from stent_pymunk.errors import InputError
 __all__ = [
     "OpenEnd",
     "open_ends",
+    "open_closed_surface",
     "compute_centerlines",
-    "compute_centerline",
-    "resolve_centerline",
     "resolve_network",
+    "check_frame",
     "vmtk_available",
 ]
 
@@ -72,28 +75,53 @@ def open_ends(mesh: SurfaceMesh) -> list[OpenEnd]:
     boundary = uniq[counts == 1]
     if len(boundary) == 0:
         return []
-    # connected components of the boundary edges (union-find on their points)
+    # connected components of the boundary edges: one loop each
     nodes, inv = np.unique(boundary, return_inverse=True)
     inv = inv.reshape(-1, 2)
-    parent = np.arange(len(nodes))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for a, b in inv:
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(i) for i in range(len(nodes))])
+    graph = coo_matrix((np.ones(len(inv)), (inv[:, 0], inv[:, 1])), shape=(len(nodes),) * 2)
+    roots = connected_components(graph, directed=False)[1]
     ends = []
     for r in np.unique(roots):
         pts = mesh.points[nodes[roots == r]]
         c = pts.mean(axis=0)
         ends.append(OpenEnd(c, float(np.linalg.norm(pts - c, axis=1).mean()), len(pts)))
     return sorted(ends, key=lambda e: -e.radius_mm)
+
+
+#: A surface with fewer than two open ends (a label map's lumen inside the volume) is cut open
+#: this fraction of its extent inside each extreme along its principal axis (judgement: past a
+#: rounded or blurred vessel end, short of the vessel's course).
+EXTREME_CUT_FRACTION = 0.05
+
+
+def _clip(mesh: SurfaceMesh, planes) -> SurfaceMesh:
+    """``mesh`` cut by each ``(origin, normal)`` plane, keeping the side the normal points to."""
+    pd = _to_vtk_polydata(mesh.points, polys=mesh.triangles)
+    rec = _to_polydata_record(_vtk(), clip_by_planes(pd, planes, "centerline: opening it"))
+    tris = np.array(rec.polys, np.int64).reshape(-1, 3)
+    return SurfaceMesh(rec.points, tris, source=mesh.source)
+
+
+def open_closed_surface(mesh: SurfaceMesh) -> SurfaceMesh:
+    """``mesh`` if it has two open ends or more, else cut open at its principal axis' extremes.
+
+    A label map's lumen that stays inside the volume meshes to a closed surface; VMTK's seeds
+    are open ends, so it is cut by planes normal to the principal axis (of its points)
+    :data:`EXTREME_CUT_FRACTION` of its extent inside each extreme (only the extreme away from
+    its one open end, if it has one). A label map's lumen that leaves the volume is open there
+    already (:func:`~stent_pymunk.anatomy.label_map.surface_from_label`).
+    """
+    ends = open_ends(mesh)
+    if len(ends) >= 2:
+        return mesh
+    c = mesh.points.mean(axis=0)
+    axis = np.linalg.svd(mesh.points - c, full_matrices=False)[2][0]
+    t = (mesh.points - c) @ axis
+    cut = EXTREME_CUT_FRACTION * float(t.max() - t.min())
+    planes = [(c + axis * (t.min() + cut), axis), (c + axis * (t.max() - cut), -axis)]
+    if ends:  # keep the open end; cut the far extreme
+        planes = [planes[int(float((ends[0].center_mm - c) @ axis) < 0)]]
+    return _clip(mesh, planes)
 
 
 def vmtk_available() -> bool:
@@ -141,7 +169,8 @@ def compute_centerlines(
     Parameters
     ----------
     mesh : SurfaceMesh
-        The lumen surface, open at the vessel's ends (at least two open ends).
+        The lumen surface, open at the vessel's ends; a closed one is opened by
+        :func:`open_closed_surface`.
     source_point : array_like, optional
         (3,) a point near the open end where the centerlines start (arc length 0). Default:
         the widest open end.
@@ -165,6 +194,7 @@ def compute_centerlines(
     vmtkscripts, vtkvmtk = _import_vmtk()
     if not (np.isfinite(step_mm) and 0.05 <= step_mm <= 10.0):
         raise InputError(f"step_mm = {step_mm}: must be in [0.05, 10] mm")
+    mesh = open_closed_surface(mesh)
     ends = open_ends(mesh)
     if len(ends) < 2:
         raise InputError(
@@ -234,14 +264,6 @@ def compute_centerlines(
     return [lines[i] for i in np.argsort(radius_at_end, kind="stable")]
 
 
-def compute_centerline(mesh: SurfaceMesh, *, branch: int = 0, **kwargs) -> Centerline:
-    """One branch of :func:`compute_centerlines` (0: to the widest target end)."""
-    lines = compute_centerlines(mesh, **kwargs)
-    if not 0 <= branch < len(lines):
-        raise InputError(f"branch = {branch}: must be in [0, {len(lines) - 1}]")
-    return lines[branch]
-
-
 def write_centerlines(path: str | Path, lines: list[Centerline]) -> Path:
     """Write centerlines as one ``.vtp`` with one line cell per branch (atomically)."""
     pts = np.concatenate([cl.points for cl in lines])
@@ -253,39 +275,81 @@ def write_centerlines(path: str | Path, lines: list[Centerline]) -> Path:
     return write_vtp(path, pts, lines=cells, point_data=data)
 
 
-def resolve_centerline(
-    mesh: SurfaceMesh, path: str | Path | None, *, branch: int = 0, reverse: bool = False
-) -> Centerline:
-    """The centerline ``select --mesh`` uses: read from ``path``, or computed with VMTK.
+#: A given centerline must lie this much inside the surface's bounding box (grown by
+#: :data:`FRAME_MARGIN_MM`), as a fraction of its points, to be taken as in the surface's frame.
+FRAME_INSIDE_FRACTION = 0.5
+FRAME_MARGIN_MM = 5.0
+#: The usual other frames a centerline comes in, and what to do about each.
+_OTHER_FRAMES = (
+    (
+        np.array([-1.0, -1.0, 1.0]),
+        1.0,
+        "with x and y negated it fits: it is in RAS, the surface in LPS",
+    ),
+    (np.ones(3), 1000.0, "scaled by 1000 it fits: it is in metres, the surface in mm"),
+)
 
-    Parameters
-    ----------
-    mesh : SurfaceMesh
-        The surface (used only when ``path`` is None).
-    path : str or Path or None
-        A centerline file, or None to compute one from the surface's open ends.
-    branch : int
-        Which line cell (branch) of the file or of the computed centerlines.
-    reverse : bool
-        Run the centerline the other way (arc length 0 at the other end).
-    """
-    return resolve_network(mesh, path, branch=branch, reverse=reverse)[0]
+
+def check_frame(mesh: SurfaceMesh, cl: Centerline) -> None:
+    """Refuse a centerline that lies outside the surface (another frame, units or patient)."""
+    lo = mesh.points.min(axis=0) - FRAME_MARGIN_MM
+    hi = mesh.points.max(axis=0) + FRAME_MARGIN_MM
+
+    def inside(pts) -> float:
+        return float(np.mean(np.all((pts >= lo) & (pts <= hi), axis=1)))
+
+    share = inside(cl.points)
+    if share >= FRAME_INSIDE_FRACTION:
+        return
+    hint = next(
+        (
+            why
+            for sign, k, why in _OTHER_FRAMES
+            if inside(cl.points * sign * k) >= FRAME_INSIDE_FRACTION
+        ),
+        "it is in another frame than the surface, or of another patient",
+    )
+    raise InputError(
+        f"centerline {cl.source or ''}: {100 * (1 - share):.0f}% of its points lie outside the "
+        f"surface's box {np.round(lo, 1).tolist()}..{np.round(hi, 1).tolist()} mm; {hint}"
+    )
+
+
+def _read_markups_curve(path: str | Path, *, cell: int = 0, reverse: bool = False) -> Centerline:
+    """Curve ``cell`` (in file order) of a Slicer ``.mrk.json`` file as a centerline (LPS mm)."""
+    from stent_pymunk.anatomy.markups import read_markups
+
+    curves = list(read_markups(path).curves.values())
+    if not 0 <= cell < len(curves):
+        raise InputError(
+            f"--centerline {path}: curve {cell} asked, the file has {len(curves)} curve(s); "
+            "a Slicer centerline is a Curve markup"
+        )
+    pts = curves[cell][::-1] if reverse else curves[cell]
+    return Centerline(pts, None, source=str(path))
 
 
 def resolve_network(
     mesh: SurfaceMesh, path: str | Path | None, *, branch: int = 0, reverse: bool = False
 ) -> tuple[Centerline, list[Centerline]]:
-    """:func:`resolve_centerline` and every path of the network, for the landmarks.
+    """The centerline ``select --mesh`` uses, and every path of the network, for the landmarks.
+
+    ``path``: a centerline file (``.vtp``, ``.vtk``, ``.csv``, or a Slicer ``.mrk.json`` curve),
+    checked against the surface's frame (:func:`check_frame`); None: computed with VMTK from the
+    surface's open ends. ``branch``: which line cell (branch); ``reverse``: arc length 0 at the
+    other end.
 
     The network is every line cell of the file, or every VMTK path from the widest open end;
     a reversed centerline has none (the landmarks need the paths from the aortic inlet).
     """
     if path is not None:
-        chosen = read_centerline(path, cell=branch, reverse=reverse)
+        read = _read_markups_curve if str(path).lower().endswith(".mrk.json") else read_centerline
+        chosen = read(path, cell=branch, reverse=reverse)
+        check_frame(mesh, chosen)
         lines: list[Centerline] = []
         while not reverse and len(lines) < 64:
             try:
-                lines.append(read_centerline(path, cell=len(lines)))
+                lines.append(read(path, cell=len(lines)))
             except InputError:
                 break
         return chosen, lines
@@ -314,9 +378,7 @@ def run_centerline_command(args) -> int:
     lines = compute_centerlines(
         mesh,
         source_point=args.source,
-        target_points=None
-        if not args.target
-        else [args.target[i] for i in range(len(args.target))],
+        target_points=args.target or None,
         step_mm=args.step,
     )
     wall = time.perf_counter() - t0
