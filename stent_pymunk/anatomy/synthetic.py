@@ -538,6 +538,10 @@ def aorto_iliac_tree(
         ):
             _add_capsule(field, lo, voxel_mm, a_pt, b_pt, r)
     mask = (field >= 0.0).astype(np.uint8)
+    # the renals run out through the volume's sides, which a label map may not do (a cut-off
+    # segmentation, label_map.surface_from_label): the side slices are left empty and the
+    # capped renal ends are cut open 1.5 voxels inside below, as a clip at the side would be
+    mask[[0, -1], :, :] = 0
     affine = np.diag([voxel_mm, voxel_mm, voxel_mm, 1.0])
     affine[:3, 3] = lo
     closed = surface_from_label(LabelMap(mask, affine, source="aorto_iliac_tree"))
