@@ -36,7 +36,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from stent_pymunk.anatomy.frames import _check_s, _check_step
 from stent_pymunk.anatomy.mesh_io import Centerline, SurfaceMesh
@@ -261,6 +260,8 @@ def smoothed_centerline(
     p = np.column_stack([np.interp(s, arc, centerline.points[:, k]) for k in range(3)])
     k = min(len(p) - 1, int(4.0 * sigma_mm / SCAN_MM) + 1)
     pad = np.vstack([2.0 * p[0] - p[k:0:-1], p, 2.0 * p[-1] - p[-2 : -k - 2 : -1]])
+    from scipy.ndimage import gaussian_filter1d  # only with a mesh (select --section: no scipy)
+
     q = gaussian_filter1d(pad, sigma_mm / (s[1] - s[0]), axis=0, mode="nearest")[k : k + len(p)]
     return SmoothedCenterline(Centerline(q, source=f"smoothed {centerline.source}"), s)
 
