@@ -6,7 +6,7 @@ sizing, simulations, table, pictures, exit), repeats interleaved:
 * ``section``: ``select --section examples/neck_ellipse26x22.csv`` with the whole catalog
   (target: <= 2 s on 2 cores);
 * ``thoracic``: ``select --mesh aorta.vtp --centerline parentCenterline.vtp --proximal 140
-  --distal 280 --region thoracic --wall-thickness 2`` on the shared Saitta thoracic aorta
+  --distal 280 --wall-thickness 2`` on the shared Saitta thoracic aorta
   (``$STENT_PYMUNK_DATA`` or ``../shared/data``; skipped with a note when absent), two planes
   (target: <= 5 s).
 
@@ -57,8 +57,6 @@ def _cases() -> dict[str, list[str] | None]:
             "140",
             "--distal",
             "280",
-            "--region",
-            "thoracic",
             "--wall-thickness",
             "2",
         ]
