@@ -233,7 +233,9 @@ def stability_rows(oversizes: list[float]) -> str:
     """Both folded branches per oversizing, re-solved tightly, with their lowest Hessian modes.
 
     * symmetric: the pymunk engine's 40 % pose, mirror-symmetrised about the lobe's axis;
-    * tilted: the reference solve's own 40 % pose (seeded fold, the series' tolerance);
+    * tilted: the tight solve of the symmetric 40 % fold, pushed by 0.3 of an edge along its
+      third-softest Hessian mode (``stability.pushed_along_mode``): the reference solve's own
+      crimped start reaches either fold, as the last digits of the law's evaluation fall;
 
     each the start of the reference Newton solve (``minimise.solve`` to ``TIGHT_TOL``) at
     40 %, then continued in oversizing, up and down (each solve starts from the previous
@@ -247,8 +249,8 @@ def stability_rows(oversizes: list[float]) -> str:
     import numpy as np
 
     from stent_pymunk.engines.fabric import hull_depths_mm
-    from stent_pymunk.engines.minimise import TIGHT_TOL, converged_pose, solve
-    from stent_pymunk.engines.stability import lowest_modes
+    from stent_pymunk.engines.minimise import TIGHT_TOL, solve
+    from stent_pymunk.engines.stability import lowest_modes, pushed_along_mode
 
     out = [
         "| oversize | branch (start of the Newton solve) | converged | fold depth (mm) "
@@ -290,11 +292,13 @@ def stability_rows(oversizes: list[float]) -> str:
 
     m40 = model_at(0.40)
     pm = get_engine("pymunk").run(m40).stent_xy
+    sym = 0.5 * (pm + _mirror(pm))
+    s40, _ = solve(m40, tol=TIGHT_TOL, start=(sym, m40.aorta.init_xy))
     starts = {
-        "symmetric (pymunk's 40 % fold, symmetrised, continued)": 0.5 * (pm + _mirror(pm)),
-        "tilted (reference's own 40 % fold, continued)": converged_pose(
-            m40, tol=QS_TOL[m40.quality]
-        ).stent_xy,
+        "symmetric (pymunk's 40 % fold, symmetrised, continued)": sym,
+        "tilted (the symmetric 40 % fold pushed along its third mode, continued)": (
+            pushed_along_mode(s40, 2, 0.3)
+        ),
     }
     up = sorted(o for o in oversizes if o >= 0.40)
     down = sorted((o for o in oversizes if o < 0.40), reverse=True)

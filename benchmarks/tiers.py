@@ -48,7 +48,7 @@ def pytest_argv(tier: str, jobs: int | None, quick: bool) -> list[str]:
     marker = TIERS[tier][0]
     argv = ["-m", "pytest", "-q", "-p", "no:cacheprovider", "--durations=10"]
     argv += ["-m", marker] if marker else []
-    argv += ["-n", str(jobs)] if jobs else []
+    argv += ["-n", str(jobs), "--dist", "loadfile"] if jobs else []  # as README, .ci/run
     return argv + list(QUICK_FILES if quick else [])
 
 

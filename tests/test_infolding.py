@@ -297,16 +297,13 @@ def _stable_branch(model, start):
     to the same strict minimum, so the branch reached does not depend on the last digits.
     """
     from stent_pymunk.engines.minimise import TIGHT_TOL, solve
-    from stent_pymunk.engines.stability import energy_hessian, lowest_modes
+    from stent_pymunk.engines.stability import lowest_modes, pushed_along_mode
 
     wall = model.aorta.init_xy
     s, _ = solve(model, tol=TIGHT_TOL, start=(start, wall))
     modes = lowest_modes(s)
     if s.converged and not modes.stable:
-        v = np.linalg.eigh(energy_hessian(s, s.x)[0])[1][:, 0].reshape(-1, 2)
-        x = s.x.copy()
-        x[np.flatnonzero(s.mobile)] += 0.05 * s.L_stent * v / np.abs(v).max()
-        s, _ = solve(model, tol=TIGHT_TOL, start=(x[: model.stent.n], wall))
+        s, _ = solve(model, tol=TIGHT_TOL, start=(pushed_along_mode(s, 0, 0.05), wall))
         modes = lowest_modes(s)
     return s, modes
 
@@ -315,26 +312,34 @@ def _stable_branch(model, start):
 def test_reference_40_percent_has_two_stable_folded_equilibria():
     """At 40 % two folds are both local minima; the tilted one is lower and shallower.
 
-    The reference solve's own fold is asymmetric (tilted), of lower energy and shallower.
     Started from the pymunk engine's (mirror-symmetrised) pose, the Newton solve converges to
-    a symmetric, deeper fold, as in pymunk. Both are strict local minima: the energy Hessian
-    (contact penalties included, ``engines.stability``) is positive definite at each
-    (docs/infolding.md, "Stability"). Both are infolding (deeper than 2 mm).
+    a symmetric fold, as in pymunk. Pushed off it along its third-softest shape mode (energy
+    Hessian eigenvalue about 17 mN/mm, well apart from the others), by 0.3 of an edge either
+    way, the solve reaches a second, asymmetric (tilted) fold of lower energy. Which of the
+    two the reference solve's own crimped start reaches depends on the last digits of the
+    law's evaluation (issue 28), so each branch is reached here from a start inside its own
+    basin. Both are strict local minima: the energy Hessian (contact penalties included,
+    ``engines.stability``) is positive definite at each (docs/infolding.md, "Stability").
+    Both are infolding (deeper than 2 mm).
     """
     from stent_pymunk.engines.fabric import hull_depths_mm
-    from stent_pymunk.engines.minimise import converged_pose
-    from stent_pymunk.engines.relax import QS_TOL
+    from stent_pymunk.engines.minimise import TIGHT_TOL, solve
+    from stent_pymunk.engines.stability import lowest_modes, pushed_along_mode
 
     model, pm, _ = _series_run("pymunk", 0.40)
-    own = converged_pose(model, tol=QS_TOL[model.quality])
     mirrored = np.roll(pm.stent_xy[::-1], 1, axis=0) * np.array([1.0, -1.0])
+    sym, _ = _stable_branch(model, 0.5 * (pm.stent_xy + mirrored))
     branches = {}
-    for name, start in (("tilted", own.stent_xy), ("symmetric", 0.5 * (pm.stent_xy + mirrored))):
-        s, modes = _stable_branch(model, start)
-        assert s.converged and modes.stable, (name, modes)
-        assert modes.asymmetry < 1e-4
-        branches[name] = (s.sys.energy(s.x, s._zeros), float(hull_depths_mm(s.x[:40]).max()))
-    (e_t, d_t), (e_s, d_s) = branches["tilted"], branches["symmetric"]
+    for sign in (1.0, -1.0):
+        start = pushed_along_mode(sym, 2, sign * 0.3)
+        tilt, _ = solve(model, tol=TIGHT_TOL, start=(start, model.aorta.init_xy))
+        for name, s in (("symmetric", sym), (f"tilted {sign:+g}", tilt)):
+            modes = lowest_modes(s)
+            assert s.converged and modes.stable, (name, modes)
+            assert modes.asymmetry < 1e-4
+            branches[name] = (s.sys.energy(s.x, s._zeros), float(hull_depths_mm(s.x[:40]).max()))
+    (e_s, d_s), (e_t, d_t), (e_u, d_u) = branches.values()
+    assert e_u == pytest.approx(e_t, abs=1e-3) and d_u == pytest.approx(d_t, abs=1e-3)
     assert e_t < e_s
     assert INFOLD_DEPTH_MM < d_t < d_s
     assert d_s - d_t > 0.5  # two folds, not one pose twice (measured 7.48 and 8.47 mm)

@@ -28,7 +28,7 @@ import scipy.sparse as sp
 
 from .minimise import NewtonSolver
 
-__all__ = ["CONTACT_STEP", "Modes", "energy_hessian", "lowest_modes"]
+__all__ = ["CONTACT_STEP", "Modes", "energy_hessian", "lowest_modes", "pushed_along_mode"]
 
 #: Finite-difference step of the contact part, as a fraction of the mean stent edge.
 CONTACT_STEP = 5e-11
@@ -123,3 +123,16 @@ def lowest_modes(solver: NewtonSolver, x: np.ndarray | None = None, k: int = 3) 
     return Modes(
         eigenvalues=w[:k].copy(), rotation_overlap=np.abs(V[:, :k].T @ rot), asymmetry=asym
     )
+
+
+def pushed_along_mode(solver: NewtonSolver, k: int, edges: float) -> np.ndarray:
+    """The solved stent pose moved along the ``k``-th softest mode of its energy Hessian.
+
+    The largest node move is ``edges`` stent edge lengths: a start inside a neighbouring
+    equilibrium's basin (off a saddle along its negative mode, ``k = 0``, or onto a second
+    fold along a soft shape mode), for the next :func:`~stent_pymunk.engines.minimise.solve`.
+    """
+    v = np.linalg.eigh(energy_hessian(solver, solver.x)[0])[1][:, k].reshape(-1, 2)
+    x = solver.x.copy()
+    x[np.flatnonzero(solver.mobile)] += edges * solver.L_stent * v / np.abs(v).max()
+    return x[: solver.ns]
