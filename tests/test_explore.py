@@ -1,7 +1,7 @@
 """Issue 8: the explore window, driven headlessly through its callbacks (Agg).
 
 The window's physics must be the engine's: the window's run of either engine is compared
-bit for bit with the engine's ``run`` and a saved scene is re-run through
+with the engine's ``run`` and a saved scene is re-run through
 ``stent-pymunk run``. One test opens the real window under Xvfb (skipped where Xvfb or
 Tk is missing).
 """
@@ -117,7 +117,7 @@ _BIT_FOR_BIT = [
 
 
 @pytest.mark.parametrize("engine,response", _BIT_FOR_BIT)
-def test_window_run_is_the_engine_run_bit_for_bit(engine, response):
+def test_window_run_is_the_engine_run_exactly(engine, response):
     # The window steps the engine through its Run interface in chunks of its own; the
     # result must be the engine's run() to the last bit, for both engines.
     scene = scene_from_dict(

@@ -82,7 +82,7 @@ def test_builtin_scene_matches_golden_within_tolerance(scene, engine):
     assert got["seal_verdict"] == want["seal_verdict"]
 
 
-def test_same_run_twice_in_one_process_is_bit_for_bit():
+def test_same_run_twice_in_one_process_is_identical():
     from stent_pymunk.scenario import load_scene
     from stent_pymunk.simulation import simulate
 
@@ -90,7 +90,7 @@ def test_same_run_twice_in_one_process_is_bit_for_bit():
     a, b = (simulate(scene, engine="pymunk").to_dict() for _ in range(2))
     assert a["steps"] == b["steps"] > 0
     for key in ("stent", "aorta", "contact", "seal"):
-        assert a[key] == b[key], key  # exact float equality, on one machine
+        assert a[key] == b[key], key  # exactly equal: one process, one machine
 
 
 def test_golden_files_cover_every_builtin_scene():
