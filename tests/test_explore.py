@@ -107,7 +107,7 @@ def _fast_only(values, fast) -> list:
     return [v if v == fast else pytest.param(v, marks=pytest.mark.slow) for v in values]
 
 
-#: The fast tier's bit-for-bit case: the default engine, rigid response; the engines' own
+#: The fast tier's exact same-process case: the default engine, rigid response; the engines' own
 #: chunking is checked for every engine in tests/engines/test_contract.py.
 _BIT_FOR_BIT = [
     (e, r) if (e, r) == (DEFAULT_ENGINE, "rigid") else pytest.param(e, r, marks=pytest.mark.slow)
