@@ -245,6 +245,10 @@ class SealResult:
         The leaks, largest area first.
     apposition : float
         Fraction of the wall perimeter within the contact tolerance of the stent's fabric, [0, 1].
+    tolerance_margin_mm : float
+        The contact tolerance less the largest distance beyond the fabric allowance over every
+        wall point, mm: the room left before a gap (> 0 when sealed), or minus how far the
+        widest leak exceeds the tolerance (< 0).
     infolded : bool
         The ring crosses itself, or part of it lies deeper than ``INFOLD_DEPTH_FRACTION`` of its
         equivalent radius inside its convex hull (the report's crescent).
@@ -279,6 +283,7 @@ class SealResult:
     max_excess_mm: float
     gaps: tuple[Gap, ...]
     apposition: float
+    tolerance_margin_mm: float
     infolded: bool
     stent_self_intersects: bool
     wall_self_intersects: bool
@@ -427,6 +432,7 @@ def analyse_seal(
         max_excess_mm=float(max((g.max_excess_mm for g in gaps), default=0.0)),
         gaps=tuple(gaps),
         apposition=float(w.weight[w.excess <= c].sum() / w.weight.sum()),
+        tolerance_margin_mm=c - float(w.excess.max()),
         infolded=(not stent_simple) or depth > infold_depth_fraction * r_stent,
         stent_self_intersects=not stent_simple,
         wall_self_intersects=not wall_simple,

@@ -242,7 +242,7 @@ def _section_scene(tmp_path, polygon, oversize):
 def test_run_probes_report_a_start_dependent_verdict(noisy, tmp_path, capsys):
     # A 24 mm neck with 1 mm of band-limited noise at +30 % in soft tissue (the robustness
     # suite's "noise-1mm/+30%/soft", amber in select): sealed centred, not sealed turned by
-    # half an edge, and that minimum is the lower in energy. A round neck: one verdict.
+    # half an edge, and that minimum is the lower in energy. A round neck: not probed.
     rng, t, k = np.random.default_rng(2), np.linspace(0.0, 2 * np.pi, 128, endpoint=False), 7
     a, phase = rng.normal(size=k) / np.arange(2, 9), rng.uniform(0.0, 2 * np.pi, size=k)
     noise = (a[:, None] * np.cos(np.arange(2, 9)[:, None] * t + phase[:, None])).sum(axis=0)
@@ -253,7 +253,8 @@ def test_run_probes_report_a_start_dependent_verdict(noisy, tmp_path, capsys):
     printed = capsys.readouterr().out
     probes = json.loads((out / "result.json").read_text())["probes"]
     assert probes["verdict_agrees"] is not noisy and printed.splitlines()[0].endswith("; sealed")
-    assert len(probes["energies_mNmm"]) == len(probes["starts"]) == (2 if noisy else 4)
+    # the round neck is filled all round (0.5 mm of room before a gap): not probed
+    assert len(probes["energies_mNmm"]) == len(probes["starts"]) == (2 if noisy else 1)
     if noisy:
         assert (
             "start (amber): verdict depends on the start: sealed in 1, not sealed in 1" in printed
@@ -264,5 +265,5 @@ def test_run_probes_report_a_start_dependent_verdict(noisy, tmp_path, capsys):
         )
         assert probes["lowest_energy"]["status"] == "not sealed"
     else:
-        assert "start (grey): same verdict (sealed) from 4 starts" in printed
+        assert "start (grey): not probed: the seal has 0.50 mm of room before a gap" in printed
         assert "lower-energy" not in printed

@@ -20,8 +20,8 @@ motion that is not a difference of fit). The spread is the largest distance over
 of starts, in % of the stent's free diameter ``D``; the *shape spread* is the same without
 the ring's orientation (:func:`pose_distance_mm` ``turn_free``).
 
-Probes run only where they can change the verdict (:func:`needs_probe`: not on a "not sealed"
-run with a clear leak), one start at a time, and stop at the first start that disagrees.
+Probes run only where they can change the verdict (:func:`needs_probe`: not on a run whose
+seal is clear of the tolerance either way, a wide leak or a wide room), one start at a time, and stop at the first start that disagrees.
 A verdict that differs between starts gives the amber advisory light "verdict depends on
 the start" (:func:`~stent_pymunk.sizing.lights.start_light`); the result never picks one
 of the answers silently. ``docs/selection.md`` explains it.
@@ -52,7 +52,7 @@ __all__ = [
     "pose_spread_pct",
     "probe_runs",
     "needs_probe",
-    "LEAK_MARGIN_MM",
+    "PROBE_MARGIN_MM",
 ]
 
 #: Largest number of extra starts per simulation.
@@ -60,11 +60,12 @@ MAX_STARTS = 3
 #: Centre shift of the moved starts, fraction of the neck's area-equivalent radius
 #: [D, judgement]: about the placement scatter of a deployment, well inside the lumen.
 SHIFT_FRACTION = 0.1
-#: A "not sealed" run whose widest leak exceeds the fabric allowance by more than this, mm,
-#: is not probed [judgement, measured]: on the robustness suite (108 cases, pymunk ``fast``,
-#: ``benchmarks/probe_gate.py``) the 9 start-dependent verdicts include 3 "not sealed" base
-#: runs, with leaks 0.01-0.08 mm beyond the allowance; 34 cases lie beyond 0.3 mm.
-LEAK_MARGIN_MM = 0.3
+#: A run whose seal is further than this from its tolerance, either way, is not probed, mm
+#: (``tolerance_margin_mm`` of the seal: the room before a gap when sealed, minus the widest
+#: leak beyond the fabric allowance when not) [judgement, measured]: on the robustness suite
+#: (108 cases, pymunk ``fast``, ``benchmarks/probe_gate.py``) the 9 start-dependent verdicts
+#: have margins of -0.08 to +0.34 mm; 50 cases lie beyond 0.4 mm, none start-dependent.
+PROBE_MARGIN_MM = 0.4
 #: shapely ``densify`` fraction of the Hausdorff distance (each edge split in 10).
 _DENSIFY = 0.1
 
@@ -261,14 +262,17 @@ class ProbeResult:
 def needs_probe(run) -> str:
     """Why a run is not probed, or ``""`` when it is (the decision from the base run).
 
-    Not probed: a "not sealed" run leaking by more than :data:`LEAK_MARGIN_MM` beyond the
-    fabric allowance (sealed runs of any margin were start-dependent on the robustness suite).
+    Not probed: a run whose seal's ``tolerance_margin_mm`` exceeds :data:`PROBE_MARGIN_MM` in
+    size (a clear seal or a clear leak). Probed: every other run, a crossed stent ring and a
+    run without a seal analysis.
     """
     seal = getattr(run, "seal", None) or {}
-    margin = (seal.get("max_excess_mm") or 0.0) - (seal.get("contact_tol_mm") or 0.0)
-    if run.status != "not sealed" or seal.get("stent_self_intersects") or margin <= LEAK_MARGIN_MM:
+    margin = seal.get("tolerance_margin_mm")
+    if margin is None or seal.get("stent_self_intersects") or abs(margin) <= PROBE_MARGIN_MM:
         return ""
-    return f"the widest leak exceeds the fabric allowance by {margin:.2f} mm (> {LEAK_MARGIN_MM:g})"
+    if margin > 0:
+        return f"the seal has {margin:.2f} mm of room before a gap (> {PROBE_MARGIN_MM:g})"
+    return f"the widest leak exceeds the fabric allowance by {-margin:.2f} mm (> {PROBE_MARGIN_MM:g})"
 
 
 def _start_row(start: Start, status: str, run_status: str | None, message: str = "") -> dict:

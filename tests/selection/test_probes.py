@@ -102,27 +102,38 @@ def test_light_is_amber_only_when_the_verdict_depends_on_the_start():
 
 @pytest.fixture(scope="module")
 def probed():
-    poly = _ellipse(12.0, 10.5)
+    import test_robustness as T
+
+    # the suite's noisy 2 mm neck made 4 % wider: the 28 mm Endurant leaks by 0.33 mm at
+    # Ep 40 kPa (inside the probe margin: probed) and fills the neck at Ep 313 (0.5 mm of room:
+    # not probed)
+    poly = T.Case("noise-2mm", 0.10, "soft").polygon * 1.04
     kw = {"families": ("endurant-ii",), "quality": "fast", "probes": 2}
     return poly, selection.select_devices(poly, **kw), kw
 
 
-def test_select_stores_the_start_spread_and_shows_the_column(probed):
+def test_select_probes_the_runs_near_their_tolerance_and_stores_the_spread(probed):
     poly, res, kw = probed
-    assert res.runs
-    for r in res.runs:
+    done = [r for r in res.runs if not r.probe.skipped]
+    skipped = [r.probe for r in res.runs if r.probe.skipped]
+    assert done and skipped
+    for r in done:
         p = r.probe
-        assert p is not None and p.extra_runs == len(p.starts) - 1
+        assert abs(r.seal["tolerance_margin_mm"]) <= probes.PROBE_MARGIN_MM
+        assert p.extra_runs == len(p.starts) - 1
         assert len(p.starts) == 3 or not p.agree  # all starts, or up to the first disagreement
         assert p.starts[0]["status"] == r.status
         assert p.agree == (len(set(p.verdicts)) == 1)
         assert p.spread_pct is not None and 0.0 <= p.spread_pct < 50.0
         assert p.shape_spread_pct is not None and 0.0 <= p.shape_spread_pct <= p.spread_pct
+    for p in skipped:
+        assert p.extra_runs == 0 and len(p.starts) == 1 and "room before a gap" in p.skipped
+        assert p.light().colour == "grey"
     assert "start" in light_columns(res)
     assert "ST*" in format_selection_table(res)
     d = res.to_dict()
-    sim = next(c["simulation"] for c in d["candidates"] if c["simulation"])
-    assert sim["start_spread"]["extra_runs"] in (1, 2)
+    sims = [c["simulation"] for c in d["candidates"] if c["simulation"]]
+    assert any(sim["start_spread"]["extra_runs"] in (1, 2) for sim in sims)
     assert any(x["criterion"] == "start" for c in d["candidates"] for x in c["lights"])
     json.dumps(d, allow_nan=False)
     # off: no probe, no column
@@ -204,19 +215,19 @@ def test_probes_stop_at_the_first_disagreeing_start():
     assert b.light().colour == "grey"
 
 
-def test_a_clear_leak_is_not_probed_and_says_why():
+def test_a_clear_leak_or_a_clear_seal_is_not_probed_and_says_why():
     from stent_pymunk.selection.records import SimRun
 
-    def run(status, excess, tol=0.5):
-        return SimRun(
-            "proximal", 26.0, status, seal={"max_excess_mm": excess, "contact_tol_mm": tol}
-        )
+    def run(status, margin, **seal):
+        return SimRun("proximal", 26.0, status, seal={"tolerance_margin_mm": margin, **seal})
 
-    clear = run("not sealed", 0.5 + probes.LEAK_MARGIN_MM + 0.01)
-    edge = run("not sealed", 0.5 + probes.LEAK_MARGIN_MM - 0.01)
+    m = probes.PROBE_MARGIN_MM
+    clear, edge = run("not sealed", -m - 0.01), run("not sealed", -m + 0.01)
     assert "fabric allowance" in probes.needs_probe(clear)
-    assert probes.needs_probe(edge) == ""
-    assert probes.needs_probe(run("sealed", 0.0)) == ""  # sealed runs are always probed
+    assert "room before a gap" in probes.needs_probe(run("sealed", m + 0.01))
+    for probed in (edge, run("sealed", m - 0.01), run("not sealed", 1.0, stent_self_intersects=True)):
+        assert probes.needs_probe(probed) == ""
+    assert probes.needs_probe(SimRun("proximal", 26.0, "SimulationUnstable")) == ""
     calls = []
     out = probes.probe_runs(
         _tasks([clear, edge]),

@@ -400,8 +400,9 @@ def gate_row(case: Case) -> dict:
     return {
         "case": case.name,
         "verdict": verdicts[0],
-        "leak_margin_mm": (seal.get("max_excess_mm") or 0.0) - (seal.get("contact_tol_mm") or 0.0),
+        "tolerance_margin_mm": seal.get("tolerance_margin_mm"),
         "skipped": bool(skip),
+        "verdicts": verdicts,
         "amber_all_starts": first is not None,
         "amber_rule": first is not None and not skip,
         "runs_all_starts": len(runs) - 1,
@@ -577,18 +578,18 @@ def test_turn_free_distance_ignores_the_orientation_only():
 
 #: The probe rule's slow-tier subset (issue 26: the same amber lights with fewer runs),
 #: chosen from ``benchmarks/probe_gate.py``'s 108 cases around the rule's one decision, the
-#: leak margin of a "not sealed" base run against ``LEAK_MARGIN_MM`` (0.3 mm; margins measured
-#: there): an amber case whose base run leaks by 0.01 mm, one just below the margin (0.29),
-#: three just and far above it (0.34, 0.39, 3.3: not probed), a real plane above it (0.95), and
-#: a sealed amber case (a sealed run is always probed). The whole suite: ``probe_gate.py``.
+#: base run's ``tolerance_margin_mm`` against ``PROBE_MARGIN_MM`` (0.4 mm either way; margins
+#: measured there): the two amber cases nearest the margin on either side (a leak of 0.01 mm,
+#: a seal with 0.34 mm of room), a leak just inside it (0.39: probed), two leaks and a seal
+#: beyond it (0.57, 3.3, room 0.41: not probed) and a real plane beyond it (a 0.95 mm leak).
 GATE_CASES = (
     Case("two-nodules", 0.30, "hard"),
-    Case("noise-1mm", 0.10, "soft"),
-    Case("noise-1mm", 0.30, "hard"),
+    Case("flattened", 0.20, "soft"),
     Case("nodule", 0.30, "hard"),
+    Case("noise-1mm", 0.10, "hard"),
     Case("noise-2mm", 0.10, "hard"),
+    Case("noise-0.5mm", 0.30, "soft"),
     Case("saitta-s100", 0.20, "soft"),
-    Case("noise-2mm", 0.20, "soft"),
 )
 
 
