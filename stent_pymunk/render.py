@@ -133,6 +133,8 @@ def seal_summary(seal: SealResult | None, *, short: bool = False, undetermined: 
     verdict = f"VERDICT UNDETERMINED ({undetermined})" if undetermined else verdict
     if seal.stent_self_intersects:
         verdict += " (stent crosses itself)"
+    elif seal.rule == "no_contact_force":
+        verdict += " (no contact force)"
     elif seal.infolded:
         verdict += " (infolded)"
     gaps = (

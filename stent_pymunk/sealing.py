@@ -236,8 +236,8 @@ class SealResult:
     sealed : bool
         True when no gap is wider than the tolerance and the stent ring does not cross itself.
     rule : str
-        Which rule gave the verdict: ``"stent_self_intersects"``, ``"gap_exceeds_tolerance"`` or
-        ``"no_gap_beyond_tolerance"``.
+        Which rule gave the verdict: ``"stent_self_intersects"``, ``"no_contact_force"``,
+        ``"gap_exceeds_tolerance"`` or ``"no_gap_beyond_tolerance"``.
     n_gaps, gap_area_mm2, max_gap_mm, max_excess_mm
         Number of leaks, their total area (mm^2), the widest wall-to-stent distance over them and
         the widest distance beyond the fabric allowance (mm); zeros when sealed.
@@ -273,6 +273,9 @@ class SealResult:
         Sizes of the inputs.
     lumen_centroid_mm : tuple of float
         Centre used for gap angles, mm.
+    contact_force_mN : float or None
+        Total force of the stent on the wall nodes, mN per slice (None: not given, the seal
+        judged on geometry alone); 0 gives the rule ``"no_contact_force"``.
     """
 
     sealed: bool
@@ -302,6 +305,7 @@ class SealResult:
     n_stent_nodes: int
     n_wall_nodes: int
     lumen_centroid_mm: tuple[float, float]
+    contact_force_mN: float | None = None
 
     def to_dict(self, *, include_polygons: bool = False) -> dict[str, Any]:
         """JSON-safe dict (None for NaN/inf); ``include_polygons`` adds ``polygons_mm``."""
@@ -375,6 +379,7 @@ def analyse_seal(
     *,
     contact_tol_mm: float | None = None,
     infold_depth_fraction: float = INFOLD_DEPTH_FRACTION,
+    contact_force_mN: np.ndarray | None = None,
 ) -> SealResult:
     """Find the leaks between a final aorta wall and a final stent ring.
 
@@ -390,8 +395,12 @@ def analyse_seal(
     ``wall_xy`` (the lumen boundary) and ``stent_xy``: closed polygons, mm, without a repeated
     last point; ``contact_tol_mm`` > 0 (default :data:`DEFAULT_CONTACT_TOL_MM`, 0.5 mm);
     ``infold_depth_fraction``: the concavity depth, of the stent's equivalent radius, above
-    which the ring is infolded. Gives a :class:`SealResult`; raises :class:`InputError` on bad
-    shapes, non-finite coordinates, fewer than 3 nodes, a degenerate wall or a bad tolerance.
+    which the ring is infolded; ``contact_force_mN``: the stent's force on each wall node at
+    the end of a simulation (``RawRun.contact_force_mN``), when given: a ring that presses on
+    no node is not sealed, rule ``"no_contact_force"``, and apposed nowhere, however close it
+    lies (issue 25: contact by force; the round-tube closed form's "no contact",
+    ``laws.round_tube``). Gives a :class:`SealResult`; raises :class:`InputError` on bad shapes,
+    non-finite coordinates, fewer than 3 nodes, a degenerate wall or a bad tolerance.
 
     Examples
     --------
@@ -420,9 +429,12 @@ def analyse_seal(
     uncovered = _polygonal(lumen.difference(stent_poly)) if stent_poly.area else lumen
     gaps = _gaps(w, lumen, stent_poly, uncovered, c, centre) if np.any(w.excess > c) else []
     depth, reflex, r_stent = _infolding(stent)
+    force = None if contact_force_mN is None else float(np.sum(contact_force_mN))
     rule = "gap_exceeds_tolerance" if gaps else "no_gap_beyond_tolerance"
+    rule = "no_contact_force" if force is not None and force <= 0.0 else rule
     rule = rule if stent_simple else "stent_self_intersects"
     outside = w.dist[~w.inside] if w.inside is not None else w.dist
+    apposed = w.weight[w.excess <= c].sum() if rule != "no_contact_force" else 0.0
     return SealResult(
         sealed=rule == "no_gap_beyond_tolerance",
         rule=rule,
@@ -431,7 +443,7 @@ def analyse_seal(
         max_gap_mm=float(max((g.max_gap_mm for g in gaps), default=0.0)),
         max_excess_mm=float(max((g.max_excess_mm for g in gaps), default=0.0)),
         gaps=tuple(gaps),
-        apposition=float(w.weight[w.excess <= c].sum() / w.weight.sum()),
+        apposition=float(apposed / w.weight.sum()),
         tolerance_margin_mm=c - float(w.excess.max()),
         infolded=(not stent_simple) or depth > infold_depth_fraction * r_stent,
         stent_self_intersects=not stent_simple,
@@ -451,6 +463,7 @@ def analyse_seal(
         n_stent_nodes=len(stent),
         n_wall_nodes=len(wall),
         lumen_centroid_mm=(float(centre[0]), float(centre[1])),
+        contact_force_mN=force,
     )
 
 

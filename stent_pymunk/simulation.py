@@ -328,7 +328,7 @@ def analyse(
     from .sealing import analyse_seal
 
     static = _static_section(scene, model)
-    seal = analyse_seal(raw.aorta_xy, seal_stent_xy(raw))
+    seal = analyse_seal(raw.aorta_xy, seal_stent_xy(raw), contact_force_mN=raw.contact_force_mN)
     d_aorta = geo.perimeter(model.aorta.init_xy) / math.pi
     oversize = scene.stent.circumference_mm / math.pi / d_aorta - 1.0
     risk = risk_score(seal, oversize)
@@ -441,8 +441,8 @@ class _RunStart:
 def probe_result(result: SimulationResult, n: int, *, max_steps: float | None = None) -> dict:
     """Rerun ``result``'s scene from ``n`` other starts, as ``select`` probes a run.
 
-    :func:`.selection.probes.probe_runs` (a run clear of its seal tolerance is not probed): its record, the ``light``,
-    each start's final energy and the ``lowest_energy`` start's row.
+    :func:`.selection.probes.probe_runs` (a run clear of its seal tolerance is not probed):
+    its record, the ``light``, each start's final energy and the ``lowest_energy`` start's row.
     """
     from .selection.probes import probe_runs
     from .selection.records import SimRun

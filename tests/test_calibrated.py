@@ -389,3 +389,77 @@ def test_select_device_with_its_own_curve_runs_it(tmp_path):
         _neck(), catalog=cat, engine="none", families=[fam], parameter_set="report"
     )
     assert report.to_dict()["parameter_set"] == "report"
+
+
+# -- contact by force (issue 25, item 1): the closed form's "no contact" is never sealed ----
+
+
+def _neck_around(wall_mm: float, ep_kpa: float) -> float:
+    """The rest diameter of a round calibrated wall that the lumen pressure alone widens to
+    ``wall_mm`` (``laws.round_tube``: ``D_L = D_0 / (1 - P_L / (Ep + k_s R_0))``, fixed point)."""
+    pl, ks, d0 = (
+        mmhg_to_pa(CALIBRATED_LUMEN_PRESSURE_MMHG),
+        DEFAULT_TISSUE_SUPPORT_PA_PER_M,
+        wall_mm,
+    )
+    for _ in range(60):
+        d0 = wall_mm * (1.0 - pl / (ep_kpa * 1e3 + ks * d0 * 0.5e-3))
+    return d0
+
+
+def _catalog_sizes():
+    """Every distinct (diameter, radial-force law) of the packaged catalog, as select runs it."""
+    from stent_pymunk.selection.pipeline import _law_key
+
+    c = load_catalog()
+    sizes = {(d.proximal_diameter_mm, _law_key(d)): d for f in c.families for d in c.family(f)}
+    return [sizes[k] for k in sorted(sizes)]
+
+
+def _round_tube_runs(device, side: float):
+    """select's runs (both Ep ends) of ``device`` in round necks whose pressurised wall is
+    ``1 + side`` times the free stent diameter, each with the closed form's contact state."""
+    from stent_pymunk.selection import pipeline
+    from stent_pymunk.selection.options import RunOptions
+
+    opts, d = RunOptions.of(None), device.proximal_diameter_mm
+    t = np.linspace(0.0, 2 * np.pi, 128, endpoint=False)
+    out = []
+    for ep in opts.ep_list_kpa:
+        d0 = _neck_around((1.0 + side) * d, ep)
+        cf = round_tube_equilibrium(
+            d0,
+            default_stent_law(d),
+            ep * 1e3,
+            tissue_support_pa_per_m=DEFAULT_TISSUE_SUPPORT_PA_PER_M,
+            lumen_pressure_pa=mmhg_to_pa(CALIBRATED_LUMEN_PRESSURE_MMHG),
+        )
+        section = pipeline.section_input(0.5 * d0 * np.c_[np.cos(t), np.sin(t)], "proximal")
+        law, pts = pipeline._law_key(device), device.radial_force.stent_law_points()
+        task = opts.task(*section[:2], d, ep, stent_law=law, stent_law_points=pts)
+        out.append((cf, pipeline.run_task(task)))
+    return out
+
+
+def _check_contact_by_force(device):
+    for cf, run in _round_tube_runs(device, 0.02):  # the wall 2 % wider than the free stent
+        assert not cf.contact and cf.gap_mm > 0.0
+        assert run.status == "not sealed" and run.seal["rule"] == "no_contact_force", run.seal
+        assert run.seal["apposition"] == 0.0 and run.contact_n_per_m == 0.0
+    for cf, run in _round_tube_runs(device, -0.03):  # 3 % narrower: the stent presses
+        assert cf.contact and cf.contact_pressure_pa > 0.0
+        assert run.status == "sealed" and run.seal["contact_force_mN"] > 0.0, run.seal
+
+
+def test_a_stent_the_closed_form_leaves_free_is_not_sealed():
+    """A 26 mm stent in round necks just wider / narrower than it under pressure (fast tier)."""
+    dev = next(d for d in _catalog_sizes() if d.proximal_diameter_mm == 26.0)
+    _check_contact_by_force(dev)
+
+
+@pytest.mark.slow  # 26 sizes x 2 Ep x 2 necks, ~25 s
+@pytest.mark.parametrize(
+    "device", _catalog_sizes(), ids=lambda d: f"{d.proximal_diameter_mm:g}-{d.family_key}"
+)
+def test_every_catalog_size_is_sealed_exactly_where_the_closed_form_has_contact(device):
+    _check_contact_by_force(device)

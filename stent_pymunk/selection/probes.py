@@ -21,10 +21,11 @@ of starts, in % of the stent's free diameter ``D``; the *shape spread* is the sa
 the ring's orientation (:func:`pose_distance_mm` ``turn_free``).
 
 Probes run only where they can change the verdict (:func:`needs_probe`: not on a run whose
-seal is clear of the tolerance either way, a wide leak or a wide room), one start at a time, and stop at the first start that disagrees.
-A verdict that differs between starts gives the amber advisory light "verdict depends on
-the start" (:func:`~stent_pymunk.sizing.lights.start_light`); the result never picks one
-of the answers silently. ``docs/selection.md`` explains it.
+seal is clear of the tolerance either way, a wide leak or a wide room), one start at a time,
+and stop at the first start that disagrees. A verdict that differs between starts gives the
+amber advisory light "verdict depends on the start"
+(:func:`~stent_pymunk.sizing.lights.start_light`); the result never picks one of the answers
+silently. ``docs/selection.md`` explains it.
 """
 
 from __future__ import annotations
@@ -66,6 +67,8 @@ SHIFT_FRACTION = 0.1
 #: (108 cases, pymunk ``fast``, ``benchmarks/probe_gate.py``) the 9 start-dependent verdicts
 #: have margins of -0.08 to +0.34 mm; 50 cases lie beyond 0.4 mm, none start-dependent.
 PROBE_MARGIN_MM = 0.4
+#: The seal rules whose verdict the margin decides (``sealing.analyse_seal``).
+_BY_MARGIN = ("gap_exceeds_tolerance", "no_gap_beyond_tolerance")
 #: shapely ``densify`` fraction of the Hausdorff distance (each edge split in 10).
 _DENSIFY = 0.1
 
@@ -263,16 +266,18 @@ def needs_probe(run) -> str:
     """Why a run is not probed, or ``""`` when it is (the decision from the base run).
 
     Not probed: a run whose seal's ``tolerance_margin_mm`` exceeds :data:`PROBE_MARGIN_MM` in
-    size (a clear seal or a clear leak). Probed: every other run, a crossed stent ring and a
-    run without a seal analysis.
+    size (a clear seal or a clear leak). Probed: every other run, a crossed stent ring, a ring
+    that presses on no wall node and a run without a seal analysis.
     """
     seal = getattr(run, "seal", None) or {}
     margin = seal.get("tolerance_margin_mm")
-    if margin is None or seal.get("stent_self_intersects") or abs(margin) <= PROBE_MARGIN_MM:
+    if margin is None or seal.get("rule") not in _BY_MARGIN or abs(margin) <= PROBE_MARGIN_MM:
         return ""
     if margin > 0:
         return f"the seal has {margin:.2f} mm of room before a gap (> {PROBE_MARGIN_MM:g})"
-    return f"the widest leak exceeds the fabric allowance by {-margin:.2f} mm (> {PROBE_MARGIN_MM:g})"
+    return (
+        f"the widest leak exceeds the fabric allowance by {-margin:.2f} mm (> {PROBE_MARGIN_MM:g})"
+    )
 
 
 def _start_row(start: Start, status: str, run_status: str | None, message: str = "") -> dict:

@@ -398,6 +398,8 @@ def _run_text(run: _SimOutcome) -> tuple[str, bool | None]:
     seal = run.seal
     if seal is None:
         return f"{ep}not assessed (run {run.status})", None
+    if seal.get("rule") == "no_contact_force":
+        return f"{ep}no contact (the stent presses nowhere on the wall)", True
     app = seal.get("apposition")
     app_txt = "" if app is None else f", apposition {app:.0%}"
     if not seal.get("sealed") or (app is not None and app < 1.0):

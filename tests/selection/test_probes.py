@@ -218,14 +218,18 @@ def test_probes_stop_at_the_first_disagreeing_start():
 def test_a_clear_leak_or_a_clear_seal_is_not_probed_and_says_why():
     from stent_pymunk.selection.records import SimRun
 
-    def run(status, margin, **seal):
-        return SimRun("proximal", 26.0, status, seal={"tolerance_margin_mm": margin, **seal})
+    def run(status, margin, rule=None):
+        rule = rule or (
+            "no_gap_beyond_tolerance" if status == "sealed" else "gap_exceeds_tolerance"
+        )
+        return SimRun("proximal", 26.0, status, seal={"tolerance_margin_mm": margin, "rule": rule})
 
     m = probes.PROBE_MARGIN_MM
     clear, edge = run("not sealed", -m - 0.01), run("not sealed", -m + 0.01)
     assert "fabric allowance" in probes.needs_probe(clear)
     assert "room before a gap" in probes.needs_probe(run("sealed", m + 0.01))
-    for probed in (edge, run("sealed", m - 0.01), run("not sealed", 1.0, stent_self_intersects=True)):
+    others = [run("not sealed", 1.0, r) for r in ("stent_self_intersects", "no_contact_force")]
+    for probed in (edge, run("sealed", m - 0.01), *others):
         assert probes.needs_probe(probed) == ""
     assert probes.needs_probe(SimRun("proximal", 26.0, "SimulationUnstable")) == ""
     calls = []
