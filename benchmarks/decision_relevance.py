@@ -225,6 +225,7 @@ def row_of(section: str, role: str, cand: Candidate) -> dict:
                 "run_status": r.run_status,
                 "gap_area_mm2": seal.get("gap_area_mm2"),
                 "apposition": seal.get("apposition"),
+                "rule": seal.get("rule"),
                 "tissue": any(
                     w in json.dumps([r.flags, r.message, seal]) for w in ("calcium", "thrombus")
                 ),
@@ -344,7 +345,9 @@ def _pct(v) -> str:
 
 def _ep_cell(r: dict) -> str:
     run = "" if r["run_status"] in (None, "settled") else f" ({r['run_status']})"
-    return f"{r['status']}{run}, gap {_fmt(r['gap_area_mm2'])} mm^2, app {_pct(r['apposition'])} %"
+    gap = f"gap {_fmt(r['gap_area_mm2'])} mm^2"
+    gap = "no contact force" if r.get("rule") == "no_contact_force" else gap
+    return f"{r['status']}{run}, {gap}, app {_pct(r['apposition'])} %"
 
 
 def case_table(rows: list[dict]) -> str:
@@ -380,6 +383,7 @@ def summary(rows: list[dict]) -> dict:
         "sim_alert": sum(any(c in ALERT for c in r["simulation"].values()) for r in rows),
         "static_alert": sum(r["static_worst"] in ALERT for r in rows),
         "not_sealed_runs": sum(x["status"] != "sealed" for x in runs),
+        "no_contact_runs": sum(x.get("rule") == "no_contact_force" for x in runs),
         "tissue_runs": sum(x["tissue"] for x in runs),
         "robustness": sum(r["static"].get("robustness") in ALERT for r in rows),
         "cm_red_no_gap": sum(
@@ -434,8 +438,11 @@ def reading(rows: list[dict]) -> str:
         f"It warns where the two diameter rules (oversizing, contact margin) do not in {add} "
         f"case{'' if add == 1 else 's'}; the other way round, the diameter rules warn and the "
         f"simulation finds no gap at either Ep in {s['sizing only']} ({s['cm_red_no_gap']} of "
-        "them with the contact margin red: the systolic wall outgrows the free stent, yet the "
-        "seal check finds no gap). "
+        "them with the contact margin red, whose `PP / Ep` leaves out the tissue support that "
+        "holds the simulated systolic wall narrower than the free stent). In "
+        f"{s['no_contact_runs']} run{'' if s['no_contact_runs'] == 1 else 's'} the simulated "
+        "stent pressed on no wall node: not sealed, whatever the distance (contact by force, "
+        "`docs/sealing.md`). "
         f"Tissue labels reached {s['tissue_runs']} of {s['runs']} runs"
     )
     if s["tissue_runs"] == 0:

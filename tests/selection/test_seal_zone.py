@@ -77,22 +77,26 @@ def test_calibrated_unknown_ep_reports_the_shorter_seal_and_both_ends():
 
 @pytest.mark.slow
 def test_straight_tube_seal_length_jobs():
+    # a 26 mm stent in a 22 mm tube: in contact at both Ep ends (a 24 mm one is not at Ep 40
+    # kPa, where the systolic wall is 24.6 mm wide: laws.round_tube, docs/sealing.md)
     mesh = straight_tube(11.0, 40.0, n_along=20)
     cl = straight_centerline(40.0, 41)
-    r1 = seal_zone_run(mesh, cl, 5.0, 24.0, length_mm=20.0)  # calibrated, both Ep ends
+    r1 = seal_zone_run(mesh, cl, 5.0, 26.0, length_mm=20.0)  # calibrated, both Ep ends
     assert abs(r1.seal_length_mm - 20.0) <= STEP
     assert r1.proximal_seal_length_mm == r1.seal_length_mm
     assert [r.ep_kpa for r in r1.ep_range] == [40.0, 313.0]
-    r2 = seal_zone_run(mesh, cl, 5.0, 24.0, length_mm=20.0, jobs=2)
+    r2 = seal_zone_run(mesh, cl, 5.0, 26.0, length_mm=20.0, jobs=2)
     assert r1.to_dict() == r2.to_dict()
 
 
 @pytest.mark.slow
-def test_cone_seal_ends_where_radius_exceeds_sealing_radius():
-    # r(s) = 11 + 0.1 (s - s0) over the 40 mm neck; stent 24 mm seals up to 12.5 mm
+def test_cone_seal_ends_where_the_wall_outgrows_the_free_stent():
+    # r(s) = 11 + 0.1 (s - s0) over the 40 mm neck; a 24 mm stent presses on the wall up to
+    # r = 12 mm, its free radius: beyond, it touches no wall node (contact by force,
+    # docs/sealing.md), before the distance rule's 12.5 mm
     neck = aaa_neck(11.0, 40.0, taper_mm=8.0)
     stent = 24.0
-    s_end = (_sealing_radius(stent) - 11.0) / 0.1
+    s_end = (stent / 2 - 11.0) / 0.1
     # the analytic sealing radius holds for the report set's wall (it hardly dilates)
     r = seal_zone_run(
         neck.mesh,
