@@ -602,3 +602,35 @@ def test_the_probe_rule_skips_probes_only_where_every_start_agrees():
     # both sides of the rule are exercised: probes skipped, and amber lights kept
     assert any(r["skipped"] for r in rows) and any(r["amber_rule"] for r in rows), rows
     assert sum(r["runs_rule"] for r in rows) < sum(r["runs_all_starts"] for r in rows)
+
+
+@pytest.mark.slow
+def test_the_issues_real_neck_case_reads_no_contact_at_ep_40():
+    """Issue 25: a 20 mm Conformable on an 18.2 mm real neck at Ep 40 kPa read "no gap,
+    apposition 100 %" with the wall wider than the free stent. Here the shared thoracic plane
+    at s = 370 mm (skipped without the data), scaled to D_area 18.2 mm."""
+    from stent_pymunk.anatomy.metrics import section_metrics
+    from stent_pymunk.catalog import load_catalog
+    from stent_pymunk.selection import pipeline
+    from stent_pymunk.selection.options import RunOptions
+
+    if not has_saitta():
+        pytest.skip("shared Saitta thoracic aorta not found")
+    poly = np.asarray(Case("saitta-s370", 0.1, "soft").polygon)
+    poly = poly * 18.2 / section_metrics(poly).diameter_area_eq_mm
+    section, opts = pipeline.section_input(poly, "proximal"), RunOptions.of(None)
+    dev = next(
+        d for d in load_catalog().family("excluder-conformable") if d.proximal_diameter_mm == 20
+    )
+    law, pts = pipeline._law_key(dev), dev.radial_force.stent_law_points()
+    runs = {
+        ep: pipeline.run_task(
+            opts.task(*section[:2], 20.0, ep, stent_law=law, stent_law_points=pts)
+        )
+        for ep in opts.ep_list_kpa
+    }
+    soft, stiff = runs[40.0], runs[313.0]
+    assert 2 * soft.seal["wall_radius_eq_mm"] > 20.0  # the systolic wall outgrows the stent
+    assert soft.status == "not sealed" and soft.seal["rule"] == "no_contact_force"
+    assert soft.seal["apposition"] == 0.0
+    assert stiff.status == "sealed" and stiff.seal["contact_force_mN"] > 0.0
