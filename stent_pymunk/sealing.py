@@ -246,9 +246,8 @@ class SealResult:
     apposition : float
         Fraction of the wall perimeter within the contact tolerance of the stent's fabric, [0, 1].
     tolerance_margin_mm : float
-        The contact tolerance less the largest distance beyond the fabric allowance over every
-        wall point, mm: the room left before a gap (> 0 when sealed), or minus how far the
-        widest leak exceeds the tolerance (< 0).
+        The contact tolerance less the largest excess of any wall point, mm: the room before a
+        gap (> 0), or minus how far the widest leak exceeds the tolerance (< 0).
     infolded : bool
         The ring crosses itself, or part of it lies deeper than ``INFOLD_DEPTH_FRACTION`` of its
         equivalent radius inside its convex hull (the report's crescent).
@@ -274,8 +273,7 @@ class SealResult:
     lumen_centroid_mm : tuple of float
         Centre used for gap angles, mm.
     contact_force_mN : float or None
-        Total force of the stent on the wall nodes, mN per slice (None: not given, the seal
-        judged on geometry alone); 0 gives the rule ``"no_contact_force"``.
+        Total force of the stent on the wall, mN per slice (None: judged on geometry alone).
     """
 
     sealed: bool
@@ -395,12 +393,11 @@ def analyse_seal(
     ``wall_xy`` (the lumen boundary) and ``stent_xy``: closed polygons, mm, without a repeated
     last point; ``contact_tol_mm`` > 0 (default :data:`DEFAULT_CONTACT_TOL_MM`, 0.5 mm);
     ``infold_depth_fraction``: the concavity depth, of the stent's equivalent radius, above
-    which the ring is infolded; ``contact_force_mN``: the stent's force on each wall node at
-    the end of a simulation (``RawRun.contact_force_mN``), when given: a ring that presses on
-    no node is not sealed, rule ``"no_contact_force"``, and apposed nowhere, however close it
-    lies (issue 25: contact by force; the round-tube closed form's "no contact",
-    ``laws.round_tube``). Gives a :class:`SealResult`; raises :class:`InputError` on bad shapes,
-    non-finite coordinates, fewer than 3 nodes, a degenerate wall or a bad tolerance.
+    which the ring is infolded; ``contact_force_mN``: a simulation's force on each wall node
+    (``RawRun.contact_force_mN``): a ring that presses on none is not sealed and apposed
+    nowhere, however close it lies (``docs/sealing.md``, contact by force). Gives a
+    :class:`SealResult`; raises :class:`InputError` on bad shapes, non-finite coordinates,
+    fewer than 3 nodes, a degenerate wall or a bad tolerance.
 
     Examples
     --------

@@ -61,11 +61,10 @@ MAX_STARTS = 3
 #: Centre shift of the moved starts, fraction of the neck's area-equivalent radius
 #: [D, judgement]: about the placement scatter of a deployment, well inside the lumen.
 SHIFT_FRACTION = 0.1
-#: A run whose seal is further than this from its tolerance, either way, is not probed, mm
-#: (``tolerance_margin_mm`` of the seal: the room before a gap when sealed, minus the widest
-#: leak beyond the fabric allowance when not) [judgement, measured]: on the robustness suite
-#: (108 cases, pymunk ``fast``, ``benchmarks/probe_gate.py``) the 9 start-dependent verdicts
-#: have margins of -0.08 to +0.34 mm; 50 cases lie beyond 0.4 mm, none start-dependent.
+#: A run whose seal's ``tolerance_margin_mm`` exceeds this in size is not probed, mm
+#: [judgement, measured]: on the robustness suite (108 cases, pymunk ``fast``,
+#: ``benchmarks/probe_gate.py``) the 9 start-dependent verdicts have margins of -0.08 to
+#: +0.34 mm; 50 cases lie beyond 0.4 mm, none start-dependent.
 PROBE_MARGIN_MM = 0.4
 #: The seal rules whose verdict the margin decides (``sealing.analyse_seal``).
 _BY_MARGIN = ("gap_exceeds_tolerance", "no_gap_beyond_tolerance")
@@ -273,11 +272,9 @@ def needs_probe(run) -> str:
     margin = seal.get("tolerance_margin_mm")
     if margin is None or seal.get("rule") not in _BY_MARGIN or abs(margin) <= PROBE_MARGIN_MM:
         return ""
-    if margin > 0:
-        return f"the seal has {margin:.2f} mm of room before a gap (> {PROBE_MARGIN_MM:g})"
-    return (
-        f"the widest leak exceeds the fabric allowance by {-margin:.2f} mm (> {PROBE_MARGIN_MM:g})"
-    )
+    room = f"the seal has {margin:.2f} mm of room before a gap"
+    leak = f"the widest leak exceeds the fabric allowance by {-margin:.2f} mm"
+    return f"{room if margin > 0 else leak} (> {PROBE_MARGIN_MM:g})"
 
 
 def _start_row(start: Start, status: str, run_status: str | None, message: str = "") -> dict:
