@@ -133,6 +133,14 @@ def _tail_lines(result: SelectionResult) -> list[str]:
             f"{len(result.runs)} simulation(s) ({result.engine}, {result.quality}), {per}, "
             "shared by the devices of that diameter"
         )
+    probes = [r.probe for r in result.runs if r.probe is not None]
+    if probes:
+        done = [p for p in probes if not p.skipped]
+        lines.append(
+            f"uniqueness probes: {len(done)} of {len(probes)} simulation(s) probed, "
+            f"{sum(p.extra_runs for p in done)} extra run(s); the rest are clear of their seal "
+            "tolerance (ST grey, docs/selection.md)"
+        )
     return lines
 
 

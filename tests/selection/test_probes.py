@@ -130,7 +130,9 @@ def test_select_probes_the_runs_near_their_tolerance_and_stores_the_spread(probe
         assert p.extra_runs == 0 and len(p.starts) == 1 and "room before a gap" in p.skipped
         assert p.light().colour == "grey"
     assert "start" in light_columns(res)
-    assert "ST*" in format_selection_table(res)
+    table = format_selection_table(res)
+    assert "ST*" in table
+    assert f"uniqueness probes: {len(done)} of {len(res.runs)} simulation(s) probed" in table
     d = res.to_dict()
     sims = [c["simulation"] for c in d["candidates"] if c["simulation"]]
     assert any(sim["start_spread"]["extra_runs"] in (1, 2) for sim in sims)
