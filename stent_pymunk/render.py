@@ -142,6 +142,8 @@ def seal_summary(seal: SealResult | None, *, short: bool = False, undetermined: 
         f"widest {seal.max_gap_mm:.1f} mm"
     )
     appo = f"apposition {100.0 * seal.apposition:.0f} %"
+    if seal.crown_apposition is not None:  # by force: edges whose two crowns are pressed
+        appo += f" (by force {100.0 * seal.crown_apposition:.0f} %)"
     if short or undetermined:  # the reason is long: the numbers on their own line
         return f"{verdict}\n{gaps}; {appo}"
     return f"{verdict}: {gaps} | {appo}"

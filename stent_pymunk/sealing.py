@@ -274,6 +274,9 @@ class SealResult:
         Centre used for gap angles, mm.
     contact_force_mN : float or None
         Total force of the stent on the wall, mN per slice (None: judged on geometry alone).
+    crown_apposition : float or None
+        Apposition by force: the fraction of the stent ring's edges whose two end nodes (the
+        crowns) the wall presses on, [0, 1] (None: no crown forces given).
     """
 
     sealed: bool
@@ -304,6 +307,7 @@ class SealResult:
     n_wall_nodes: int
     lumen_centroid_mm: tuple[float, float]
     contact_force_mN: float | None = None
+    crown_apposition: float | None = None
 
     def to_dict(self, *, include_polygons: bool = False) -> dict[str, Any]:
         """JSON-safe dict (None for NaN/inf); ``include_polygons`` adds ``polygons_mm``."""
@@ -378,6 +382,7 @@ def analyse_seal(
     contact_tol_mm: float | None = None,
     infold_depth_fraction: float = INFOLD_DEPTH_FRACTION,
     contact_force_mN: np.ndarray | None = None,
+    crown_force_mN: np.ndarray | None = None,
 ) -> SealResult:
     """Find the leaks between a final aorta wall and a final stent ring.
 
@@ -395,7 +400,9 @@ def analyse_seal(
     ``infold_depth_fraction``: the concavity depth, of the stent's equivalent radius, above
     which the ring is infolded; ``contact_force_mN``: a simulation's force on each wall node
     (``RawRun.contact_force_mN``): a ring that presses on none is not sealed and apposed
-    nowhere, however close it lies (``docs/sealing.md``, contact by force). Gives a
+    nowhere, however close it lies (``docs/sealing.md``, contact by force);
+    ``crown_force_mN``: the force on each stent node (``RawRun.stent_force_mN``), for the
+    ``crown_apposition``. Gives a
     :class:`SealResult`; raises :class:`InputError` on bad shapes, non-finite coordinates,
     fewer than 3 nodes, a degenerate wall or a bad tolerance.
 
@@ -461,7 +468,16 @@ def analyse_seal(
         n_wall_nodes=len(wall),
         lumen_centroid_mm=(float(centre[0]), float(centre[1])),
         contact_force_mN=force,
+        crown_apposition=_crown_apposition(crown_force_mN, len(stent)),
     )
+
+
+def _crown_apposition(force: np.ndarray | None, n: int) -> float | None:
+    """Fraction of the ring's edges whose two end nodes (crowns) the wall presses on."""
+    if force is None or len(force) != n:
+        return None
+    pressed = np.asarray(force, dtype=float) > 0.0
+    return float(np.mean(pressed & np.roll(pressed, -1)))
 
 
 class _WallSamples(NamedTuple):

@@ -446,9 +446,11 @@ def _check_contact_by_force(device):
         assert not cf.contact and cf.gap_mm > 0.0
         assert run.status == "not sealed" and run.seal["rule"] == "no_contact_force", run.seal
         assert run.seal["apposition"] == 0.0 and run.contact_n_per_m == 0.0
+        assert run.seal["crown_apposition"] == 0.0
     for cf, run in _round_tube_runs(device, -0.03):  # 3 % narrower: the stent presses
         assert cf.contact and cf.contact_pressure_pa > 0.0
         assert run.status == "sealed" and run.seal["contact_force_mN"] > 0.0, run.seal
+        assert run.seal["crown_apposition"] == 1.0  # a round neck: every crown pressed
 
 
 def test_a_stent_the_closed_form_leaves_free_is_not_sealed():

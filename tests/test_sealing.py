@@ -392,3 +392,20 @@ def test_nodes_on_elliptic_wall_read_sealed(ratio, n_s, rot):
     assert not res.infolded
     # the same ring 2 mm short all round still leaks
     assert not analyse_seal(ellipse(200, 0.0), 0.85 * ellipse(n_s, rot)).sealed
+
+
+def test_forces_decide_contact_and_the_crowns_apposition():
+    """Contact by force (docs/sealing.md): a ring pressing nowhere is not sealed however close
+    it lies; the crown apposition counts the edges whose two end nodes are pressed."""
+    wall, stent = circle(12.0, 40), circle(11.9, 10)  # 0.1 mm inside: sealed by distance
+    assert analyse_seal(wall, stent).sealed
+    assert analyse_seal(wall, stent).crown_apposition is None
+    free = analyse_seal(wall, stent, contact_force_mN=np.zeros(40), crown_force_mN=np.zeros(10))
+    assert not free.sealed and free.rule == "no_contact_force"
+    assert free.apposition == 0.0 and free.crown_apposition == 0.0
+    crowns = np.ones(10)
+    crowns[[3, 7]] = 0.0  # two crowns lifted off: edges 2-3, 3-4, 6-7, 7-8 not apposed
+    res = analyse_seal(wall, stent, contact_force_mN=np.ones(40), crown_force_mN=crowns)
+    assert res.sealed and res.apposition == 1.0
+    assert res.crown_apposition == pytest.approx(0.6)
+    assert res.to_dict()["crown_apposition"] == pytest.approx(0.6)

@@ -101,12 +101,18 @@ class Stepper:
         return RunState(self.steps, t, self.dt, s, a, energy, settled, self.done, force)
 
     def _raw(
-        self, xy: Poses, force: Any, flags: tuple[str, ...], diag: Diagnostics, gap: float = 0.0
+        self,
+        xy: Poses,
+        force: Any,
+        flags: tuple[str, ...],
+        diag: Diagnostics,
+        res: Residual,
+        gap: float = 0.0,
     ) -> RawRun:
-        """The record of the run (see :class:`.base.Run`): copies of the final poses ``xy``."""
+        """The run's record (:class:`.base.Run`): the final poses ``xy``, the crowns' forces."""
         s, a, t = xy[0].copy(), xy[1].copy(), self.steps * self.dt
-        f = self.frames.frames
-        return RawRun(self.status, self.steps, t, self.dt, s, a, force, diag, f, flags, gap)
+        f, crowns = self.frames.frames, res.stent_force_mN
+        return RawRun(self.status, self.steps, t, self.dt, s, a, force, diag, f, flags, gap, crowns)
 
     def _diag[D: Diagnostics](
         self, cls: type[D], e: tuple[float, ...], src: str, bound: float, res: Residual, **kw: Any

@@ -102,6 +102,8 @@ class RawRun:
     notes for the user (e.g. a forced time step). ``contact_thickness_mm`` is how far the
     engine's contact surfaces keep the two centrelines apart (0 for the reference engine,
     ``r_s + r_w`` for the pymunk engine); the seal is judged on the stent offset by it.
+    ``stent_force_mN``: the final pose's contact reaction on each stent node (its crowns),
+    mN (:func:`.equilibrium.residual`), shape ``(n_stent,)``.
     """
 
     status: str
@@ -115,6 +117,7 @@ class RawRun:
     frames: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     flags: tuple[str, ...] = ()
     contact_thickness_mm: float = 0.0
+    stent_force_mN: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,7 @@ class Residual:
     - ``scale_mN``: ``F_ref``, the largest edge-spring force, mN.
     - ``n_contacts``: Contacts given a reaction.
     - ``wall_force_mN``: Normal contact force on every aorta node from those reactions, mN.
+    - ``stent_force_mN``: The same on every stent node (its crowns), mN.
     """
 
     rel: float
@@ -55,6 +56,7 @@ class Residual:
     scale_mN: float
     n_contacts: int
     wall_force_mN: np.ndarray
+    stent_force_mN: np.ndarray
 
 
 def static_forces(system: ParticleSystem, x: np.ndarray) -> np.ndarray:
@@ -226,6 +228,10 @@ def residual(
     np.add.at(wall_force, ia[:k1] - w0, (1 - R[:k1])[:, None] * push[:k1])
     np.add.at(wall_force, ib[:k1] - w0, R[:k1][:, None] * push[:k1])
     np.add.at(wall_force, node[k1:k2] - w0, push[k1:k2])  # wall nodes on stent edges
+    crowns = np.zeros((ns, 2))  # the same pushes on the stent's side
+    np.add.at(crowns, node[:k1], push[:k1])
+    np.add.at(crowns, ia[k1:k2], (1 - R[k1:k2])[:, None] * push[k1:k2])
+    np.add.at(crowns, ib[k1:k2], R[k1:k2][:, None] * push[k1:k2])
     n_c = int(np.count_nonzero(lam > 0))
     r = np.hypot(f[mobile, 0], f[mobile, 1])
     r_max = float(r.max()) if len(r) else 0.0
@@ -239,4 +245,5 @@ def residual(
         scale_mN=scale,
         n_contacts=n_c,
         wall_force_mN=np.hypot(wall_force[:, 0], wall_force[:, 1]),
+        stent_force_mN=np.hypot(crowns[:, 0], crowns[:, 1]),
     )

@@ -249,7 +249,7 @@ class ReferenceRun(Stepper):
         e = (g.e0, self._sys.energy(x, self.v), g.e_max)
         kw = {"settle_speed_last_window_mm_per_s": self.monitor.last_speed}
         diag = self._diag(ReferenceDiagnostics, e, c.source, c.dt_limit, res, **kw)
-        return self._raw((x[:ns], x[ns:]), self.window.mean_force()[ns:], c.flags, diag)
+        return self._raw((x[:ns], x[ns:]), self.window.mean_force()[ns:], c.flags, diag, res)
 
 
 def start(model: Model, knobs: object = None) -> ReferenceRun:

@@ -634,3 +634,18 @@ def test_the_issues_real_neck_case_reads_no_contact_at_ep_40():
     assert soft.status == "not sealed" and soft.seal["rule"] == "no_contact_force"
     assert soft.seal["apposition"] == 0.0
     assert stiff.status == "sealed" and stiff.seal["contact_force_mN"] > 0.0
+
+
+@pytest.mark.slow
+def test_apposition_by_force_sees_crowns_that_distance_calls_apposed():
+    """The suite's nodule neck with a 26 mm stent at Ep 40 kPa, reference engine (select's
+    runs): every wall point lies within the contact tolerance (sealed, apposition 100 % by
+    distance), yet some crowns stand off the wall without force (docs/sealing.md)."""
+    from stent_pymunk.selection import pipeline
+    from stent_pymunk.selection.options import RunOptions
+
+    opts = RunOptions.of(None, engine="reference")
+    section = pipeline.section_input(Case("nodule", 0.1, "soft").polygon, "proximal")
+    run = pipeline.run_task(opts.task(*section[:2], 26.0, 40.0))
+    assert run.status == "sealed" and run.seal["apposition"] == 1.0
+    assert run.seal["crown_apposition"] <= 0.5

@@ -237,7 +237,12 @@ class PymunkRelaxRun(PymunkRun):
         res = residual(self.source_model, raw.stent_xy, raw.aorta_xy, self.contact_gap)
         assert isinstance(raw.diagnostics, PymunkDiagnostics)  # made by the pymunk run
         diag = replace(raw.diagnostics, solver="quasi_static", kinetic_resets=self.damper.resets)
-        return replace(raw, contact_force_mN=res.wall_force_mN, diagnostics=diag)
+        return replace(
+            raw,
+            contact_force_mN=res.wall_force_mN,
+            stent_force_mN=res.stent_force_mN,
+            diagnostics=diag,
+        )
 
 
 def start(model: Model, knobs: adapter.Preset | None = None) -> PymunkRelaxRun:

@@ -235,7 +235,7 @@ class PymunkRun(Stepper):
             ramp_s=self.knobs.ramp_s,
             settle_hold_s=self.settle_hold,
         )
-        return self._raw(xy, self.window.mean_force(), tuple(c.flags), diag, self.contact_gap)
+        return self._raw(xy, self.window.mean_force(), tuple(c.flags), diag, res, self.contact_gap)
 
 
 def choose_dt(model: Model, knobs: adapter.Preset | None = None) -> adapter.DtChoice:

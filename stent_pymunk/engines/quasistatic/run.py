@@ -66,7 +66,7 @@ class NewtonRun(Stepper):
         diag = self._diag(
             ReferenceDiagnostics, (self.e0, e, max(self.e0, e)), src, math.inf, res, **kw
         )
-        return self._raw(xy, res.wall_force_mN, self.flags, diag)
+        return self._raw(xy, res.wall_force_mN, self.flags, diag, res)
 
 
 def start(model: Model, knobs: object = None) -> NewtonRun:
