@@ -69,6 +69,35 @@ class _VersionAction(argparse.Action):
         parser.exit(EXIT_OK)
 
 
+#: The flags of ``run`` (``selection.cli._add_flags``); the 9th and 10th exclude each other.
+# fmt: off
+_RUN_FLAGS = (
+    ("scene", None, "built-in scene name, a scene .toml, or a result.json"),
+    ("--engine", {"choices": list(ENGINES), "help": "simulation engine (default: the scene's)"}),
+    ("--out", None, "output folder (default: out/<scene name>)"),
+    ("--dt", float, "time step, s (default: from the stability bound)"),
+    ("--quality", {"choices": list(QUALITIES), "help": "speed-accuracy preset "
+                   "(docs/performance.md); default: the scene's (balanced)"}),
+    ("--solver", {"choices": list(SOLVERS),
+                  "help": "physical time or statics (default: the scene's)"}),
+    ("--probes", {"type": int, "default": 0, "metavar": "N",
+                  "help": "N other starts, 0-3, as select"}),
+    ("--response", {"choices": ["simple", "rigid", "nonrigid"],
+                    "help": "collision response (default: the scene's)"}),
+    ("--stent-circumference", float, "override stent circumference, mm (default: the scene's)"),
+    ("--stent-diameter", float, "override the stent's free (nominal) diameter, mm: "
+     "circumference = pi x diameter (default: the scene's)"),
+    ("--force", {"action": "store_true", "help": "run even above the stability bound"}),
+    ("--max-steps", {"type": float, "default": MAX_STEPS, "help": "refuse a run estimated above "
+                     "this many steps of a 50-node scene (default %(default).0f; docs/limits.md)"}),
+    ("--gif", {"action": "store_true", "help": "also write expansion.gif"}),
+    ("--no-picture", {"action": "store_true", "help": "do not write final.png"}),
+    ("--quiet", {"action": "store_true",
+                 "help": "print nothing on success, and no progress bar"}),
+)
+# fmt: on
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``stent-pymunk``."""
     p = _Parser(prog="stent-pymunk", description=__doc__.splitlines()[0])
@@ -77,59 +106,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     add = functools.partial(sub.add_parser, formatter_class=_HelpFormatter)
 
-    r = add("run", help="simulate a scene; write result.json and final.png")
-    r.add_argument("scene", help="built-in scene name, a scene .toml, or a result.json")
-    r.add_argument(
-        "--engine", choices=list(ENGINES), help="simulation engine (default: the scene's)"
-    )
-    r.add_argument("--out", help="output folder (default: out/<scene name>)")
-    r.add_argument("--dt", type=float, help="time step, s (default: from the stability bound)")
-    r.add_argument(
-        "--quality",
-        choices=list(QUALITIES),
-        help="speed-accuracy preset (docs/performance.md); default: the scene's (balanced)",
-    )
-    r.add_argument(
-        "--solver", choices=list(SOLVERS), help="physical time or statics (default: the scene's)"
-    )
-    r.add_argument(
-        "--probes", type=int, default=0, metavar="N", help="N other starts, 0-3, as select"
-    )
-    r.add_argument(
-        "--response",
-        choices=["simple", "rigid", "nonrigid"],
-        help="collision response (default: the scene's)",
-    )
-    size = r.add_mutually_exclusive_group()
-    size.add_argument(
-        "--stent-circumference",
-        type=float,
-        help="override stent circumference, mm (default: the scene's)",
-    )
-    size.add_argument(
-        "--stent-diameter",
-        type=float,
-        help="override the stent's free (nominal) diameter, mm: circumference = pi x diameter "
-        "(default: the scene's)",
-    )
-    r.add_argument("--force", action="store_true", help="run even above the stability bound")
-    r.add_argument(
-        "--max-steps",
-        type=float,
-        default=MAX_STEPS,
-        help="refuse a run estimated above this many steps of a 50-node scene "
-        "(default %(default).0f; docs/limits.md)",
-    )
-    r.add_argument("--gif", action="store_true", help="also write expansion.gif")
-    r.add_argument("--no-picture", action="store_true", help="do not write final.png")
-    r.add_argument(
-        "--quiet", action="store_true", help="print nothing on success, and no progress bar"
-    )
-
-    add("scenes", help="list the built-in scenes")
-
     from .selection import cli as selection_cli
 
+    r = add("run", help="simulate a scene; write result.json and final.png")
+    selection_cli.add_flag_table(r, _RUN_FLAGS[:8])
+    selection_cli.add_flag_table(r.add_mutually_exclusive_group(), _RUN_FLAGS[8:10])
+    selection_cli.add_flag_table(r, _RUN_FLAGS[10:])
+
+    add("scenes", help="list the built-in scenes")
     sel = add("select", help="IFU-first device sizing on a patient's landing zone")
     selection_cli.add_select_arguments(sel)
     dev = add("devices", help="list the catalog's device families, bands and sources")

@@ -59,99 +59,102 @@ _ANATOMY_FLAGS: dict[str, str] = {
 }
 
 
+#: ``select``'s landing-zone and patient flags: ``(flags, type, help)`` or a dict of keywords.
+# fmt: off
+_MESH_FLAGS = (
+    (("--mesh", "--label-map"), None, "lumen surface (.vtp .vtk .stl .obj .ply) or label map, mm"),
+    ("--centerline", None,
+     "centerline (.vtp/.vtk polyline or .csv x_mm,y_mm,z_mm); default: computed with VMTK"),
+    ("--centerline-branch", {"type": int, "default": 0, "help": "line cell to use (default 0)"}),
+    ("--neck-end", float, "arc length of the distal end of the neck, mm (default: the 10 %% "
+     "rule on sections normal to the smoothed centerline, or the bend the sac starts at; "
+     "docs/anatomy.md)"),
+    ("--section-step",
+     {"type": float, "default": 5.0, "help": "spacing of the neck sections, mm (default 5)"}),
+    ("--proximal", float, "arc length of the proximal (neck) plane, mm (default: the lowest "
+     "renal artery's inferior edge, found on the centerline network; required without renal "
+     "branches)"),
+    ("--distal", float, "arc length of the distal (iliac) plane, mm"),
+    ("--landmarks", None, "Slicer .mrk.json fiducials 'lowest renal', 'bifurcation' "
+     "(docs/input.md); the lowest renal gives the proximal plane when --proximal is not given"),
+    ("--reverse-centerline", {"action": "store_true", "help": "arc length 0 at the other end"}),
+)
+#: The segments of a label map (docs/tissue.md, "From a label map").
+_SEGMENT_FLAGS = (
+    ("--segment", None, "the lumen (default: every nonzero voxel)"),
+    ("--thrombus-segment", None, "thrombus: fills the thrombus light"),
+    ("--calcium-segment", None, "calcium: fills the calcification light"),
+    ("--thrombus-modulus", float, "thrombus compressive modulus, kPa, of the seal-zone runs (no "
+     "sourced default: without it the thrombus is simulated as plain wall)"),
+)
+_PATIENT_FLAGS = (
+    ("--neck-length", float, "neck length, mm (lowest renal to sac; default: from the mesh, "
+     "else not assessed)"),
+    ("--landing-length", {"type": float, "dest": "neck_length", "help": argparse.SUPPRESS}),
+    ("--infrarenal-angle", float, "neck-to-sac angle, degrees"),
+    ("--suprarenal-angle", float, "suprarenal-to-neck angle, degrees"),
+    ("--conicity", float, "D_area change over 10-15 mm, %% (+ = widening distally)"),
+    ("--focal-bulge", float, "largest focal D excess in the seal zone, mm"),
+    ("--wall-thickness", float, "aortic wall thickness, mm (for outer-wall IFUs)"),
+    ("--outer-diameter", float, "measured outer-wall neck diameter, mm"),
+    ("--thrombus", float, "thrombus in the seal zone, %% circumference"),
+    ("--calcification", {"choices": CALCIFICATION_GRADES, "help": "seal-zone calcium"}),
+    ("--iliac-diameter", float, "iliac landing diameter, mm (lumen)"),
+    ("--iliac-seal-length", float, "iliac seal length, mm"),
+    ("--access-diameter", float, "smallest access-vessel diameter, mm"),
+    ("--region", {"choices": REGIONS, "help": "anatomical region of the sections"}),
+    ("--sigma-mm", {"type": float, "default": 2.0,
+                    "help": "diameter measurement uncertainty, mm (default: %(default)s)"}),
+    ("--repeat-mm", float, "repeat-measurement interval D +/- this of the oversizing light, mm, "
+     "in (0, --sigma-mm] (default: 1, or --sigma-mm when smaller)"),
+)
+_CATALOG_FLAGS = (
+    ("--catalog", None, "device catalog TOML (default: the packaged one)"),
+    ("--family", {"action": "append", "help": "restrict to this device family key (repeatable)"}),
+    ("--include-unverified",
+     {"action": "store_true", "help": "also assess catalog rows tagged R (recalled, unverified)"}),
+    ("--neck-measure", {"choices": list(NECK_MEASURES), "default": "area", "help":
+                        "section diameter used as the neck diameter (default: %(default)s)"}),
+)
+_OUTPUT_FLAGS = (
+    ("--format", {"choices": FORMATS, "default": "table",
+                  "help": "stdout format (default: %(default)s)"}),
+    ("--out", {"default": str(Path("out") / "select"),
+               "help": "output folder (default: %(default)s)"}),
+    ("--no-picture", {"action": "store_true", "help": "do not write the pictures"}),
+    ("--report", {"action": "store_true", "help": "also write report.html (self-contained "
+                  "planning page) with the sizing chart (sizes.csv, sizes.png; one more "
+                  "simulation per oversize step)"}),
+    ("--seal-zone", {"nargs": "?", "type": float, "const": 20.0, "metavar": "LENGTH_MM",
+                     "help": "mesh input: simulate each device size in slices every 2 mm over "
+                     "LENGTH_MM (default 20) below --proximal (calibrated set without --ep: at "
+                     "both Ep ends, the shorter seal reported); seal-length light, "
+                     "seal_zone.json, seal_map_*.png"}),
+    ("--quiet", {"action": "store_true", "help": "no progress bar or lines"}),
+)
+# fmt: on
+
+
+def add_flag_table(group, table) -> None:
+    """Add a table of flags (:data:`_MESH_FLAGS`) to an argument group."""
+    for flags, *spec in table:
+        flags = (flags,) if isinstance(flags, str) else flags
+        kw = spec[0] if isinstance(spec[0], dict) else {"type": spec[0], "help": spec[1]}
+        group.add_argument(*flags, **{k: v for k, v in kw.items() if v is not None})
+
+
 def add_select_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the options of ``stent-pymunk select`` to ``parser``; returns it."""
-    g = parser.add_argument_group("landing zone from a mesh")
-    g.add_argument(
-        "--mesh", "--label-map", help="lumen surface (.vtp .vtk .stl .obj .ply) or label map, mm"
-    )
-    g.add_argument(
-        "--centerline",
-        help="centerline (.vtp/.vtk polyline or .csv x_mm,y_mm,z_mm); default: computed with VMTK",
-    )
-    g.add_argument("--centerline-branch", type=int, default=0, help="line cell to use (default 0)")
-    g.add_argument(
-        "--neck-end",
-        type=float,
-        help="arc length of the distal end of the neck, mm (default: the 10 %% rule on sections "
-        "normal to the smoothed centerline, or the bend the sac starts at; docs/anatomy.md)",
-    )
-    g.add_argument(
-        "--section-step",
-        type=float,
-        default=5.0,
-        help="spacing of the neck sections, mm (default 5)",
-    )
-    g.add_argument(
-        "--proximal",
-        type=float,
-        help="arc length of the proximal (neck) plane, mm (default: the lowest renal artery's "
-        "inferior edge, found on the centerline network; required without renal branches)",
-    )
-    g.add_argument("--distal", type=float, help="arc length of the distal (iliac) plane, mm")
-    g.add_argument(
-        "--landmarks",
-        help="Slicer .mrk.json fiducials 'lowest renal', 'bifurcation' (docs/input.md); the "
-        "lowest renal gives the proximal plane when --proximal is not given",
-    )
-    g.add_argument(
-        "--reverse-centerline", action="store_true", help="arc length 0 at the other end"
-    )
-    # the segments of a label map (docs/tissue.md, "From a label map")
-    t = parser.add_argument_group("segments of a label map: a .seg.nrrd name or a label value")
-    t.add_argument("--segment", help="the lumen (default: every nonzero voxel)")
-    t.add_argument("--thrombus-segment", help="thrombus: fills the thrombus light")
-    t.add_argument("--calcium-segment", help="calcium: fills the calcification light")
-    t.add_argument(
-        "--thrombus-modulus",
-        type=float,
-        help="thrombus compressive modulus, kPa, of the seal-zone runs (no sourced default: "
-        "without it the thrombus is simulated as plain wall)",
-    )
+    add_flag_table(parser.add_argument_group("landing zone from a mesh"), _MESH_FLAGS)
+    title = "segments of a label map: a .seg.nrrd name or a label value"
+    add_flag_table(parser.add_argument_group(title), _SEGMENT_FLAGS)
     f = parser.add_argument_group("landing zone from section files")
     f.add_argument("--section", help="proximal (neck) section CSV (x_mm,y_mm), lumen")
     f.add_argument("--distal-section", help="distal (iliac) section CSV (x_mm,y_mm), lumen")
     _add_patient_arguments(parser)
-    parser.add_argument("--catalog", help="device catalog TOML (default: the packaged one)")
-    parser.add_argument(
-        "--family", action="append", help="restrict to this device family key (repeatable)"
-    )
-    parser.add_argument(
-        "--include-unverified",
-        action="store_true",
-        help="also assess catalog rows tagged R (recalled, unverified)",
-    )
-    parser.add_argument(
-        "--neck-measure",
-        choices=list(NECK_MEASURES),
-        default="area",
-        help="section diameter used as the neck diameter (default: %(default)s)",
-    )
+    add_flag_table(parser, _CATALOG_FLAGS)
     add_run_options(parser, ENGINES, probes=True)
-    parser.add_argument(
-        "--format", choices=FORMATS, default="table", help="stdout format (default: %(default)s)"
-    )
-    parser.add_argument(
-        "--out", default=str(Path("out") / "select"), help="output folder (default: %(default)s)"
-    )
-    parser.add_argument("--no-picture", action="store_true", help="do not write the pictures")
-    parser.add_argument(
-        "--report",
-        action="store_true",
-        help="also write report.html (self-contained planning page) with the sizing chart "
-        "(sizes.csv, sizes.png; one more simulation per oversize step)",
-    )
-    parser.add_argument(
-        "--seal-zone",
-        nargs="?",
-        type=float,
-        const=20.0,
-        metavar="LENGTH_MM",
-        help="mesh input: simulate each device size in slices every 2 mm over LENGTH_MM "
-        "(default 20) below --proximal (calibrated set without --ep: at both Ep ends, the "
-        "shorter seal reported); seal-length light, seal_zone.json, seal_map_*.png",
-    )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar or lines")
+    add_flag_table(parser, _OUTPUT_FLAGS)
     return parser
 
 
@@ -170,94 +173,42 @@ _RUN_FLAGS: dict[str, str] = {
 
 def _add_patient_arguments(parser: argparse.ArgumentParser) -> None:
     """The patient inputs of ``select`` (``--ep`` and ``--pulse-pressure``: run options)."""
-    a = parser.add_argument_group(
-        "patient inputs (each optional: a missing one is 'not assessed', never a pass)"
-    )
-    a.add_argument(
-        "--neck-length",
-        type=float,
-        help="neck length, mm (lowest renal to sac; default: from the mesh, else not assessed)",
-    )
-    a.add_argument("--landing-length", type=float, dest="neck_length", help=argparse.SUPPRESS)
-    a.add_argument("--infrarenal-angle", type=float, help="neck-to-sac angle, degrees")
-    a.add_argument("--suprarenal-angle", type=float, help="suprarenal-to-neck angle, degrees")
-    a.add_argument(
-        "--conicity", type=float, help="D_area change over 10-15 mm, %% (+ = widening distally)"
-    )
-    a.add_argument("--focal-bulge", type=float, help="largest focal D excess in the seal zone, mm")
-    a.add_argument(
-        "--wall-thickness", type=float, help="aortic wall thickness, mm (for outer-wall IFUs)"
-    )
-    a.add_argument("--outer-diameter", type=float, help="measured outer-wall neck diameter, mm")
-    a.add_argument("--thrombus", type=float, help="thrombus in the seal zone, %% circumference")
-    a.add_argument("--calcification", choices=CALCIFICATION_GRADES, help="seal-zone calcium")
-    a.add_argument("--iliac-diameter", type=float, help="iliac landing diameter, mm (lumen)")
-    a.add_argument("--iliac-seal-length", type=float, help="iliac seal length, mm")
-    a.add_argument("--access-diameter", type=float, help="smallest access-vessel diameter, mm")
-    a.add_argument("--region", choices=REGIONS, help="anatomical region of the sections")
-    a.add_argument(
-        "--sigma-mm",
-        type=float,
-        default=2.0,
-        help="diameter measurement uncertainty, mm (default: %(default)s)",
-    )
-    a.add_argument(
-        "--repeat-mm",
-        type=float,
-        help="repeat-measurement interval D +/- this of the oversizing light, mm, in "
-        "(0, --sigma-mm] (default: 1, or --sigma-mm when smaller)",
-    )
+    title = "patient inputs (each optional: a missing one is 'not assessed', never a pass)"
+    add_flag_table(parser.add_argument_group(title), _PATIENT_FLAGS)
+
+
+# fmt: off
+_RUN_OPTION_FLAGS = (
+    ("--quality", {"choices": list(QUALITIES), "default": "fast", "help": "speed-accuracy "
+                   "preset of the simulations (docs/performance.md; default: %(default)s)"}),
+    ("--jobs", {"type": int, "default": 1,
+                "help": "parallel simulations, 0 = all cores (default: 1)"}),
+    ("--parameter-set", {"choices": ["calibrated", "report"], "default": "calibrated",
+                         "help": "simulation parameters: calibrated (wall from Ep, both ends of "
+                         "40-313 kPa without --ep, quasi-static solve; docs/calibration.md) or "
+                         "report (Table 5.1 tuning, physical time) (default: %(default)s)"}),
+    ("--solver", {"choices": ["dynamic", "quasi_static"], "help": "solver of the runs (default: "
+                  "quasi_static for the calibrated set, dynamic for the report set)"}),
+    ("--ep", float, "the patient's aortic Ep, kPa (default: a range)"),
+    ("--pulse-pressure", float, "pulse pressure, mmHg (default 40)"),
+)
+_PROBE_FLAGS = (
+    ("--probes", {"type": int, "default": 3, "choices": range(4), "metavar": "N",
+                  "help": "uniqueness probes: repeat each simulation from N other starts, 0-3; "
+                  "an amber light when the verdict depends on the start (docs/selection.md; "
+                  "default: 3)"}),
+    ("--no-probes", {"dest": "probes", "action": "store_const", "const": 0, "help": "--probes 0"}),
+)
+# fmt: on
 
 
 def add_run_options(parser: argparse.ArgumentParser, engines, *, probes: bool = False):
     """The :class:`~.options.RunOptions` flags of ``select`` and ``sizes`` (:func:`run_options`)."""
     g = parser.add_argument_group("simulations")
-    g.add_argument(
-        "--engine",
-        choices=list(engines),
-        default="pymunk",
-        help="simulation engine"
-        + ("; none = no simulation" * ("none" in engines))
-        + " (default: %(default)s)",
-    )
-    g.add_argument(
-        "--quality",
-        choices=list(QUALITIES),
-        default="fast",
-        help="speed-accuracy preset of the simulations (docs/performance.md; default: %(default)s)",
-    )
-    g.add_argument(
-        "--jobs", type=int, default=1, help="parallel simulations, 0 = all cores (default: 1)"
-    )
-    g.add_argument(
-        "--parameter-set",
-        choices=["calibrated", "report"],
-        default="calibrated",
-        help="simulation parameters: calibrated (wall from Ep, both ends of 40-313 kPa "
-        "without --ep, quasi-static solve; docs/calibration.md) or report (Table 5.1 tuning, "
-        "physical time) (default: %(default)s)",
-    )
-    g.add_argument(
-        "--solver",
-        choices=["dynamic", "quasi_static"],
-        help="solver of the runs (default: quasi_static for the calibrated set, dynamic for "
-        "the report set)",
-    )
-    g.add_argument("--ep", type=float, help="the patient's aortic Ep, kPa (default: a range)")
-    g.add_argument("--pulse-pressure", type=float, help="pulse pressure, mmHg (default 40)")
-    if probes:
-        g.add_argument(
-            "--probes",
-            type=int,
-            default=3,
-            choices=range(4),
-            metavar="N",
-            help="uniqueness probes: repeat each simulation from N other starts, 0-3; an amber "
-            "light when the verdict depends on the start (docs/selection.md; default: 3)",
-        )
-        g.add_argument(
-            "--no-probes", dest="probes", action="store_const", const=0, help="--probes 0"
-        )
+    none = "; none = no simulation" * ("none" in engines)
+    help_ = f"simulation engine{none} (default: %(default)s)"
+    g.add_argument("--engine", choices=list(engines), default="pymunk", help=help_)
+    add_flag_table(g, _RUN_OPTION_FLAGS + (_PROBE_FLAGS if probes else ()))
     return parser
 
 
