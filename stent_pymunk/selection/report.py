@@ -123,6 +123,12 @@ def _tail_lines(result: SelectionResult) -> list[str]:
             ifu = a.light("ifu")  # every assessment has one (LIGHT_ORDER)
             lines.append(f"CANNOT SIZE {_short(c)}: {'' if ifu is None else ifu.reason}")
     lines += [f"left out: {e}" for e in result.sizing.excluded]
+    return lines + _simulation_lines(result)
+
+
+def _simulation_lines(result: SelectionResult) -> list[str]:
+    """What was simulated, shared, and probed."""
+    lines = []
     if result.runs:
         eps = sorted({r.ep_kpa for r in result.runs if r.ep_kpa is not None})
         per = "one per distinct stent diameter"
