@@ -442,9 +442,14 @@ def _round_tube_runs(device, side: float):
 
 
 def _check_contact_by_force(device):
+    from stent_pymunk.sizing.criteria import contact_margin
+
     for cf, run in _round_tube_runs(device, 0.02):  # the wall 2 % wider than the free stent
         assert not cf.contact and cf.gap_mm > 0.0
         assert run.status == "not sealed" and run.seal["rule"] == "no_contact_force", run.seal
+        # the contact-margin light (PP / Ep at the softest Ep, no tissue support) is red too
+        oversize = device.proximal_diameter_mm / cf.wall_diameter_mm - 1.0
+        assert contact_margin(oversize).light == "red", oversize
         assert run.seal["apposition"] == 0.0 and run.contact_n_per_m == 0.0
         assert run.seal["crown_apposition"] == 0.0
     for cf, run in _round_tube_runs(device, -0.03):  # 3 % narrower: the stent presses
