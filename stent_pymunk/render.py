@@ -121,6 +121,10 @@ def _output_path(path: str | Path, default_name: str) -> Path:
     return p
 
 
+#: The longest one-line seal summary of a 6-inch picture at ``fontsize="small"``.
+_SUMMARY_CHARS = 80
+
+
 def seal_summary(seal: SealResult | None, *, short: bool = False, undetermined: str = "") -> str:
     """The verdict and key numbers of a :class:`SealResult` (None: ``""``); ``short``: 2 lines.
 
@@ -144,9 +148,10 @@ def seal_summary(seal: SealResult | None, *, short: bool = False, undetermined: 
     appo = f"apposition {100.0 * seal.apposition:.0f} %"
     if seal.crown_apposition is not None:  # by force: edges whose two crowns are pressed
         appo += f" (by force {100.0 * seal.crown_apposition:.0f} %)"
-    if short or undetermined:  # the reason is long: the numbers on their own line
+    line = f"{verdict}: {gaps} | {appo}"
+    if short or undetermined or len(line) > _SUMMARY_CHARS:  # the numbers on their own line
         return f"{verdict}\n{gaps}; {appo}"
-    return f"{verdict}: {gaps} | {appo}"
+    return line
 
 
 def stent_law_line(params: Any) -> str:
