@@ -226,6 +226,7 @@ def row_of(section: str, role: str, cand: Candidate) -> dict:
                 "gap_area_mm2": seal.get("gap_area_mm2"),
                 "apposition": seal.get("apposition"),
                 "rule": seal.get("rule"),
+                "crown_apposition": seal.get("crown_apposition"),
                 "tissue": any(
                     w in json.dumps([r.flags, r.message, seal]) for w in ("calcium", "thrombus")
                 ),
@@ -347,7 +348,10 @@ def _ep_cell(r: dict) -> str:
     run = "" if r["run_status"] in (None, "settled") else f" ({r['run_status']})"
     gap = f"gap {_fmt(r['gap_area_mm2'])} mm^2"
     gap = "no contact force" if r.get("rule") == "no_contact_force" else gap
-    return f"{r['status']}{run}, {gap}, app {_pct(r['apposition'])} %"
+    force = (
+        "" if r.get("crown_apposition") is None else f" ({_pct(r['crown_apposition'])} % by force)"
+    )
+    return f"{r['status']}{run}, {gap}, app {_pct(r['apposition'])} %{force}"
 
 
 def case_table(rows: list[dict]) -> str:
@@ -384,6 +388,13 @@ def summary(rows: list[dict]) -> dict:
         "static_alert": sum(r["static_worst"] in ALERT for r in rows),
         "not_sealed_runs": sum(x["status"] != "sealed" for x in runs),
         "no_contact_runs": sum(x.get("rule") == "no_contact_force" for x in runs),
+        "sealed_runs": sum(x["status"] == "sealed" for x in runs),
+        "sealed_lifted_runs": sum(
+            x["status"] == "sealed"
+            and (x.get("crown_apposition") is not None)
+            and x["crown_apposition"] < 1.0
+            for x in runs
+        ),
         "tissue_runs": sum(x["tissue"] for x in runs),
         "robustness": sum(r["static"].get("robustness") in ALERT for r in rows),
         "cm_red_no_gap": sum(
@@ -442,7 +453,9 @@ def reading(rows: list[dict]) -> str:
         "holds the simulated systolic wall narrower than the free stent). In "
         f"{s['no_contact_runs']} run{'' if s['no_contact_runs'] == 1 else 's'} the simulated "
         "stent pressed on no wall node: not sealed, whatever the distance (contact by force, "
-        "`docs/sealing.md`). "
+        f"`docs/sealing.md`). Of the {s['sealed_runs']} sealed runs, {s['sealed_lifted_runs']} "
+        "have a crown the wall does not press on (apposition by force below 100 %): the runs a "
+        "verdict from the crowns' forces would question. "
         f"Tissue labels reached {s['tissue_runs']} of {s['runs']} runs"
     )
     if s["tissue_runs"] == 0:

@@ -355,7 +355,6 @@ def plot_final(
     out = _output_path(path, "final.png")
     fig, _ = _render_final(wall_xy, stent_xy, dpi=dpi, **kw)
     _io.savefig(fig, out, dpi=dpi, pil_kwargs=_PNG_OPTIONS)  # atomic, umask modes
-    fig.clear()
     return out
 
 
@@ -431,7 +430,6 @@ def plot_poses_side_by_side(
     out = _output_path(path, "poses.png")
     fig, _ = _render_side_by_side(cases, title=title, ncols=ncols, panel_size=panel_size, dpi=dpi)
     _io.savefig(fig, out, dpi=dpi, pil_kwargs=_PNG_OPTIONS)  # atomic, umask modes
-    fig.clear()
     return out
 
 
@@ -535,7 +533,6 @@ def write_animation(
         canvas.draw()
         rgba = np.asarray(canvas.buffer_rgba())
         images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
-    fig.clear()
 
     frame_ms = 1000.0 / fps
     durations = [int(round(frame_ms))] * len(images)

@@ -246,14 +246,23 @@ def _light_grid(ax, crit: list[str], users: list[Candidate]) -> None:
 
     for j, k in enumerate(crit):
         put(x0 + g["pitch"] * j, -g["top"], COLUMNS[k].rstrip("*"), ha="center", rotation=90)
+    squares = []  # (x, y, colour) in points: one scatter, not a text per light
     for i, c in enumerate(users):
         y = -g["top"] - g["head"] - 2 * g["row"] * i
         put(x0 - g["pitch"] / 2, y, f"#{c.rank}{'=' if c.assessment.tied else ''} {_short(c)}")
         lights = {x.criterion: x for x in c.lights}
-        for j, k in enumerate(crit):
-            if k in lights:
-                colour = _MPL.get(lights[k].colour, "white")
-                put(x0 + g["pitch"] * j, y - g["row"] + 2, "\u25a0", ha="center", color=colour)
+        squares += [
+            (x0 + g["pitch"] * j, y - g["row"] - 2, _MPL.get(lights[k].colour, "white"))
+            for j, k in enumerate(crit)
+            if k in lights
+        ]
+    if squares:
+        from matplotlib.transforms import ScaledTranslation
+
+        at = ax.figure.dpi_scale_trans + ScaledTranslation(0.5, 0.0, ax.transAxes)
+        x, y, colour = zip(*squares, strict=True)
+        inch = ([v / 72.0 for v in x], [v / 72.0 for v in y])
+        ax.scatter(*inch, s=g["font"] ** 2 / 2, c=colour, marker="s", transform=at, clip_on=False)
 
 
 def candidates_figure(result: SelectionResult):
@@ -310,9 +319,7 @@ def write_candidates_png(result: SelectionResult, out_dir: str | Path) -> Path |
     fig = candidates_figure(result)
     if fig is None:
         return None
-    out = _io.savefig(fig, _mkdir(out_dir) / "candidates.png", dpi=100)
-    fig.clear()
-    return out
+    return _io.savefig(fig, _mkdir(out_dir) / "candidates.png", dpi=100)
 
 
 def write_selection_outputs(

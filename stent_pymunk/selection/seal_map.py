@@ -122,6 +122,4 @@ def save_seal_map_png(
         ),
         fontsize=10,
     )
-    out = _io.savefig(fig, path, root=root, dpi=dpi)
-    fig.clear()
-    return out
+    return _io.savefig(fig, path, root=root, dpi=dpi)
