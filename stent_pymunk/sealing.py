@@ -474,9 +474,12 @@ def analyse_seal(
 
 def _crown_apposition(force: np.ndarray | None, n: int) -> float | None:
     """Fraction of the ring's edges whose two end nodes (crowns) the wall presses on."""
-    if force is None or len(force) != n:
+    if force is None:
         return None
-    pressed = np.asarray(force, dtype=float) > 0.0
+    f = np.asarray(force, dtype=float)
+    if f.shape != (n,):
+        raise InputError(f"crown_force_mN: shape {f.shape}: must be ({n},), one per stent node")
+    pressed = f > 0.0
     return float(np.mean(pressed & np.roll(pressed, -1)))
 
 

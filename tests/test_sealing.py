@@ -409,3 +409,5 @@ def test_forces_decide_contact_and_the_crowns_apposition():
     assert res.sealed and res.apposition == 1.0
     assert res.crown_apposition == pytest.approx(0.6)
     assert res.to_dict()["crown_apposition"] == pytest.approx(0.6)
+    with pytest.raises(InputError, match="crown_force_mN"):
+        analyse_seal(wall, stent, crown_force_mN=np.ones(9))
