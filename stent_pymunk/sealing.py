@@ -9,7 +9,9 @@ combines the static and the dynamic solution. This module answers both on a 2D c
   (gaps beyond a discretisation-aware tolerance, apposition, infolding);
 * :func:`seal_tolerance_mm` exposes the tolerance rule (chord sagitta + contact tolerance).
 
-The score built on it lives in :mod:`stent_pymunk.risk`.
+The score built on it lives in :mod:`stent_pymunk.risk`. One family of functions (over 700 lines):
+the seal analysis of a final pose, its gap, force and tissue-contact rules, and the fabric
+outline the pictures draw from the same allowance.
 
 All coordinates are (n, 2) numpy arrays in millimetres, world frame, closed polygons given without
 repeating the first point. The definitions and the numbers are in ``docs/sealing.md``.
