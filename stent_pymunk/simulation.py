@@ -328,8 +328,10 @@ def analyse(
     from .sealing import analyse_seal
 
     static = _static_section(scene, model)
-    forces = {"contact_force_mN": raw.contact_force_mN, "crown_force_mN": raw.stent_force_mN}
-    seal = analyse_seal(raw.aorta_xy, seal_stent_xy(raw), **forces)
+    force, crowns = raw.contact_force_mN, raw.stent_force_mN
+    seal = analyse_seal(
+        raw.aorta_xy, seal_stent_xy(raw), contact_force_mN=force, crown_force_mN=crowns
+    )
     d_aorta = geo.perimeter(model.aorta.init_xy) / math.pi
     oversize = scene.stent.circumference_mm / math.pi / d_aorta - 1.0
     risk = risk_score(seal, oversize)

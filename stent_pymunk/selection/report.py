@@ -260,9 +260,9 @@ def _light_grid(ax, crit: list[str], users: list[Candidate]) -> None:
         from matplotlib.transforms import ScaledTranslation
 
         at = ax.figure.dpi_scale_trans + ScaledTranslation(0.5, 0.0, ax.transAxes)
-        x, y, colour = zip(*squares, strict=True)
-        inch = ([v / 72.0 for v in x], [v / 72.0 for v in y])
-        ax.scatter(*inch, s=g["font"] ** 2 / 2, c=colour, marker="s", transform=at, clip_on=False)
+        xs, ys, colours = zip(*squares, strict=True)
+        inch = ([v / 72.0 for v in xs], [v / 72.0 for v in ys])
+        ax.scatter(*inch, s=g["font"] ** 2 / 2, c=colours, marker="s", transform=at, clip_on=False)
 
 
 def candidates_figure(result: SelectionResult):
