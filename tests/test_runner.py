@@ -181,3 +181,27 @@ def test_a_section_files_tissue_column_reaches_every_task(tmp_path, clockwise):
     (task, *_) = RunOptions().tasks(section, [24.0])
     assert task.tissue == {"tissue": list(section.tissue)}
     assert pipeline.task_scene(task).aorta.tissue == section.tissue
+
+
+def test_a_section_files_thrombus_and_calcium_fill_the_lights_and_run(tmp_path):
+    """A lumen file's thrombus runs as plain wall (no layer thickness, no sourced modulus; the
+    label map's proximal run does the same) instead of failing every run; its extents fill the
+    thrombus and calcification lights unless given (docs/tissue.md)."""
+    from stent_pymunk.sizing.inputs import PatientAnatomy
+
+    t = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+    xy = np.c_[11 * np.cos(t), 11 * np.sin(t)]
+    labels = ["thrombus" if a < np.pi else "calcium" if a < 4 * np.pi / 3 else "wall" for a in t]
+    rows = [f"{x:.6f},{y:.6f},{k}" for (x, y), k in zip(xy, labels, strict=True)]
+    path = tmp_path / "neck.csv"
+    path.write_text("x_mm,y_mm,tissue\n" + "\n".join(rows) + "\n", encoding="utf-8")
+    (task, *_) = RunOptions().tasks(pipeline.section_input(path), [24.0])
+    assert "thrombus" not in task.tissue["tissue"] and "calcium" in task.tissue["tissue"]
+    res = pipeline.select_devices(str(path), families=("endurant-ii",), quality="fast")
+    assert res.runs and all(r.status in ("sealed", "not sealed") for r in res.runs)
+    anat = res.sizing.anatomy
+    assert anat.thrombus_pct == pytest.approx(50.0, abs=1.0)  # 180 of 360 degrees
+    assert anat.calcium_deg == pytest.approx(60.0, abs=5.0)
+    given = PatientAnatomy(thrombus_pct=10.0)
+    kw = {"families": ("endurant-ii",), "engine": "none", "anatomy": given}
+    assert pipeline.select_devices(str(path), **kw).sizing.anatomy.thrombus_pct == 10.0

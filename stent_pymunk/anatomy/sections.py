@@ -232,6 +232,16 @@ def section_from_points(source) -> np.ndarray:
     return orient_ccw(validate_polygon(source, name, orient=False), keep_first=False)
 
 
+def tissue_extent_deg(polygon_mm, labels, kind: str) -> float:
+    """Circumferential extent of ``kind``: the angle its vertices span about the centroid."""
+    p = np.asarray(polygon_mm, dtype=float)
+    d = p - centroid(p)
+    turn = np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0])), append=0.0)
+    turn[-1] = 2 * np.pi - turn[:-1].sum()  # the closing edge
+    trib = np.degrees(0.5 * (turn + np.roll(turn, 1)))
+    return float(np.clip(trib[np.array(labels) == kind].sum(), 0.0, 360.0))
+
+
 @dataclass(frozen=True, eq=False)
 class SectionTissue:
     """The wall tissue behind each vertex of a section's lumen polygon (``docs/tissue.md``).
@@ -246,12 +256,8 @@ class SectionTissue:
     normals: np.ndarray
 
     def extent_deg(self, kind: str) -> float:
-        """Circumferential extent of ``kind``: the angle its vertices span about the centroid."""
-        d = self.polygon_mm - centroid(self.polygon_mm)
-        turn = np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0])), append=0.0)
-        turn[-1] = 2 * np.pi - turn[:-1].sum()  # the closing edge
-        trib = np.degrees(0.5 * (turn + np.roll(turn, 1)))
-        return float(np.clip(trib[np.array(self.labels) == kind].sum(), 0.0, 360.0))
+        """Circumferential extent of ``kind`` (:func:`tissue_extent_deg`)."""
+        return tissue_extent_deg(self.polygon_mm, self.labels, kind)
 
     def scene_wall(self, thrombus_modulus_kpa: float | None) -> tuple[np.ndarray, dict]:
         """The wall polygon and the ``AortaSpec`` tissue fields of a scene of this section.

@@ -232,8 +232,11 @@ class RunOptions:
 
     def tasks(self, at, diameters, **fields) -> list[SimTask]:
         """The runs of each diameter in ``at`` (a :func:`.pipeline.section_input`): by Ep."""
-        if getattr(at, "tissue", None) and fields.get("tissue") is None:  # a file's column
-            fields["tissue"] = {"tissue": list(at.tissue)}
+        if getattr(at, "tissue", None) and fields.get("tissue") is None:  # a file's column:
+            # calcium held; thrombus as plain wall on the lumen (a lumen file gives no layer
+            # thickness and no modulus has a source: the label map's proximal run does the same)
+            labels = ["wall" if t == "thrombus" else t for t in at.tissue]
+            fields["tissue"] = {"tissue": labels} if "calcium" in labels else None
         return [
             self.task(at[0], at[1], d, ep, **fields) for d in diameters for ep in self.ep_list_kpa
         ]

@@ -27,7 +27,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..anatomy.metrics import section_metrics
-from ..anatomy.sections import section_from_points
+from ..anatomy.sections import section_from_points, tissue_extent_deg
 from ..catalog import ACCEPTED_CONFIDENCE, Catalog, load_catalog
 from ..errors import InputError, SimulationUnstable
 from ..laws.support import DEFAULT_TISSUE_SUPPORT_PA_PER_M
@@ -234,8 +234,12 @@ def run_tasks(
     return tuple(out), used
 
 
-def _anatomy_from_sections(anatomy, m_prox, m_dist, neck_measure: str) -> PatientAnatomy:
-    """The :class:`PatientAnatomy` with the diameters no input gave filled from the sections."""
+def _anatomy_from_sections(anatomy, m_prox, m_dist, neck_measure: str, prox) -> PatientAnatomy:
+    """The :class:`PatientAnatomy` with what no input gave filled from the sections.
+
+    The diameters, and the thrombus and calcium extents of the proximal section's tissue
+    column (``docs/tissue.md``; a flag wins).
+    """
     if anatomy is not None and not isinstance(anatomy, PatientAnatomy):
         raise InputError(f"anatomy = {type(anatomy).__name__}: must be a PatientAnatomy or None")
     anat = anatomy or PatientAnatomy()
@@ -247,6 +251,9 @@ def _anatomy_from_sections(anatomy, m_prox, m_dist, neck_measure: str) -> Patien
         fill["neck_d_max_mm"] = float(m_prox.caliper_max_mm)
     if m_dist is not None and anat.iliac_diameter_mm is None and anat.region != "thoracic":
         fill["iliac_diameter_mm"] = float(m_dist.diameter_area_eq_mm)
+    for field, kind, unit in (("thrombus_pct", "thrombus", 3.6), ("calcium_deg", "calcium", 1)):
+        if prox.tissue and kind in prox.tissue and getattr(anat, field) is None:
+            fill[field] = tissue_extent_deg(prox.polygon, prox.tissue, kind) / unit
     return dataclasses.replace(anat, **fill)
 
 
@@ -298,7 +305,7 @@ def select_devices(
     dist = None if distal_polygon_mm is None else section_input(distal_polygon_mm, "distal section")
     m_prox = section_metrics(np.asarray(prox[0]))
     m_dist = None if dist is None else section_metrics(np.asarray(dist[0]))
-    anat = _anatomy_from_sections(anatomy, m_prox, m_dist, neck_measure)
+    anat = _anatomy_from_sections(anatomy, m_prox, m_dist, neck_measure, prox)
     opts = opts.for_anatomy(anat)
     sizing = assess_catalog(
         catalog if isinstance(catalog, Catalog) else load_catalog(catalog),
