@@ -465,7 +465,10 @@ def reading(rows: list[dict]) -> str:
             "not held; the thrombus is not a layer)."
         )
     else:
-        head += "."
+        head += (
+            "; the thrombus rows run as plain wall on the lumen (a section file gives no layer "
+            "thickness and no compressive modulus has a source: `docs/tissue.md`)."
+        )
     told = [r for r in rows if r["versus"] in ("changes", "adds to sizing")]
     return head + ("\n\n" + "\n".join(_sentence(r) for r in told) if told else "")
 
