@@ -35,7 +35,7 @@ import numpy as np
 from pymunk.batch import BodyFields, Buffer, get_body_layout, get_space_bodies, set_space_bodies
 
 from ..base import PymunkDiagnostics, RawRun
-from ..equilibrium import residual
+from ..equilibrium import Residual, residual
 from ..model import Model, Ring
 from ..particles import ParticleSystem, gershgorin
 from ..quasistatic import QS_TOL, qs_flags
@@ -231,18 +231,19 @@ class PymunkRelaxRun(PymunkRun):
         self._scale = res.scale_mN
         return res.rel <= self.tol
 
+    def _wall_force(self, res: Residual) -> np.ndarray:
+        """The contact from the final residual's reactions (the relaxation has no window).
+
+        The run's residual is on :func:`relaxation_model`, whose statics are the model's.
+        """
+        return res.wall_force_mN
+
     def finish(self) -> RawRun:
         """The record of the relaxation (see :class:`.base.Run`); contact from the reactions."""
         raw = super().finish()
-        res = residual(self.source_model, raw.stent_xy, raw.aorta_xy, self.contact_gap)
         assert isinstance(raw.diagnostics, PymunkDiagnostics)  # made by the pymunk run
         diag = replace(raw.diagnostics, solver="quasi_static", kinetic_resets=self.damper.resets)
-        return replace(
-            raw,
-            contact_force_mN=res.wall_force_mN,
-            stent_force_mN=res.stent_force_mN,
-            diagnostics=diag,
-        )
+        return replace(raw, diagnostics=diag)
 
 
 def start(model: Model, knobs: adapter.Preset | None = None) -> PymunkRelaxRun:

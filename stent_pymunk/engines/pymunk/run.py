@@ -13,7 +13,7 @@ from ...errors import SimulationUnstable
 from ...geometry import edge_lengths
 from .._run import CalmSettle, ContactWindow, Frames, Guard, Stepper, n_steps_max
 from ..base import PymunkDiagnostics, RawRun, RunState
-from ..equilibrium import residual
+from ..equilibrium import Residual, residual
 from ..model import Model
 from . import adapter
 from .contacts import WallImpulses, check_sides
@@ -235,7 +235,12 @@ class PymunkRun(Stepper):
             ramp_s=self.knobs.ramp_s,
             settle_hold_s=self.settle_hold,
         )
-        return self._raw(xy, self.window.mean_force(), tuple(c.flags), diag, res, self.contact_gap)
+        force = self._wall_force(res)
+        return self._raw(xy, force, tuple(c.flags), diag, res, self.contact_gap)
+
+    def _wall_force(self, res: Residual) -> np.ndarray:
+        """The contact force on each wall node: pymunk's impulses over the settle window."""
+        return self.window.mean_force()
 
 
 def choose_dt(model: Model, knobs: adapter.Preset | None = None) -> adapter.DtChoice:
