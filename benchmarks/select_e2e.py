@@ -10,9 +10,11 @@ sizing, simulations, table, pictures, exit), repeats interleaved:
   (``$STENT_PYMUNK_DATA`` or ``../shared/data``; skipped with a note when absent), two planes
   (target: <= 5 s).
 
-Each at ``--jobs 1`` and ``--jobs 2``, with and without pictures (``--no-picture``), and the
-time at which the table was on stdout (the first line after the ranking table's heading is
-read from the pipe as it comes). Writes ``benchmarks/out/select_e2e.md``; ``--docs`` also its
+Each at ``--jobs 1`` and ``--jobs 2``, with and without pictures (``--no-picture``), and at
+``--jobs 1`` without pictures also with ``--no-warm-start`` (every run from the crimped
+stent); the time at which the table was on stdout (the first line after the ranking table's
+heading is read from the pipe as it comes) and the simulations' steps (base runs, from
+``selection.json``). Writes ``benchmarks/out/select_e2e.md``; ``--docs`` also its
 block of ``docs/performance.md``.
 
     nice python benchmarks/select_e2e.py [--repeat 3] [--quick] [--solver S] [--docs]
@@ -70,8 +72,19 @@ def _cases(section: Path) -> dict[str, list[str] | None]:
     }
 
 
-def _run(cmd: list[str], out: Path) -> tuple[float, float, int, float]:
-    """(wall s, s until the table's first row was on stdout, workers used, CPU s)."""
+def _steps(sel: dict) -> str:
+    """``steps (warm runs)`` of the distinct base runs of a ``selection.json``."""
+    runs = {}
+    for c in sel["candidates"]:
+        one = [c["simulation"]] if c.get("simulation") else []
+        for r in c.get("simulations_ep_range") or one:
+            runs[(r["stent_diameter_mm"], r["stent_law"], r["ep_kpa"])] = r
+    warm = sum(r.get("start", "crimped") != "crimped" for r in runs.values())
+    return f"{sum(r['steps'] for r in runs.values())} ({warm} of {len(runs)} warm)"
+
+
+def _run(cmd: list[str], out: Path) -> tuple[float, float, int, float, str]:
+    """(wall s, s until the table's first row was on stdout, workers used, CPU s, steps)."""
     c0, t0 = children_cpu_s(), time.perf_counter()
     table_at = float("nan")
     with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as p:
@@ -86,8 +99,8 @@ def _run(cmd: list[str], out: Path) -> tuple[float, float, int, float]:
     wall, cpu = time.perf_counter() - t0, children_cpu_s() - c0
     if code != 0:
         raise SystemExit(f"{' '.join(cmd)}: exit {code}: {err.strip()[-300:]}")
-    jobs = json.loads((out / "selection.json").read_text(encoding="utf-8"))["jobs"]
-    return wall, table_at, int(jobs), cpu
+    sel = json.loads((out / "selection.json").read_text(encoding="utf-8"))
+    return wall, table_at, int(sel["jobs"]), cpu, _steps(sel)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -101,8 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     base = [str(cli)] if cli.exists() else [sys.executable, "-m", "stent_pymunk"]
     load = os.getloadavg()[0]
     tmp = Path(tempfile.mkdtemp(prefix="select-e2e-"))
-    variants = [(1, True), (1, False)] + ([] if args.quick else [(2, True), (2, False)])
-    results: dict[tuple, list[tuple[float, float, int, float]]] = {}
+    variants = [(1, True, True), (1, False, True), (1, False, False)]
+    variants += [] if args.quick else [(2, True, True), (2, False, True)]
+    results: dict[tuple, list[tuple[float, float, int, float, str]]] = {}
     skipped = []
     t_start = time.perf_counter()
     try:
@@ -115,11 +129,13 @@ def main(argv: list[str] | None = None) -> int:
             for name, case in cases.items():
                 if case is None:
                     continue
-                for jobs, picture in variants:
+                for jobs, picture, warm in variants:
                     cmd = [*base, "select", *case, "--out", str(tmp / name), "--jobs", str(jobs)]
                     cmd += [] if picture else ["--no-picture"]
+                    cmd += [] if warm else ["--no-warm-start"]
                     cmd += ["--solver", args.solver] if args.solver else []
-                    results.setdefault((name, jobs, picture), []).append(_run(cmd, tmp / name))
+                    key = (name, jobs, picture, warm)
+                    results.setdefault(key, []).append(_run(cmd, tmp / name))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     cmd = command_line("select_e2e.py", args) + (f" --only {args.only}" if args.only else "")
@@ -130,22 +146,24 @@ def main(argv: list[str] | None = None) -> int:
         f"{args.solver or 'the default'}. Median of {repeat} interleaved repeats; total "
         f"{time.perf_counter() - t_start:.0f} s.",
         "",
-        "| case | --jobs | workers used | pictures | process wall s | table on stdout at s "
-        "| CPU s (workers included) | target s |",
-        "|---|---|---|---|---|---|---|---|",
+        "| case | --jobs | workers used | pictures | warm start | process wall s "
+        "| table on stdout at s | CPU s (workers included) | steps | target s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for (name, jobs, picture), v in results.items():
+    for (name, jobs, picture, warm), v in results.items():
         wall = statistics.median(x[0] for x in v)
         at = statistics.median(x[1] for x in v)
         used = "/".join(sorted({str(x[2]) for x in v}))
         cpu = statistics.median(x[3] for x in v)
+        steps = "/".join(sorted({x[4] for x in v}))
+        yn = ["yes" if b else "no" for b in (picture, warm)]
         lines.append(
-            f"| {name} | {jobs} | {used} | {'yes' if picture else 'no'} | {wall:.2f} | {at:.2f} "
-            f"| {cpu:.2f} | {TARGET_S[name]:g} |"
+            f"| {name} | {jobs} | {used} | {yn[0]} | {yn[1]} | {wall:.2f} | {at:.2f} "
+            f"| {cpu:.2f} | {steps} | {TARGET_S[name]:g} |"
         )
     for name in skipped:
         lines.append(
-            f"| {name} | | | | skipped: no data at {SAITTA.name} | | | {TARGET_S[name]:g} |"
+            f"| {name} | | | | | skipped: no data at {SAITTA.name} | | | | {TARGET_S[name]:g} |"
         )
     publish("select_e2e.py", "\n".join(lines) + "\n", docs=args.docs)
     return 0

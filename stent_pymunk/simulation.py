@@ -24,7 +24,7 @@ from . import geometry as geo
 from .engines import get_engine
 from .engines.base import RawRun
 from .engines.equilibrium import RESIDUAL_TOL
-from .engines.model import Model, build_model, offset_outward
+from .engines.model import Model, build_model, continued, offset_outward
 from .errors import InputError, SimulationUnstable
 from .limits import MAX_STEPS
 from .params import Scene
@@ -257,6 +257,7 @@ def simulate(
     record: bool = False,
     progress=None,
     max_steps: float | None = None,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> SimulationResult:
     """Build the scene's model, run it, and analyse the final pose.
 
@@ -266,7 +267,10 @@ def simulate(
     :data:`~stent_pymunk.limits.MAX_STEPS`) refuses the run before it starts when its estimated
     work in steps of a 50-node scene is above it (:func:`check_work`). A bad scene or too much
     work raises :class:`InputError` before anything runs; a run that blows up raises
-    :class:`SimulationUnstable`.
+    :class:`SimulationUnstable`. ``start``: a quasi-static run's warm start, the final
+    ``(stent_xy, aorta_xy)`` of a run of the same rings
+    (:func:`~stent_pymunk.engines.model.continued`); the result's model keeps the crimped
+    start and the unloaded wall, which the static criteria and pictures are measured on.
     """
     name = engine or scene.simulation.engine
     eng = get_engine(name)
@@ -275,7 +279,7 @@ def simulate(
     if record and not model.record_every:
         model = dataclasses.replace(model, record_every=min(model.t_max, 120.0) / 300.0)
     t0 = time.perf_counter()
-    raw = eng.run(model, progress=progress)
+    raw = eng.run(model if start is None else continued(model, *start), progress=progress)
     return analyse(scene, name, model, raw, time.perf_counter() - t0)
 
 
@@ -439,6 +443,7 @@ class _RunStart:
     polygon: np.ndarray
     n_stent_nodes: int
     start: tuple[float, float, float] | None = None
+    warm: bool = False
 
 
 def probe_result(result: SimulationResult, n: int, *, max_steps: float | None = None) -> dict:

@@ -118,6 +118,13 @@ def test_run_options_rules():
     assert RunOptions().ep_list_kpa == (40.0, 313.0) and RunOptions(ep_kpa=90).ep_list_kpa == (90,)
     assert RunOptions(parameter_set="report").ep_list_kpa == (None,)
     assert RunOptions.of(None, jobs=2) == RunOptions(jobs=2)
+    with pytest.raises(InputError, match="warm_start = 1: must be True or False"):
+        RunOptions(warm_start=1)
+    at = ((0.0, 0.0), (0.0, 0.0))
+    warm = [t.warm for t in RunOptions().tasks(at, [24.0, 26.0])]
+    assert warm == [False, True, False, True]
+    assert not any(t.warm for t in RunOptions(warm_start=False).tasks(at, [24.0]))
+    assert not any(t.warm for t in RunOptions(solver="dynamic").tasks(at, [24.0]))
 
 
 def test_cli_builds_the_options_once_and_names_flags():
@@ -132,6 +139,8 @@ def test_cli_builds_the_options_once_and_names_flags():
             cli.run_options(bad)
         report = parser.parse_args(["--section", "x.csv", "--parameter-set", "report", "--ep", "9"])
         assert cli.run_options(report).ep_kpa is None  # the report set has no Ep
+        cold = cli.run_options(parser.parse_args(["--section", "x.csv", "--no-warm-start"]))
+        assert cold.warm_start is False and RunOptions().warm_start is True
 
 
 @pytest.mark.slow  # starts a local Dask cluster of one worker process

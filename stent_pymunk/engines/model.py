@@ -38,6 +38,7 @@ __all__ = [
     "stent_rest_shape",
     "aorta_shape",
     "offset_outward",
+    "continued",
     "SETTLE_FACTOR",
 ]
 
@@ -198,6 +199,36 @@ def offset_outward(xy: np.ndarray, d: float) -> np.ndarray:
     n_in = np.roll(n, 1, axis=0)  # normal of the edge ending at the vertex
     c = 1.0 + np.sum(n * n_in, axis=1)
     return np.asarray(xy + d * (n + n_in) / np.maximum(c, 1e-12)[:, None])
+
+
+def continued(model: Model, stent_xy: np.ndarray, aorta_xy: np.ndarray) -> Model:
+    """The quasi-static ``model`` started from another run's final pose (a warm start).
+
+    ``stent_xy``, ``aorta_xy``: the final node positions, mm, of a run of the same rings (the
+    same stent in the same section under other loads, e.g. the other end of the Ep range).
+    Only the start (``init_xy``) changes; the rest shapes, the tissue anchors and the loads
+    stay the model's, so the equilibrium the solver looks for is this model's: a
+    continuation in the load ([Allgower1990]), not a change of the physics. Fixed (calcium)
+    nodes and a rigid wall stay where they are. Raises ``InputError`` for a physical-time
+    model (its start is the deployment, part of what it simulates) or poses of other rings.
+    """
+    if model.solver != "quasi_static":
+        raise InputError(f"warm start: solver = {model.solver!r}; only 'quasi_static' runs")
+    rings = []
+    for ring, xy in ((model.stent, stent_xy), (model.aorta, aorta_xy)):
+        a = np.asarray(xy, dtype=float)
+        finite = bool(np.all(np.isfinite(a)))
+        if a.shape != ring.init_xy.shape or not finite:
+            raise InputError(
+                f"warm start: {ring.name} pose of shape {a.shape}"
+                f"{'' if finite else ', not finite'}; must be {ring.init_xy.shape}, finite"
+            )
+        if ring.rigid:
+            a = ring.init_xy
+        elif ring.fixed is not None:
+            a = np.where(ring.fixed[:, None], ring.init_xy, a)
+        rings.append(replace(ring, init_xy=a.copy()))
+    return replace(model, stent=rings[0], aorta=rings[1])
 
 
 def stent_rest_shape(scene: Scene) -> np.ndarray:

@@ -168,6 +168,7 @@ _RUN_FLAGS: dict[str, str] = {
     "pulse_pressure_mmhg": "--pulse-pressure",
     "jobs": "--jobs",
     "probes": "--probes",
+    "warm_start": "--no-warm-start",
 }
 
 
@@ -191,6 +192,10 @@ _RUN_OPTION_FLAGS = (
                   "quasi_static for the calibrated set, dynamic for the report set)"}),
     ("--ep", float, "the patient's aortic Ep, kPa (default: a range)"),
     ("--pulse-pressure", float, "pulse pressure, mmHg (default 40)"),
+    ("--no-warm-start", {"dest": "warm_start", "action": "store_false", "help": "start every "
+                         "run crimped (default: a size's Ep 313 kPa run continues from its Ep "
+                         "40 kPa equilibrium where the wall holds it all round; "
+                         "docs/selection.md)"}),
 )
 _PROBE_FLAGS = (
     ("--probes", {"type": int, "default": 3, "choices": range(4), "metavar": "N",
@@ -232,6 +237,7 @@ def run_options(args: argparse.Namespace) -> RunOptions:
             pulse_pressure_mmhg=None if report else args.pulse_pressure,
             jobs=jobs or (os.cpu_count() or 1),
             probes=getattr(args, "probes", 0),
+            warm_start=args.warm_start,
         )
     except InputError as exc:
         msg = str(exc)

@@ -59,6 +59,10 @@ def _positive_or_none(v) -> str:
     return "" if ok else "must be a finite number > 0"
 
 
+def _boolean(v) -> str:
+    return "" if isinstance(v, bool) else "must be True or False"
+
+
 #: field -> check of :class:`RunOptions` (an empty string: fine), in message order.
 _CHECKS: dict[str, Callable[[Any], str]] = {
     "engine": _one_of(lambda: ENGINES),
@@ -71,6 +75,7 @@ _CHECKS: dict[str, Callable[[Any], str]] = {
     "pulse_pressure_mmhg": _positive_or_none,
     "jobs": _integer(1),
     "probes": _integer(0, 3),
+    "warm_start": _boolean,
 }
 
 
@@ -81,7 +86,9 @@ class SimTask:
     ``polygon`` is the validated section, mm; ``center_mm`` the crimped stent's centre (the
     section's area centroid); ``start`` a uniqueness probe's ``(turn deg, dx mm, dy mm)``;
     ``params`` the :class:`~stent_pymunk.params.ModelParams` of the run (None: the defaults,
-    the report set); ``ep_kpa`` and ``stent_law`` label the run.
+    the report set); ``ep_kpa`` and ``stent_law`` label the run; ``warm``: the run starts from
+    the final pose of the task before it in its list (:func:`.pipeline.run_tasks`), when that
+    one ran (a quasi-static continuation, :func:`~stent_pymunk.engines.model.continued`).
     """
 
     section: str
@@ -100,6 +107,7 @@ class SimTask:
     start: tuple[float, float, float] | None = None
     t_max_s: float | None = None
     tissue: Any = None  # a label-map slice's AortaSpec tissue fields (SectionTissue)
+    warm: bool = False
 
     @property
     def self_contact(self) -> bool:
@@ -127,6 +135,9 @@ class RunOptions:
       ``params.CALIBRATED_LUMEN_PRESSURE_MMHG``); calibrated set only.
     - ``jobs``: Largest number of worker processes (results do not depend on it).
     - ``probes``: Uniqueness probes per run, 0-3 (:mod:`.probes`).
+    - ``warm_start``: A quasi-static diameter's later Ep ends continue from its first end's
+      equilibrium where the wall holds it all round (:func:`.pipeline.run_chain`); False:
+      every run starts crimped.
     """
 
     engine: str = "pymunk"
@@ -139,6 +150,7 @@ class RunOptions:
     pulse_pressure_mmhg: float | None = None
     jobs: int = 1
     probes: int = 0
+    warm_start: bool = True
 
     def __post_init__(self) -> None:
         bad = [(k, getattr(self, k), check(getattr(self, k))) for k, check in _CHECKS.items()]
@@ -231,12 +243,20 @@ class RunOptions:
         )
 
     def tasks(self, at, diameters, **fields) -> list[SimTask]:
-        """The runs of each diameter in ``at`` (a :func:`.pipeline.section_input`): by Ep."""
+        """The runs of each diameter in ``at`` (a :func:`.pipeline.section_input`): by Ep.
+
+        A quasi-static diameter's later Ep ends start from its first end's equilibrium when
+        the wall holds it all round (``warm``, :func:`.pipeline.run_chain`; about a fifth of a
+        crimped start's steps, ``docs/performance.md``).
+        """
         if getattr(at, "tissue", None) and fields.get("tissue") is None:  # a file's column:
             # calcium held; thrombus as plain wall on the lumen (a lumen file gives no layer
             # thickness and no modulus has a source: the label map's proximal run does the same)
             labels = ["wall" if t == "thrombus" else t for t in at.tissue]
             fields["tissue"] = {"tissue": labels} if "calcium" in labels else None
+        warm = self.warm_start and self.run_solver == "quasi_static"
         return [
-            self.task(at[0], at[1], d, ep, **fields) for d in diameters for ep in self.ep_list_kpa
+            self.task(at[0], at[1], d, ep, warm=warm and k > 0, **fields)
+            for d in diameters
+            for k, ep in enumerate(self.ep_list_kpa)
         ]

@@ -43,6 +43,8 @@ __all__ = [
     "SimTask",
     "Section",
     "run_tasks",
+    "run_chain",
+    "chains",
     "section_input",
     "select_devices",
     "simulate_task",
@@ -140,10 +142,12 @@ def task_scene(task: SimTask):
     )
 
 
-def simulate_task(task: SimTask, step=None) -> tuple[SimRun, Any]:
+def simulate_task(task: SimTask, step=None, start=None) -> tuple[SimRun, Any]:
     """Simulate one task: its :class:`SimRun` and the ``SimulationResult`` (None if it failed).
 
-    ``step(t_s, t_max_s)``, if given, is the engine's progress callback (per step batch). An
+    ``step(t_s, t_max_s)``, if given, is the engine's progress callback (per step batch);
+    ``start``: ``(what, result)``, the ``SimulationResult`` of the run this one continues from
+    (``task.warm``) and its label (:attr:`.records.SimRun.start`). An
     unstable run or a refused scene is a run with status ``"unstable"`` / ``"error"``.
     """
     from ..simulation import simulate
@@ -151,9 +155,12 @@ def simulate_task(task: SimTask, step=None) -> tuple[SimRun, Any]:
     t0 = time.perf_counter()
     label: dict[str, Any] = {"section": task.section, "stent_diameter_mm": task.diameter}
     label.update(ep_kpa=task.ep_kpa, parameter_set=task.parameter_set, stent_law=task.stent_law)
+    pose = None
+    if start is not None:
+        label["start"], pose = start[0], (start[1].raw.stent_xy, start[1].raw.aorta_xy)
     res = None
     try:
-        res = simulate(task_scene(task), progress=step)
+        res = simulate(task_scene(task), progress=step, start=pose)
     except SimulationUnstable as exc:
         out: dict[str, Any] = {"status": "unstable", "message": str(exc)}
     except InputError as exc:
@@ -178,6 +185,58 @@ def simulate_task(task: SimTask, step=None) -> tuple[SimRun, Any]:
 def run_task(task: SimTask, step=None) -> SimRun:
     """The worker: :func:`simulate_task`'s run (plain, picklable data in and out)."""
     return simulate_task(task, step)[0]
+
+
+def chains(tasks: Sequence[SimTask]) -> list[list[SimTask]]:
+    """The tasks cut into chains: a task that is not ``warm`` starts one (order kept)."""
+    out: list[list[SimTask]] = []
+    for t in tasks:
+        if t.warm and out:
+            out[-1].append(t)
+        else:
+            out.append([t])
+    return out
+
+
+def _chain_step(step_progress: StepProgressFn, first: int, total: int, k: int, t, t_max) -> None:
+    step_progress(first + k, total, t, t_max)
+
+
+def held_all_round(res) -> bool:
+    """Whether a run's equilibrium is one to continue from: settled, sealed, every crown pressed.
+
+    There the wall holds the stent on every ring edge, so the pose has no free rigid motion
+    and the next load's equilibrium lies next to it. A stent that floats (no contact force),
+    leaks or rests on part of its crowns has neighbouring equilibria (``docs/robustness.md``):
+    on the hostile sections of ``benchmarks/decision_relevance.py`` a warm start from such a
+    pose ended on another equilibrium than the crimped start (a floating 24 mm stent by two
+    nodules read "sealed" instead of "no contact") or at the step limit, so its next run
+    starts crimped.
+    """
+    seal = None if res is None else res.seal
+    if seal is None:
+        return False
+    return bool(seal.sealed and res.raw.status == "settled" and seal.crown_apposition == 1.0)
+
+
+def run_chain(chain: Sequence[SimTask], step=None) -> list[SimRun]:
+    """The worker of one chain: a ``warm`` task continues from a :func:`held_all_round` run.
+
+    A ``warm`` task after any other run starts crimped. ``step(k, t_s, t_max_s)``, if given,
+    is the engine's progress callback of the chain's ``k``-th run. A chain runs in one
+    process, in order, so its numbers do not depend on the number of workers.
+    """
+    out, prev = [], None
+    for k, t in enumerate(chain):
+        start = None
+        if t.warm and prev is not None and held_all_round(prev[1]):
+            ep = "" if prev[0].ep_kpa is None else f" at Ep {prev[0].ep_kpa:g} kPa"
+            start = (f"the equilibrium{ep}", prev[1])
+        cb = None if step is None else functools.partial(step, k)
+        run, res = simulate_task(t, cb, start)
+        out.append(run)
+        prev = (t, res)
+    return out
 
 
 #: Fewest simulations per worker process for which ``--jobs`` starts a pool. Below it the
@@ -209,28 +268,30 @@ def run_tasks(
     called only in this process. Results do not depend on where the runs ran.
     """
     out: list[SimRun] = []
+    work = chains(tasks)
 
-    def done(r: SimRun) -> None:
-        out.append(r)
-        if progress is not None:
-            progress(len(out), len(tasks), r)
+    def done(rs: list[SimRun]) -> None:
+        for r in rs:
+            out.append(r)
+            if progress is not None:
+                progress(len(out), len(tasks), r)
 
     if client is not None:
-        for r in client.gather(client.map(run_task, list(tasks), pure=False)):
-            done(r)
+        for rs in client.gather(client.map(run_chain, work, pure=False)):
+            done(rs)
         return tuple(out), len(client.scheduler_info()["workers"])
-    used = workers_for(len(tasks), jobs)
+    used = min(workers_for(len(tasks), jobs), len(work))
     if used <= 1:
-        for i, t in enumerate(tasks):
-            step = (
-                None if step_progress is None else functools.partial(step_progress, i, len(tasks))
-            )
-            done(run_task(t, step))
+        for chain in work:
+            step = None
+            if step_progress is not None:
+                step = functools.partial(_chain_step, step_progress, len(out), len(tasks))
+            done(run_chain(chain, step))
         return tuple(out), 1
     ctx = multiprocessing.get_context(_start_method())
     with ProcessPoolExecutor(max_workers=used, mp_context=ctx) as pool:
-        for r in pool.map(run_task, tasks):
-            done(r)
+        for rs in pool.map(run_chain, work):
+            done(rs)
     return tuple(out), used
 
 

@@ -311,7 +311,7 @@ def probe_runs(
             if not skip[i] and all(d.status == r.status for d in done[i])
         ]
         start = (s.angle_deg, *s.shift_mm)
-        probes = [replace(tasks[i], start=start) for i in live]
+        probes = [replace(tasks[i], start=start, warm=False) for i in live]
         with status(f"probes: {len(probes)} run(s) from start {starts.index(s) + 1}/{len(starts)}"):
             results = run_tasks(probes) if probes else []
         for i, d in zip(live, results, strict=True):

@@ -40,7 +40,8 @@ class SimRun:
     ``seal_result`` the object (for the figure); ``wall_time_s``: build + run + analysis;
     ``stent_xy``, ``aorta_xy``, ``aorta_initial_xy``: the poses, mm; ``ep_kpa``: the wall's Ep
     of a calibrated-set run (None: the report set, ``parameter_set``); ``probe``: the
-    start-spread (:mod:`.probes`) when the probes ran.
+    start-spread (:mod:`.probes`) when the probes ran; ``start``: ``"crimped"``, or the
+    equilibrium the run continued from (``SimTask.warm``).
     """
 
     section: str
@@ -61,6 +62,7 @@ class SimRun:
     stent_law: str = "generic"
     probe: Any = None
     contact_n_per_m: float | None = None  # stent-on-wall force per length (fixation)
+    start: str = "crimped"  # or the equilibrium it continued from (SimTask.warm)
 
     @property
     def ok(self) -> bool:
@@ -89,6 +91,7 @@ class SimRun:
             "parameter_set": self.parameter_set,
             "stent_law": self.stent_law,
             "start_spread": None if self.probe is None else self.probe.to_dict(),
+            "start": self.start,
         }
 
 

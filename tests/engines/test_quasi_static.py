@@ -209,3 +209,30 @@ def test_converged_pose_is_an_equilibrium_the_engines_reach(scene):
         # contact surface) 0.2-0.5 % D on round, triangle and blob.
         assert err <= 0.01, (engine, err)
         assert near.energy_mNmm == pytest.approx(eq.energy_mNmm, rel=1e-6), engine
+
+
+def test_a_warm_start_changes_only_the_start():
+    """``continued``: the start is the given pose; rest shapes, anchors and calcium stay."""
+    from dataclasses import replace
+
+    from stent_pymunk.engines.model import continued
+    from stent_pymunk.errors import InputError
+
+    model = build_model(_scene(False, k_t=5.0).replace(simulation={"solver": "quasi_static"}))
+    s = model.stent.init_xy * 1.1
+    a = model.aorta.init_xy * 1.05
+    fixed = np.zeros(model.aorta.n, dtype=bool)
+    fixed[:3] = True
+    warm = continued(replace(model, aorta=replace(model.aorta, fixed=fixed)), s, a)
+    np.testing.assert_allclose(warm.stent.init_xy, s, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(warm.aorta.init_xy[3:], a[3:], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(warm.aorta.init_xy[:3], model.aorta.init_xy[:3], rtol=0, atol=0)
+    for ring, base in ((warm.stent, model.stent), (warm.aorta, model.aorta)):
+        np.testing.assert_allclose(ring.rest_xy, base.rest_xy, rtol=0, atol=0)
+        np.testing.assert_allclose(ring.anchor_xy, base.anchor_xy, rtol=0, atol=0)
+    with pytest.raises(InputError, match="aorta pose of shape"):
+        continued(model, s, a[:-1])
+    with pytest.raises(InputError, match="stent pose of shape .10, 2., not finite"):
+        continued(model, s * np.nan, a)
+    with pytest.raises(InputError, match="only 'quasi_static'"):
+        continued(replace(model, solver="dynamic"), s, a)

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import REPO
 from conftest import SAITTA_DIR as DATA
 
 from stent_pymunk import selection
@@ -14,6 +15,7 @@ from stent_pymunk.anatomy import section_at, synthetic, write_stl
 from stent_pymunk.catalog import load_catalog
 from stent_pymunk.errors import InputError
 
+EXAMPLES = REPO / "examples"
 FAMILIES = ("endurant-ii", "excluder-c3")  # two families keep the runs short
 
 
@@ -337,3 +339,35 @@ def test_calibrated_quasi_static_tasks_carry_self_contact():
     assert sim.solver == "quasi_static" and sim.self_contact is True
     assert not scene(parameter_set="report").self_contact  # golden runs untouched
     assert not scene(ep_kpa=140.0, solver="dynamic").self_contact
+
+
+def test_the_upper_ep_run_starts_from_the_lower_ends_equilibrium():
+    """``select``'s warm start (SimTask.warm) ends where a crimped start does, in fewer steps,
+    and only follows an equilibrium the wall holds all round (``pipeline.held_all_round``).
+
+    The 28 mm stent in the example's 26 x 22 mm ellipse, pymunk ``fast``: the Ep 313 kPa run
+    from the Ep 40 kPa equilibrium against the same run from the crimped stent. Measured:
+    0.03 mm apart (0.1 % of D; the relaxation stops at a residual of ``QS_TOL``), 65 steps
+    against 343; the test allows 0.5 % of D and half the steps.
+    """
+    from dataclasses import replace
+
+    from stent_pymunk.selection.options import RunOptions
+    from stent_pymunk.selection.pipeline import chains, run_chain, section_input
+    from stent_pymunk.selection.probes import pose_distance_mm
+
+    at = section_input(EXAMPLES / "neck_ellipse26x22.csv")
+    tasks = RunOptions().tasks(at, [28.0])
+    assert [t.warm for t in tasks] == [False, True] and len(chains(tasks)) == 1
+    warm = run_chain(tasks)
+    cold = run_chain([replace(t, warm=False) for t in tasks])
+    assert [r.start for r in warm] == ["crimped", "the equilibrium at Ep 40 kPa"]
+    assert [r.start for r in cold] == ["crimped", "crimped"]
+    assert warm[1].to_dict()["start"] == "the equilibrium at Ep 40 kPa"
+    assert warm[1].status == cold[1].status == "sealed" and warm[1].run_status == "settled"
+    d = pose_distance_mm(warm[1].stent_xy, warm[1].aorta_xy, cold[1].stent_xy, cold[1].aorta_xy)
+    assert d < 0.005 * 28.0
+    assert warm[1].steps < cold[1].steps / 2
+    # a 20 mm stent floats in that neck at Ep 40 kPa: not held all round, the next run crimped
+    small = run_chain(RunOptions().tasks(at, [20.0]))
+    assert small[0].status == "not sealed" and [r.start for r in small] == ["crimped"] * 2
