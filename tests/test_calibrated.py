@@ -437,7 +437,7 @@ def _round_tube_runs(device, side: float):
         section = pipeline.section_input(0.5 * d0 * np.c_[np.cos(t), np.sin(t)], "proximal")
         law, pts = pipeline._law_key(device), device.radial_force.stent_law_points()
         task = opts.task(*section[:2], d, ep, stent_law=law, stent_law_points=pts)
-        out.append((cf, pipeline.run_task(task)))
+        out.append((cf, pipeline.run_chain([task])[0]))
     return out
 
 

@@ -182,11 +182,6 @@ def simulate_task(task: SimTask, step=None, start=None) -> tuple[SimRun, Any]:
     return SimRun(**label, **out, wall_time_s=time.perf_counter() - t0), res
 
 
-def run_task(task: SimTask, step=None) -> SimRun:
-    """The worker: :func:`simulate_task`'s run (plain, picklable data in and out)."""
-    return simulate_task(task, step)[0]
-
-
 def chains(tasks: Sequence[SimTask]) -> list[list[SimTask]]:
     """The tasks cut into chains: a task that is not ``warm`` starts one (order kept)."""
     out: list[list[SimTask]] = []

@@ -624,9 +624,9 @@ def test_the_issues_real_neck_case_reads_no_contact_at_ep_40():
     )
     law, pts = pipeline._law_key(dev), dev.radial_force.stent_law_points()
     runs = {
-        ep: pipeline.run_task(
-            opts.task(*section[:2], 20.0, ep, stent_law=law, stent_law_points=pts)
-        )
+        ep: pipeline.run_chain(
+            [opts.task(*section[:2], 20.0, ep, stent_law=law, stent_law_points=pts)]
+        )[0]
         for ep in opts.ep_list_kpa
     }
     soft, stiff = runs[40.0], runs[313.0]
@@ -646,6 +646,6 @@ def test_apposition_by_force_sees_crowns_that_distance_calls_apposed():
 
     opts = RunOptions.of(None, engine="reference")
     section = pipeline.section_input(Case("nodule", 0.1, "soft").polygon, "proximal")
-    run = pipeline.run_task(opts.task(*section[:2], 26.0, 40.0))
+    (run,) = pipeline.run_chain([opts.task(*section[:2], 26.0, 40.0)])
     assert run.status == "sealed" and run.seal["apposition"] == 1.0
     assert run.seal["crown_apposition"] <= 0.5
