@@ -18,7 +18,7 @@ import pytest
 from stent_pymunk.anatomy.label_map import read_segments, surface_from_label
 from stent_pymunk.anatomy.landing import zone_tissue
 from stent_pymunk.anatomy.mesh_io import Centerline, read_surface
-from stent_pymunk.anatomy.sections import section_at, section_tissue
+from stent_pymunk.anatomy.sections import section_at, section_tissue, tissue_extent_deg
 from stent_pymunk.anatomy.synthetic import CRESCENT, NODULE, TISSUE_LABELS, tissue_neck
 from stent_pymunk.cli import main
 from stent_pymunk.errors import InputError
@@ -114,7 +114,8 @@ def test_section_tissue_finds_the_nodule_and_the_crescent(neck):
     expected = thick * np.cos(np.radians(90.0 * (ang[on] - centre) / half))
     assert np.abs(st.thickness_mm[on] - expected).max() < TWO_VOX_MM
     assert np.all(st.thickness_mm[~on] == 0.0)
-    assert st.extent_deg("calcium") == pytest.approx(2 * NODULE[1], abs=2 * TWO_VOX_DEG)
+    calcium = tissue_extent_deg(st.polygon_mm, st.labels, "calcium")
+    assert calcium == pytest.approx(2 * NODULE[1], abs=2 * TWO_VOX_DEG)
     # the scene's wall: the lumen moved out by the layer; a per-point thickness the engines read
     poly, fields = st.scene_wall(560.0)
     r_out = np.hypot(*sec.plane.to_world(poly)[on][:, :2].T)

@@ -16,6 +16,7 @@ from stent_pymunk.anatomy.sections import (
     section_at,
     section_tissue,
     sections_at,
+    tissue_extent_deg,
 )
 from stent_pymunk.errors import InputError
 
@@ -200,7 +201,8 @@ def zone_tissue(path, kinds: Mapping, mesh, centerline, s0: float, s1: float, st
     slices: list[dict] = []
     for sec in seal_zone(mesh, centerline, s0, s1, step_mm=step_mm).sections:
         t = tissue(sec)
-        slices.append({"s_mm": sec.s_mm, **{f"{k}_deg": t.extent_deg(k) for k in kinds}})
+        ext = {f"{k}_deg": tissue_extent_deg(t.polygon_mm, t.labels, k) for k in kinds}
+        slices.append({"s_mm": sec.s_mm, **ext})
         slices[-1]["thrombus_max_mm"] = float(t.thickness_mm.max())
     deg: dict[str, float] = {k: max(sl[f"{k}_deg"] for sl in slices) for k in kinds}
     fields = {"thrombus_pct": deg["thrombus"] / 3.6} if "thrombus" in deg else {}

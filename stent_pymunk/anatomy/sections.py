@@ -255,10 +255,6 @@ class SectionTissue:
     thickness_mm: np.ndarray
     normals: np.ndarray
 
-    def extent_deg(self, kind: str) -> float:
-        """Circumferential extent of ``kind`` (:func:`tissue_extent_deg`)."""
-        return tissue_extent_deg(self.polygon_mm, self.labels, kind)
-
     def scene_wall(self, thrombus_modulus_kpa: float | None) -> tuple[np.ndarray, dict]:
         """The wall polygon and the ``AortaSpec`` tissue fields of a scene of this section.
 

@@ -193,20 +193,12 @@ def chains(tasks: Sequence[SimTask]) -> list[list[SimTask]]:
     return out
 
 
-def _chain_step(step_progress: StepProgressFn, first: int, total: int, k: int, t, t_max) -> None:
-    step_progress(first + k, total, t, t_max)
-
-
 def held_all_round(res) -> bool:
     """Whether a run's equilibrium is one to continue from: settled, sealed, every crown pressed.
 
-    There the wall holds the stent on every ring edge, so the pose has no free rigid motion
-    and the next load's equilibrium lies next to it. A stent that floats (no contact force),
-    leaks or rests on part of its crowns has neighbouring equilibria (``docs/robustness.md``):
-    on the hostile sections of ``benchmarks/decision_relevance.py`` a warm start from such a
-    pose ended on another equilibrium than the crimped start (a floating 24 mm stent by two
-    nodules read "sealed" instead of "no contact") or at the step limit, so its next run
-    starts crimped.
+    There the wall holds the stent on every ring edge, so the pose has no free rigid motion.
+    A stent that floats, leaks or rests on part of its crowns has neighbouring equilibria
+    (``docs/selection.md``), so the run after it starts crimped.
     """
     seal = None if res is None else res.seal
     if seal is None:
@@ -264,6 +256,9 @@ def run_tasks(
     """
     out: list[SimRun] = []
     work = chains(tasks)
+    sp = None  # chain run k of a chain starting at run i: step_progress(i + k, n, t, t_max)
+    if step_progress is not None:
+        sp = lambda i, k, *t: step_progress(i + k, len(tasks), *t)  # noqa: E731
 
     def done(rs: list[SimRun]) -> None:
         for r in rs:
@@ -278,10 +273,7 @@ def run_tasks(
     used = min(workers_for(len(tasks), jobs), len(work))
     if used <= 1:
         for chain in work:
-            step = None
-            if step_progress is not None:
-                step = functools.partial(_chain_step, step_progress, len(out), len(tasks))
-            done(run_chain(chain, step))
+            done(run_chain(chain, None if sp is None else functools.partial(sp, len(out))))
         return tuple(out), 1
     ctx = multiprocessing.get_context(_start_method())
     with ProcessPoolExecutor(max_workers=used, mp_context=ctx) as pool:

@@ -62,7 +62,7 @@ class SimRun:
     stent_law: str = "generic"
     probe: Any = None
     contact_n_per_m: float | None = None  # stent-on-wall force per length (fixation)
-    start: str = "crimped"  # or the equilibrium it continued from (SimTask.warm)
+    start: str = "crimped"
 
     @property
     def ok(self) -> bool:
